@@ -14,6 +14,7 @@
 pub mod calibration;
 pub mod codec;
 pub mod control;
+pub mod frame;
 pub mod params;
 pub mod points;
 pub mod pose;
@@ -21,6 +22,7 @@ pub mod record;
 
 pub use calibration::{Calibration, Epoch};
 pub use codec::{PACKET_LEN, decode, encode};
+pub use frame::GrayFrame;
 pub use params::FrameParams;
 pub use points::{FEATURE_POINTS, NUM_POINTS, PointId};
 pub use pose::{Pose, rotation};
