@@ -1,5 +1,8 @@
 //! The `facecast` binary's library: the loopback demo, calls, evaluation and benches,
-//! over the workspace crates. The binary in `src/main.rs` only parses the command line.
+//! over the workspace crates. The binary in `src/main.rs` only parses the command line
+//! and maps errors to exit codes.
 #![warn(missing_docs)]
+
+pub mod bench;
 
 pub use facecast_protocol as protocol;

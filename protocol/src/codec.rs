@@ -537,6 +537,26 @@ pub fn decode(bytes: &[u8], calib: &Calibration, reference: Reference) -> Result
     Ok(p)
 }
 
+/// A representative face frame against `calib`: a 110 px face turned a little, the jaw
+/// slightly open, one eye a little shut. For benches and examples, so that every
+/// figure of the codec's speed is taken on the same frame.
+pub fn sample_frame(calib: &Calibration) -> FrameParams {
+    let mut p = FrameParams::no_face(1, 33_333, calib.epoch);
+    p.face = true;
+    p.pose = Pose {
+        roll_deg: 4.0,
+        pitch_deg: -7.0,
+        yaw_deg: 12.0,
+    };
+    p.translation = [320.0, 220.0];
+    p.scale = 110.0 / calib.ipd;
+    p.points = calib.project(p.pose, p.translation, p.scale);
+    p.points[20][1] += 0.08 * 110.0;
+    p.valid = [true; NUM_POINTS];
+    p.eye_open = [0.9, 1.0];
+    p
+}
+
 /// Split a packet file (packets back to back) into packets.
 ///
 /// # Errors

@@ -1,0 +1,131 @@
+//! `facecast bench`: per-stage timings on this machine (brief, "Machine-readable
+//! reports").
+//!
+//! Each stage runs on the calling thread only (one core) for a fixed number of
+//! iterations after a warm-up; the figure is the median of several batches, which
+//! shrugs off the odd descheduling on a shared machine. Criterion benches in each
+//! crate's `benches/` give the same stages with confidence intervals.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use facecast_protocol::codec::{Reference, sample_frame};
+use facecast_protocol::{Calibration, decode, encode};
+use serde::Serialize;
+
+/// The machine the figures were taken on.
+#[derive(Debug, Serialize)]
+pub struct Machine {
+    /// Logical cores.
+    pub cores: usize,
+    /// The CPU model, from `/proc/cpuinfo` where there is one.
+    pub cpu: String,
+}
+
+/// Seconds per call of each stage; `None` for a stage this build does not have yet.
+#[derive(Debug, Serialize)]
+pub struct BenchReport {
+    /// One simulated 640×480 interlaced frame.
+    pub simulate_frame_s: Option<f64>,
+    /// Tracking one 640×480 frame after acquisition.
+    pub track_frame_s: Option<f64>,
+    /// Encoding one 64-byte packet.
+    pub encode_s: f64,
+    /// Decoding one 64-byte packet.
+    pub decode_s: f64,
+    /// Animating one frame of a ~3000-vertex avatar.
+    pub animate_frame_s: Option<f64>,
+    /// Rendering one frame headless.
+    pub render_frame_s: Option<f64>,
+    /// Where it ran.
+    pub machine: Machine,
+}
+
+/// Median seconds per call of `f`, over `batches` batches of `iters` calls.
+pub fn time_per_call(iters: u32, batches: usize, mut f: impl FnMut()) -> f64 {
+    for _ in 0..iters.div_ceil(10) {
+        f();
+    }
+    let mut samples: Vec<f64> = (0..batches)
+        .map(|_| {
+            let start = Instant::now();
+            for _ in 0..iters {
+                f();
+            }
+            start.elapsed().as_secs_f64() / iters as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+fn machine() -> Machine {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    Machine { cores, cpu }
+}
+
+/// Run every stage this build has.
+pub fn run() -> BenchReport {
+    let calib = Calibration::generic();
+    let p = sample_frame(&calib);
+    let bytes = encode(&p, &calib);
+    let encode_s = time_per_call(20_000, 7, || {
+        black_box(encode(black_box(&p), &calib));
+    });
+    let decode_s = time_per_call(20_000, 7, || {
+        black_box(decode(black_box(&bytes), &calib, Reference::default()).ok());
+    });
+    BenchReport {
+        simulate_frame_s: None,
+        track_frame_s: None,
+        encode_s,
+        decode_s,
+        animate_frame_s: None,
+        render_frame_s: None,
+        machine: machine(),
+    }
+}
+
+impl std::fmt::Display for BenchReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "facecast bench on {} ({} cores), one core per stage:",
+            self.machine.cpu, self.machine.cores
+        )?;
+        let rows = [
+            ("simulate a 640x480 frame", self.simulate_frame_s),
+            ("track a 640x480 frame", self.track_frame_s),
+            ("encode a packet", Some(self.encode_s)),
+            ("decode a packet", Some(self.decode_s)),
+            ("animate an avatar frame", self.animate_frame_s),
+            ("render a frame headless", self.render_frame_s),
+        ];
+        for (name, secs) in rows {
+            match secs {
+                Some(s) => writeln!(f, "  {name:<26} {}", human(s))?,
+                None => writeln!(f, "  {name:<26} (not in this build yet)")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+fn human(s: f64) -> String {
+    if s < 1e-6 {
+        format!("{:8.1} ns", s * 1e9)
+    } else if s < 1e-3 {
+        format!("{:8.2} us", s * 1e6)
+    } else {
+        format!("{:8.3} ms", s * 1e3)
+    }
+}
