@@ -131,6 +131,12 @@ pub enum RefuseReason {
     /// The Hello's fields are out of range.
     #[error("invalid Hello: {0}")]
     Invalid(String),
+    /// The receiver admits only callers whose client certificate it has pinned, and
+    /// the caller presented none or another one.
+    #[error(
+        "the receiver admits only pinned client certificates; call with your identity and have the receiver pin its fingerprint"
+    )]
+    ClientNotPinned,
 }
 
 /// The end of a call.

@@ -1,0 +1,221 @@
+//! QUIC and TLS configuration: ALPN, timeouts, and the overhead choices of
+//! `docs/session.md` (connection-ID lengths, ACK frequency, no path-MTU probes, small
+//! datagram buffers).
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use quinn::crypto::rustls::{QuicClientConfig, QuicServerConfig};
+use quinn::{
+    AckFrequencyConfig, ConnectionId, ConnectionIdGenerator, EndpointConfig, TransportConfig, VarInt,
+};
+
+use crate::error::{Error, Result};
+use crate::identity::{CERT_NAME, Identity};
+use crate::trust::{AnyClientCert, FingerprintVerifier, Seen};
+
+/// The ALPN protocol id (RFC 7301); QUIC requires one (RFC 9001 section 8.1). A peer
+/// offering anything else fails the TLS handshake with `no_application_protocol`.
+pub const ALPN: &[u8] = b"facecast/1";
+
+/// Application error codes sent in CONNECTION_CLOSE (RFC 9000 section 20.2).
+pub mod codes {
+    /// The call ended normally.
+    pub const NORMAL: u32 = 0;
+    /// The accepting side refused the caller (the reason went on the control stream).
+    pub const REFUSED: u32 = 1;
+    /// The peer broke the session protocol.
+    pub const PROTOCOL: u32 = 2;
+}
+
+/// Time allowed for the handshake and the Hello/Welcome exchange.
+pub const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(10);
+/// A connection with no packet from the peer for this long is dead (RFC 9000 §10.1).
+pub const IDLE_TIMEOUT: Duration = Duration::from_secs(20);
+/// A PING goes out after this long without sending anything, so a silent call (no
+/// face, paused sender) neither idles out nor loses its NAT binding.
+pub const KEEP_ALIVE: Duration = Duration::from_secs(4);
+
+/// Transport knobs that change overhead. [`Tuning::default`] is what facecast uses;
+/// [`Tuning::quinn_defaults`] is quinn's out-of-the-box behaviour, kept so the bitrate
+/// example can measure what the choices save.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Tuning {
+    /// Length of the connection IDs the accepting side issues: every packet *to* it
+    /// carries one. 4 bytes still route by CID, so a caller behind a NAT that rebinds
+    /// keeps its call (RFC 9000 §9); 0 would route by address only.
+    pub acceptor_cid_len: usize,
+    /// Length of the connection IDs the connecting side issues. Its endpoint holds one
+    /// connection, so zero-length CIDs cost nothing (RFC 9000 §5.1).
+    pub connector_cid_len: usize,
+    /// Ask the peer to acknowledge less often (draft-ietf-quic-ack-frequency, which
+    /// quinn implements on both ends): at most one ACK per this many ack-eliciting
+    /// packets, else when the delay below runs out. `None`: RFC 9000's every second
+    /// packet.
+    pub ack_eliciting_threshold: Option<u32>,
+    /// The ACK delay asked for with ACK frequency. quinn caps it at the larger of the
+    /// path RTT and 25 ms, so on loopback it stays 25 ms.
+    pub max_ack_delay: Duration,
+    /// Probe for a larger path MTU (RFC 8899). Frames are 64 bytes, so the probes (up
+    /// to 1452 bytes each) are pure cost.
+    pub mtu_discovery: bool,
+}
+
+impl Default for Tuning {
+    fn default() -> Tuning {
+        Tuning {
+            acceptor_cid_len: 4,
+            connector_cid_len: 0,
+            ack_eliciting_threshold: Some(32),
+            max_ack_delay: Duration::from_millis(200),
+            mtu_discovery: false,
+        }
+    }
+}
+
+impl Tuning {
+    /// quinn's defaults: 8-byte connection IDs both ways, an ACK every second packet,
+    /// path-MTU discovery on.
+    pub fn quinn_defaults() -> Tuning {
+        Tuning {
+            acceptor_cid_len: 8,
+            connector_cid_len: 8,
+            ack_eliciting_threshold: None,
+            max_ack_delay: Duration::from_millis(25),
+            mtu_discovery: true,
+        }
+    }
+
+    /// The transport configuration both ends use.
+    pub(crate) fn transport(&self, may_open_bidi: u32) -> TransportConfig {
+        let mut t = TransportConfig::default();
+        t.max_idle_timeout(Some(IDLE_TIMEOUT.try_into().expect("20 s fits a VarInt")))
+            .keep_alive_interval(Some(KEEP_ALIVE))
+            // One control stream, opened by the connector; no unidirectional streams.
+            .max_concurrent_bidi_streams(VarInt::from_u32(may_open_bidi))
+            .max_concurrent_uni_streams(VarInt::from_u32(0))
+            // About 8 s of frames at 30 fps, then the oldest are dropped: a receiver
+            // that far behind wants the newest frames, not a backlog.
+            .datagram_receive_buffer_size(Some(256 * 64))
+            // Frames that congestion control holds back go stale fast; keep about 1 s.
+            .datagram_send_buffer_size(32 * 64);
+        if !self.mtu_discovery {
+            t.mtu_discovery_config(None);
+        }
+        if let Some(threshold) = self.ack_eliciting_threshold {
+            let mut ack = AckFrequencyConfig::default();
+            ack.ack_eliciting_threshold(VarInt::from_u32(threshold))
+                .max_ack_delay(Some(self.max_ack_delay));
+            t.ack_frequency_config(Some(ack));
+        }
+        t
+    }
+
+    /// The endpoint configuration, with connection IDs of `cid_len` bytes.
+    pub(crate) fn endpoint(&self, cid_len: usize) -> EndpointConfig {
+        let mut e = EndpointConfig::default();
+        e.cid_generator(move || Box::new(RandomCid(cid_len)));
+        e
+    }
+}
+
+/// Random connection IDs of a fixed length from the ring CSPRNG (RFC 9000 §5.1: they
+/// must not be linkable, which random ones are not).
+struct RandomCid(usize);
+
+impl ConnectionIdGenerator for RandomCid {
+    fn generate_cid(&mut self) -> ConnectionId {
+        let mut bytes = [0u8; 20];
+        let rng = ring().secure_random;
+        // ring's system RNG does not fail on supported platforms; a failure would leave
+        // zeros, which only weakens unlinkability, never correctness.
+        let _ = rng.fill(&mut bytes[..self.0]);
+        ConnectionId::new(&bytes[..self.0])
+    }
+
+    fn cid_len(&self) -> usize {
+        self.0
+    }
+
+    fn cid_lifetime(&self) -> Option<Duration> {
+        None
+    }
+}
+
+/// The ring crypto provider, the only one this crate uses.
+///
+/// rustls 0.23.4x deprecates it for lacking post-quantum key exchange; aws-lc-rs has
+/// that, but enabling it next to ring leaves rustls without a single default provider
+/// and panics at start, and it needs a C toolchain and cmake. Classical X25519 with
+/// pinned certificates is what facecast ships; this is the one place that says so.
+#[allow(deprecated)]
+pub(crate) fn ring() -> rustls::crypto::CryptoProvider {
+    rustls::crypto::ring::default_provider()
+}
+
+fn provider() -> Arc<rustls::crypto::CryptoProvider> {
+    Arc::new(ring())
+}
+
+fn config_err(e: impl std::fmt::Display) -> Error {
+    Error::Config(e.to_string())
+}
+
+/// The server's TLS 1.3 configuration: its identity, ALPN [`ALPN`], client
+/// certificates requested but left to the admission policy.
+pub(crate) fn server_crypto(identity: &Identity) -> Result<QuicServerConfig> {
+    let mut tls = rustls::ServerConfig::builder_with_provider(provider())
+        .with_protocol_versions(&[&rustls::version::TLS13])
+        .map_err(config_err)?
+        .with_client_cert_verifier(Arc::new(AnyClientCert::new()))
+        .with_single_cert(vec![identity.cert().clone()], identity.key())
+        .map_err(config_err)?;
+    tls.alpn_protocols = vec![ALPN.to_vec()];
+    QuicServerConfig::try_from(tls).map_err(config_err)
+}
+
+/// The client's TLS 1.3 configuration: trusts the server certificate with fingerprint
+/// `expected` only (any when `None`, for trust on first use), presents `identity` when
+/// given, offers ALPN [`ALPN`]. Public so that a caller building its own quinn endpoint
+/// (tests, tools) verifies the same way; [`crate::connect`] is the normal way in.
+///
+/// # Errors
+/// [`Error::Config`] if rustls refuses the identity.
+pub fn client_tls(
+    expected: Option<crate::Fingerprint>,
+    identity: Option<&Identity>,
+) -> Result<rustls::ClientConfig> {
+    client_tls_seen(expected, identity).map(|(tls, _)| tls)
+}
+
+/// [`client_tls`], plus the slot where the verifier leaves the fingerprint it saw.
+pub(crate) fn client_tls_seen(
+    expected: Option<crate::Fingerprint>,
+    identity: Option<&Identity>,
+) -> Result<(rustls::ClientConfig, Arc<std::sync::Mutex<Seen>>)> {
+    let (verifier, seen) = FingerprintVerifier::new(expected);
+    let builder = rustls::ClientConfig::builder_with_provider(provider())
+        .with_protocol_versions(&[&rustls::version::TLS13])
+        .map_err(config_err)?
+        .dangerous()
+        .with_custom_certificate_verifier(Arc::new(verifier));
+    let mut tls = match identity {
+        Some(id) => builder
+            .with_client_auth_cert(vec![id.cert().clone()], id.key())
+            .map_err(config_err)?,
+        None => builder.with_no_client_auth(),
+    };
+    tls.alpn_protocols = vec![ALPN.to_vec()];
+    Ok((tls, seen))
+}
+
+/// Wrap a client TLS configuration for quinn with the transport settings.
+pub(crate) fn client_config(tls: rustls::ClientConfig, tuning: &Tuning) -> Result<quinn::ClientConfig> {
+    let quic = QuicClientConfig::try_from(tls).map_err(config_err)?;
+    let mut c = quinn::ClientConfig::new(Arc::new(quic));
+    c.transport_config(Arc::new(tuning.transport(0)));
+    Ok(c)
+}
+
+/// The server name sent in the TLS ClientHello. Nobody checks it: trust is the pin.
+pub(crate) const SERVER_NAME: &str = CERT_NAME;
