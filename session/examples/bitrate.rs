@@ -174,7 +174,11 @@ async fn main() -> Result<()> {
     let mut tuning = tuning;
     for (flag, value, field) in [
         ("--acceptor-cid", args.acceptor_cid, &mut tuning.acceptor_cid_len),
-        ("--connector-cid", args.connector_cid, &mut tuning.connector_cid_len),
+        (
+            "--connector-cid",
+            args.connector_cid,
+            &mut tuning.connector_cid_len,
+        ),
     ] {
         if let Some(v) = value {
             anyhow::ensure!(v <= 20, "{flag} must be at most 20 (RFC 9000 §17.2)");
@@ -241,6 +245,13 @@ async fn main() -> Result<()> {
     );
     line("up   (sender sends)    ", &sender, true);
     line("down (sender receives) ", &sender, false);
+    if std::env::var_os("FACECAST_DEBUG_FRAMES").is_some() {
+        let q = up.connection_stats();
+        println!(
+            "sender frames sent: {:?}\nsender frames received: {:?}",
+            q.frame_tx, q.frame_rx
+        );
+    }
     up.close("measurement over");
     down.close("measurement over");
     for s in sinks {

@@ -242,6 +242,11 @@ impl Session {
         }
     }
 
+    /// quinn's full counters (frames by type, path, congestion), for diagnostics.
+    pub fn connection_stats(&self) -> quinn::ConnectionStats {
+        self.conn.stats()
+    }
+
     /// Close the connection with code [`codes::NORMAL`] and `reason` (send a
     /// [`Control::Bye`] first for the peer's accounting). Frames and control messages
     /// not yet sent are abandoned.
