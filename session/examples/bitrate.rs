@@ -30,9 +30,16 @@ struct Args {
     /// Frames per second.
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
-    /// Seconds measured (after one second of warm-up).
+    /// Seconds measured (after the warm-up).
     #[arg(long, default_value_t = 10.0)]
     seconds: f64,
+    /// Seconds of frames sent before the measured window (0: count from the first
+    /// frame, just after the handshake).
+    #[arg(long, default_value_t = 1.0)]
+    warmup: f64,
+    /// Turn path-MTU discovery on (quinn's default) with the facecast tuning.
+    #[arg(long)]
+    mtu_discovery: bool,
     /// Transport tuning: `facecast` (the shipped choice) or `quinn` (quinn's defaults).
     #[arg(long, default_value = "facecast")]
     tuning: String,
@@ -172,6 +179,8 @@ async fn main() -> Result<()> {
         other => anyhow::bail!("unknown --tuning {other:?}; use facecast or quinn"),
     };
     let mut tuning = tuning;
+    anyhow::ensure!(args.warmup >= 0.0, "--warmup must not be negative");
+    tuning.mtu_discovery |= args.mtu_discovery;
     for (flag, value, field) in [
         ("--acceptor-cid", args.acceptor_cid, &mut tuning.acceptor_cid_len),
         (
@@ -214,7 +223,7 @@ async fn main() -> Result<()> {
     let (_acc, down) = accepting.await??;
     let down = Arc::new(down);
 
-    let warmup = Duration::from_secs(1);
+    let warmup = Duration::from_secs_f64(args.warmup);
     let total = warmup + Duration::from_secs_f64(args.seconds);
     let sinks = [tokio::spawn(sink(down.clone())), tokio::spawn(sink(up.clone()))];
     let back = args
@@ -229,12 +238,13 @@ async fn main() -> Result<()> {
         h.await??;
     }
     println!(
-        "{} fps for {:.1} s, tuning {} (CIDs {}/{} B), one-way delay {} ms, frames {}, RTT {:.1} ms",
+        "{} fps for {:.1} s, tuning {} (CIDs {}/{} B, MTU discovery {}), one-way delay {} ms, frames {}, RTT {:.1} ms",
         args.fps,
         sender.elapsed.as_secs_f64(),
         args.tuning,
         tuning.acceptor_cid_len,
         tuning.connector_cid_len,
+        if tuning.mtu_discovery { "on" } else { "off" },
         args.delay_ms,
         if args.both_ways {
             "both ways"
@@ -251,6 +261,7 @@ async fn main() -> Result<()> {
             "sender frames sent: {:?}\nsender frames received: {:?}",
             q.frame_tx, q.frame_rx
         );
+        println!("whole connection: udp_tx {:?}, udp_rx {:?}", q.udp_tx, q.udp_rx);
     }
     up.close("measurement over");
     down.close("measurement over");

@@ -16,6 +16,33 @@
 //! It is not a daemon: it reads no command line, keeps no call state beyond one
 //! connection, and decides nothing about busy receivers ([`Pending::refuse`] lets the
 //! daemon do that).
+//!
+//! # Example
+//!
+//! A call on loopback: the receiver accepts, the sender pins its fingerprint, one
+//! frame crosses.
+//!
+//! ```
+//! use facecast_protocol::control::Hello;
+//! use facecast_session::{Acceptor, AdmissionPolicy, Identity, ServerTrust, connect};
+//!
+//! # #[tokio::main(flavor = "current_thread")]
+//! # async fn main() -> Result<(), facecast_session::Error> {
+//! let identity = Identity::generate()?; // a daemon uses Identity::load_or_create(dir)
+//! let acceptor = Acceptor::bind("127.0.0.1:0".parse().unwrap(), &identity, AdmissionPolicy::open())?;
+//! let addr = acceptor.local_addr()?;
+//! let pin = ServerTrust::Pin(acceptor.fingerprint()); // what `--pin` parses into
+//! let receiver = tokio::spawn(async move {
+//!     let pending = acceptor.accept().await.expect("open").handshake().await?;
+//!     let session = pending.welcome("female").await?;
+//!     session.recv_frame().await
+//! });
+//! let sender = connect(addr, pin, Hello::new(30.0, 640, 480)).await?;
+//! sender.send_frame(&[7u8; 64])?;
+//! assert_eq!(receiver.await.unwrap()?, [7u8; 64]);
+//! # Ok(())
+//! # }
+//! ```
 #![warn(missing_docs)]
 
 mod acceptor;

@@ -264,3 +264,18 @@ impl Session {
         e
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_size_follows_the_address_family() {
+        let v4: SocketAddr = "192.0.2.1:4433".parse().unwrap();
+        let v6: SocketAddr = "[2001:db8::1]:4433".parse().unwrap();
+        let mapped: SocketAddr = "[::ffff:192.0.2.1]:4433".parse().unwrap();
+        assert_eq!(header_bytes(v4), 28);
+        assert_eq!(header_bytes(v6), 48);
+        assert_eq!(header_bytes(mapped), 28);
+    }
+}
