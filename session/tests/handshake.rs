@@ -135,3 +135,45 @@ async fn datagrams_of_the_wrong_length_are_counted_and_dropped() {
     assert_eq!(stats.rx.frames, 1);
     assert_eq!(stats.rx_malformed, 3);
 }
+
+#[tokio::test]
+async fn a_close_reaches_the_peer_with_its_reason() {
+    let (acc, id, addr) = acceptor(AdmissionPolicy::open());
+    let acc = Arc::new(acc);
+    let server = tokio::spawn({
+        let acc = acc.clone();
+        async move {
+            let session = acc
+                .accept()
+                .await
+                .unwrap()
+                .handshake()
+                .await
+                .unwrap()
+                .welcome("male")
+                .await
+                .unwrap();
+            session.recv_frame().await.unwrap_err()
+        }
+    });
+    let session = facecast_session::connect(
+        addr,
+        facecast_session::ServerTrust::Pin(id.fingerprint()),
+        Hello::new(30.0, 640, 480),
+    )
+    .await
+    .unwrap();
+    session.close("call over");
+    match server.await.unwrap() {
+        Error::Closed { code, reason } => {
+            assert_eq!(code, u64::from(codes::NORMAL));
+            assert_eq!(reason, "call over");
+        }
+        other => panic!("expected Closed, got {other}"),
+    }
+    assert!(matches!(
+        session.closed().await,
+        Error::Connection(quinn::ConnectionError::LocallyClosed)
+    ));
+    assert!(session.send_frame(&[0; 64]).is_err());
+}
