@@ -211,12 +211,6 @@ pub struct Pending {
     client: Option<Fingerprint>,
 }
 
-impl std::fmt::Debug for ControlReader {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("ControlReader")
-    }
-}
-
 impl Pending {
     /// The caller's Hello.
     pub fn hello(&self) -> &Hello {

@@ -127,12 +127,7 @@ impl Connector {
         let (mut send, recv) = conn.open_bi().await.map_err(Error::from_connection)?;
         write_control(&mut send, &Control::Hello(hello.clone())).await?;
         let mut reader = ControlReader::new(recv);
-        let answer = match reader.next().await {
-            Ok(a) => a,
-            // The acceptor closed before we read its answer: report its close reason.
-            Err(e) => return Err(e),
-        };
-        let welcome = match answer {
+        let welcome = match reader.next().await? {
             Some(Control::Welcome(w)) => w,
             Some(Control::Refuse(r)) => {
                 conn.close(codes::REFUSED.into(), b"refused");

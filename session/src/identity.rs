@@ -273,6 +273,14 @@ mod tests {
             Identity::load_or_create(&dir),
             Err(Error::Identity { .. })
         ));
+        // So is a damaged certificate next to a good key.
+        let good_key = Identity::generate().unwrap();
+        fs::write(dir.join(KEY_FILE), good_key.key.secret_pkcs8_der()).unwrap();
+        fs::write(dir.join(CERT_FILE), b"not a certificate").unwrap();
+        assert!(matches!(
+            Identity::load_or_create(&dir),
+            Err(Error::Identity { .. })
+        ));
         fs::remove_file(dir.join(KEY_FILE)).unwrap();
         assert!(matches!(
             Identity::load_or_create(&dir),

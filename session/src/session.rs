@@ -53,6 +53,14 @@ impl ControlReader {
     }
 }
 
+impl std::fmt::Debug for ControlReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ControlReader")
+            .field("stream", &self.recv.id())
+            .finish_non_exhaustive()
+    }
+}
+
 /// Write one control message to the stream.
 pub(crate) async fn write_control(send: &mut quinn::SendStream, msg: &Control) -> Result<()> {
     let bytes = msg.to_frame()?;
