@@ -50,8 +50,35 @@ impl Connector {
         self
     }
 
+    /// Resolve `target` (`HOST:PORT`, as `--connect` takes it) and call its first
+    /// address. The known-hosts entry is keyed by `target` as written, so a receiver
+    /// keeps its entry when its address changes.
+    ///
+    /// # Errors
+    /// [`Error::Resolve`] when `target` does not resolve, else as
+    /// [`Connector::connect`].
+    pub async fn connect_to(&self, target: &str, hello: Hello) -> Result<Session> {
+        let resolve = |reason: String| Error::Resolve {
+            target: target.to_string(),
+            reason,
+        };
+        let addr = tokio::net::lookup_host(target)
+            .await
+            .map_err(|e| resolve(e.to_string()))?
+            .next()
+            .ok_or_else(|| resolve("no address".into()))?;
+        tokio::time::timeout(
+            HANDSHAKE_TIMEOUT,
+            self.connect_inner(addr, target.to_string(), hello),
+        )
+        .await
+        .unwrap_or(Err(Error::Timeout(
+            "waiting for the receiver's handshake and Welcome",
+        )))
+    }
+
     /// Run the TLS handshake, send `hello` on a new control stream and wait for the
-    /// answer.
+    /// answer. The known-hosts entry is keyed by `addr` (`IP:PORT`).
     ///
     /// # Errors
     /// [`Error::WrongPin`] or [`Error::HostChanged`] when the server's certificate is
@@ -59,15 +86,17 @@ impl Connector {
     /// acceptor's reason; [`Error::Timeout`] when nothing answers within
     /// [`HANDSHAKE_TIMEOUT`]; [`Error::KnownHosts`], [`Error::Io`], [`Error::Connection`].
     pub async fn connect(&self, addr: SocketAddr, hello: Hello) -> Result<Session> {
-        tokio::time::timeout(HANDSHAKE_TIMEOUT, self.connect_inner(addr, hello))
-            .await
-            .unwrap_or(Err(Error::Timeout(
-                "waiting for the receiver's handshake and Welcome",
-            )))
+        tokio::time::timeout(
+            HANDSHAKE_TIMEOUT,
+            self.connect_inner(addr, addr.to_string(), hello),
+        )
+        .await
+        .unwrap_or(Err(Error::Timeout(
+            "waiting for the receiver's handshake and Welcome",
+        )))
     }
 
-    async fn connect_inner(&self, addr: SocketAddr, hello: Hello) -> Result<Session> {
-        let host = addr.to_string();
+    async fn connect_inner(&self, addr: SocketAddr, host: String, hello: Hello) -> Result<Session> {
         let expected = match &self.trust {
             ServerTrust::Pin(fp) => Some(*fp),
             ServerTrust::KnownHosts(file) => KnownHosts::load(file)?.get(&host),

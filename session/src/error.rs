@@ -56,6 +56,14 @@ pub enum Error {
         /// What was wrong.
         reason: String,
     },
+    /// A `HOST:PORT` did not resolve to an address.
+    #[error("cannot resolve {target:?}: {reason}; give HOST:PORT, e.g. 192.0.2.7:4433")]
+    Resolve {
+        /// What was given.
+        target: String,
+        /// Why it failed.
+        reason: String,
+    },
     /// The peer speaks another protocol version.
     #[error(
         "protocol version mismatch: this side speaks version {local}, the peer {peer}; run the same facecast release on both ends"

@@ -66,3 +66,39 @@ async fn known_hosts_learns_then_knows_then_refuses_a_change() {
     assert!(server.await.unwrap().is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[tokio::test]
+async fn connect_to_keys_known_hosts_by_the_name_given() {
+    let dir = std::env::temp_dir().join(format!("facecast-trust-name-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let file = dir.join("known_hosts");
+    let (acc, id, addr) = acceptor(AdmissionPolicy::open());
+    let server = tokio::spawn(async move {
+        let s = acc
+            .accept()
+            .await
+            .unwrap()
+            .handshake()
+            .await
+            .unwrap()
+            .welcome("male")
+            .await
+            .unwrap();
+        (acc, s)
+    });
+    let target = format!("127.0.0.1:{}", addr.port());
+    let session = facecast_session::Connector::new(ServerTrust::KnownHosts(file.clone()))
+        .connect_to(&target, Hello::new(15.0, 640, 480))
+        .await
+        .unwrap();
+    assert!(matches!(session.trust(), Some(TrustOutcome::Learned { .. })));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert_eq!(text.trim(), format!("{target} {}", id.fingerprint()));
+    let _ = server.await.unwrap();
+    let err = facecast_session::Connector::new(ServerTrust::KnownHosts(file))
+        .connect_to("no port here", Hello::new(15.0, 640, 480))
+        .await
+        .unwrap_err();
+    assert!(matches!(err, Error::Resolve { .. }), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
