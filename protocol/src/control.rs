@@ -256,6 +256,22 @@ impl Control {
     }
 }
 
+/// Bytes of a Hello frame whose layout is the same in every protocol version: the
+/// length prefix (4), the variant index 0 of [`Control::Hello`] (4) and
+/// [`Hello::version`] (2). Whatever a later version changes, it keeps these, so that a
+/// receiver can name a version mismatch even when it cannot decode the rest.
+pub const HELLO_VERSION_PREFIX: usize = PREFIX + 4 + 2;
+
+/// The protocol version of a Hello frame from its first [`HELLO_VERSION_PREFIX`] bytes,
+/// or `None` if `frame` is shorter or is not a Hello.
+pub fn hello_version(frame: &[u8]) -> Option<u16> {
+    let head = frame.get(..HELLO_VERSION_PREFIX)?;
+    if head[PREFIX..PREFIX + 4] != [0, 0, 0, 0] {
+        return None;
+    }
+    Some(u16::from_be_bytes([head[PREFIX + 4], head[PREFIX + 5]]))
+}
+
 /// Incremental decoder for the control stream.
 ///
 /// Holds at most one unfinished message: [`ControlDecoder::feed`] takes bytes,
@@ -371,6 +387,22 @@ mod tests {
         }
         dec.finish().unwrap();
         assert_eq!(got, all_kinds());
+    }
+
+    #[test]
+    fn hello_version_reads_the_fixed_prefix() {
+        let hello = Control::Hello(Hello {
+            version: 0x1234,
+            ..Hello::new(30.0, 640, 480)
+        });
+        let frame = hello.to_frame().unwrap();
+        assert_eq!(hello_version(&frame), Some(0x1234));
+        assert_eq!(hello_version(&frame[..HELLO_VERSION_PREFIX - 1]), None);
+        let bye = Control::Bye(Bye {
+            reason: "x".into(),
+            frames_sent: 0,
+        });
+        assert_eq!(hello_version(&bye.to_frame().unwrap()), None);
     }
 
     #[test]

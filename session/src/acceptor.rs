@@ -174,13 +174,25 @@ impl Incoming {
                 return Err(Error::Protocol("control stream ended before Hello".into()));
             }
             Err(e) => {
+                // A Hello of another version may not decode at all; its fixed prefix
+                // still says which version it is.
+                if let Some(sender) = reader.first_hello_version().filter(|&v| v != PROTOCOL_VERSION) {
+                    let reason = RefuseReason::VersionMismatch {
+                        receiver: PROTOCOL_VERSION,
+                        sender,
+                    };
+                    let err = refusal_error(&reason);
+                    let mut send = send;
+                    send_refuse(&conn, &mut send, reason).await;
+                    return Err(err);
+                }
                 conn.close(codes::PROTOCOL.into(), e.to_string().as_bytes());
                 return Err(e);
             }
         };
         if let Err(reason) = self.policy.check(&pending.hello, pending.client) {
             let err = refusal_error(&reason);
-            pending.send_refuse(reason).await;
+            send_refuse(&pending.conn, &mut pending.send, reason).await;
             return Err(err);
         }
         tracing::info!(addr = %pending.conn.remote_address(), hello = ?pending.hello, "caller admitted");
@@ -269,19 +281,20 @@ impl Pending {
     /// Refuse the call: log the reason, send it back, close with [`codes::REFUSED`].
     pub async fn refuse(mut self, reason: RefuseReason) {
         tracing::warn!(addr = %self.conn.remote_address(), "caller refused: {reason}");
-        self.send_refuse(reason).await;
+        send_refuse(&self.conn, &mut self.send, reason).await;
     }
+}
 
-    /// Send Refuse, give the caller a moment to read it and close first, then close.
-    async fn send_refuse(&mut self, reason: RefuseReason) {
-        let text = reason.to_string();
-        let msg = Control::Refuse(Refuse { reason });
-        if write_control(&mut self.send, &msg).await.is_ok() {
-            let _ = self.send.finish();
-            let _ = tokio::time::timeout(REFUSE_LINGER, self.conn.closed()).await;
-        }
-        let mut text = text.into_bytes();
-        text.truncate(256);
-        self.conn.close(codes::REFUSED.into(), &text);
+/// Send Refuse, give the caller a moment to read it and close first, then close with
+/// [`codes::REFUSED`] and the reason text.
+async fn send_refuse(conn: &quinn::Connection, send: &mut quinn::SendStream, reason: RefuseReason) {
+    let text = reason.to_string();
+    let msg = Control::Refuse(Refuse { reason });
+    if write_control(send, &msg).await.is_ok() {
+        let _ = send.finish();
+        let _ = tokio::time::timeout(REFUSE_LINGER, conn.closed()).await;
     }
+    let mut text = text.into_bytes();
+    text.truncate(256);
+    conn.close(codes::REFUSED.into(), &text);
 }

@@ -8,7 +8,9 @@ use std::time::Instant;
 
 use bytes::Bytes;
 use facecast_protocol::PACKET_LEN;
-use facecast_protocol::control::{Control, ControlDecoder, Hello, Welcome};
+use facecast_protocol::control::{
+    Control, ControlDecoder, HELLO_VERSION_PREFIX, Hello, Welcome, hello_version,
+};
 use tokio::sync::Mutex;
 
 use crate::config::codes;
@@ -22,6 +24,9 @@ pub(crate) struct ControlReader {
     recv: quinn::RecvStream,
     decoder: ControlDecoder,
     buf: Vec<u8>,
+    /// The stream's first bytes, kept so that an undecodable first message can still
+    /// be recognised as a Hello of another version.
+    head: Vec<u8>,
 }
 
 impl ControlReader {
@@ -30,6 +35,7 @@ impl ControlReader {
             recv,
             decoder: ControlDecoder::new(),
             buf: vec![0; 2048],
+            head: Vec::with_capacity(HELLO_VERSION_PREFIX),
         }
     }
 
@@ -41,7 +47,11 @@ impl ControlReader {
                 return Ok(Some(m));
             }
             match self.recv.read(&mut self.buf).await {
-                Ok(Some(n)) => self.decoder.feed(&self.buf[..n])?,
+                Ok(Some(n)) => {
+                    let keep = (HELLO_VERSION_PREFIX - self.head.len()).min(n);
+                    self.head.extend_from_slice(&self.buf[..keep]);
+                    self.decoder.feed(&self.buf[..n])?
+                }
                 Ok(None) => {
                     self.decoder.finish()?;
                     return Ok(None);
@@ -58,6 +68,14 @@ impl std::fmt::Debug for ControlReader {
         f.debug_struct("ControlReader")
             .field("stream", &self.recv.id())
             .finish_non_exhaustive()
+    }
+}
+
+impl ControlReader {
+    /// The version of the Hello the stream began with, if its first bytes are one
+    /// (see [`facecast_protocol::control::hello_version`]).
+    pub(crate) fn first_hello_version(&self) -> Option<u16> {
+        hello_version(&self.head)
     }
 }
 

@@ -177,3 +177,44 @@ async fn a_close_reaches_the_peer_with_its_reason() {
     ));
     assert!(session.send_frame(&[0; 64]).is_err());
 }
+
+#[tokio::test]
+async fn a_future_hello_that_does_not_decode_is_still_a_version_mismatch() {
+    use facecast_protocol::control::{PROTOCOL_VERSION, RefuseReason};
+    let (acc, id, addr) = acceptor(AdmissionPolicy::open());
+    let acc = Arc::new(acc);
+    let server = accept_one(&acc);
+    let (_ep, conn) = raw_connect(addr, id.fingerprint()).await;
+    let (mut send, mut recv) = conn.open_bi().await.unwrap();
+    // Variant 0 (Hello), a later version, then fields this version cannot read.
+    let future = PROTOCOL_VERSION + 1;
+    let mut body = vec![0, 0, 0, 0];
+    body.extend_from_slice(&future.to_be_bytes());
+    body.extend_from_slice(&[0xab; 3]);
+    let mut frame = (body.len() as u32).to_be_bytes().to_vec();
+    frame.extend_from_slice(&body);
+    send.write_all(&frame).await.unwrap();
+    match server.await.unwrap().unwrap_err() {
+        Error::VersionMismatch { local, peer } => assert_eq!((local, peer), (PROTOCOL_VERSION, future)),
+        other => panic!("expected VersionMismatch, got {other}"),
+    }
+    let mut dec = ControlDecoder::new();
+    let mut buf = [0u8; 512];
+    let answer = loop {
+        if let Some(m) = dec.next_message().unwrap() {
+            break m;
+        }
+        let n = recv.read(&mut buf).await.unwrap().unwrap();
+        dec.feed(&buf[..n]).unwrap();
+    };
+    match answer {
+        Control::Refuse(r) => assert_eq!(
+            r.reason,
+            RefuseReason::VersionMismatch {
+                receiver: PROTOCOL_VERSION,
+                sender: future
+            }
+        ),
+        other => panic!("expected Refuse, got {other:?}"),
+    }
+}
