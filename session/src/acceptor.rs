@@ -128,7 +128,7 @@ impl Incoming {
                 "waiting for the caller's handshake and Hello",
             )));
         if let Err(e) = &result {
-            tracing::warn!(%addr, "caller refused: {e}");
+            tracing::warn!(%addr, "call not set up: {e}");
         }
         result
     }
