@@ -11,7 +11,14 @@ fn bench_json_has_the_brief_keys() {
     let out = facecast().args(["bench", "--json"]).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for key in ["simulate_frame_s", "track_frame_s", "encode_s", "decode_s", "animate_frame_s", "render_frame_s"] {
+    for key in [
+        "simulate_frame_s",
+        "track_frame_s",
+        "encode_s",
+        "decode_s",
+        "animate_frame_s",
+        "render_frame_s",
+    ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     let encode = v["encode_s"].as_f64().unwrap();

@@ -78,7 +78,11 @@ async fn frames_cross_both_ways_at_once() {
                 .welcome("male")
                 .await
                 .unwrap();
-            talk(Arc::new(s), theirs).await
+            // Keep this end's session alive until the test ends: dropping it as soon
+            // as its own count is complete would close the connection under the other
+            // end's last frames.
+            let s = Arc::new(s);
+            (talk(s.clone(), theirs).await, s)
         }
     });
     let s = connect(
@@ -90,7 +94,7 @@ async fn frames_cross_both_ways_at_once() {
     .unwrap();
     let s = Arc::new(s);
     let at_connector = talk(s.clone(), Calibration::generic()).await;
-    let at_acceptor = acceptor_side.await.unwrap();
+    let (at_acceptor, _acceptor_session) = acceptor_side.await.unwrap();
     for got in [&at_connector, &at_acceptor] {
         assert!(got.len() as u64 >= FRAMES - 2, "{} of {FRAMES} frames", got.len());
         assert!(got.windows(2).all(|w| w[0] < w[1]));
