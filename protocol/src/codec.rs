@@ -231,18 +231,27 @@ impl Reference {
     }
 }
 
-/// The value congruent to `wire` modulo 2^`bits` nearest to `reference`, never negative.
-/// Ties (exactly half the modulus away) resolve forward.
+/// The value congruent to `wire` modulo 2^`bits` nearest to `reference`, never negative
+/// and never past `u64::MAX`. Ties (exactly half the modulus away) resolve forward.
 pub fn extend(reference: u64, wire: u64, bits: u32) -> u64 {
+    extend_within(reference, wire, bits, u64::MAX)
+}
+
+/// [`extend`] with the result at most `max`, which must be at least `reference` and
+/// `2^bits − 1`. Only candidates in `0..=max` are considered, so the result is always
+/// congruent to `wire`: clamping the nearest candidate instead would change its low
+/// bits (found by the `packet` fuzz target).
+fn extend_within(reference: u64, wire: u64, bits: u32, max: u64) -> u64 {
     let m = 1i128 << bits;
     let r = reference as i128;
     let base = r - r.rem_euclid(m) + (wire as i128 & (m - 1));
-    let best = [base - m, base, base + m]
+    // `base` is in range unless it passes `max`; then `base - m` is, since
+    // `base - m < r - r mod m + 1 <= r + 1`, and `base - m >= 0` as `max >= m - 1`.
+    [base - m, base, base + m]
         .into_iter()
-        .filter(|&c| c >= 0)
+        .filter(|&c| (0..=max as i128).contains(&c))
         .min_by_key(|&c| ((c - r).abs(), c < r))
-        .unwrap_or(base);
-    best.clamp(0, u64::MAX as i128) as u64
+        .map_or(reference.min(max), |c| c as u64)
 }
 
 struct BitWriter {
@@ -497,7 +506,13 @@ pub fn decode(bytes: &[u8], calib: &Calibration, reference: Reference) -> Result
         });
     }
     let sequence = extend(reference.sequence, h.sequence as u64, SEQ_BITS);
-    let time_ms = extend(reference.capture_time_us / 1000, h.time_ms as u64, TIME_BITS);
+    // Bounded so that the time in microseconds cannot overflow.
+    let time_ms = extend_within(
+        reference.capture_time_us / 1000,
+        h.time_ms as u64,
+        TIME_BITS,
+        u64::MAX / 1000,
+    );
     let mut p = FrameParams::no_face(sequence, time_ms * 1000, h.epoch);
     if !h.face {
         return Ok(p);
@@ -608,5 +623,36 @@ mod tests {
                 assert_eq!(extend(r, v as u64 & 0xFFFF, 16), v as u64, "r={r} d={d}");
             }
         }
+    }
+
+    /// Regression (fuzz target `packet`): near `u64::MAX` the nearest candidate was
+    /// clamped to `u64::MAX`, which changed its low bits.
+    #[test]
+    fn extend_keeps_the_wire_bits_at_the_top_of_the_range() {
+        assert_eq!(extend(u64::MAX, 0, 16), u64::MAX - 0xFFFF);
+        assert_eq!(extend(u64::MAX - 0xA3, 0, 16), u64::MAX - 0xFFFF);
+        for r in [u64::MAX, u64::MAX - 1, u64::MAX - 0x8000, u64::MAX - 0xFFFF] {
+            for wire in [0u64, 1, 0x7FFF, 0x8000, 0xFFFE, 0xFFFF] {
+                assert_eq!(extend(r, wire, 16) & 0xFFFF, wire, "r={r:#x} wire={wire:#x}");
+            }
+        }
+        assert_eq!(extend(1000, 15, 4), 1007);
+        assert_eq!(extend_within(1000, 15, 4, 1000), 991, "1007 would pass the bound");
+    }
+
+    /// Regression (fuzz target `packet`): a reference time near `u64::MAX` µs made the
+    /// extended time in ms overflow when multiplied back to µs.
+    #[test]
+    fn decode_against_a_reference_at_the_end_of_time_does_not_overflow() {
+        let calib = Calibration::generic();
+        let packet = encode(&FrameParams::no_face(0, 0, 0), &calib);
+        let reference = Reference {
+            sequence: u64::MAX - 0xA3,
+            capture_time_us: u64::MAX,
+        };
+        let p = decode(&packet, &calib, reference).unwrap();
+        assert_eq!(p.sequence, u64::MAX - 0xFFFF);
+        assert_eq!((p.capture_time_us / 1000) % (1 << TIME_BITS), 0);
+        assert!(p.capture_time_us / 1000 <= u64::MAX / 1000);
     }
 }
