@@ -6,15 +6,19 @@
 //! 2. split as `[control byte][reference: sequence u64 BE, capture time µs u64 BE][packet]`.
 //!    Control bit 0 rewrites the packet's CRC so that the fuzzer reaches the field
 //!    checks behind the checksum; bit 1 gives the generic calibration the packet's
-//!    epoch so that face packets of any epoch decode. When decode succeeds, the frame is
-//!    encoded again and decoded again: the codec must be idempotent on its own output,
-//!    every field within half a quantization step, every discrete field equal.
+//!    epoch so that face packets of any epoch decode. Control bit 2 instead reads the
+//!    packet bytes as the fields of a `FrameParams` (any floats: NaN, infinities, huge,
+//!    tiny, or plain values) and encodes it first: `encode` must not panic and its
+//!    output must decode. When decode succeeds, the frame is encoded again and decoded
+//!    again: the codec must be idempotent on its own output, every field within half a
+//!    quantization step, every discrete field equal.
 #![no_main]
 
 use facecast_protocol::codec::{
     self, EYE_OPEN, GAZE, LOG2_FACE, PACKET_LEN, PITCH, RESIDUAL_STEP, ROLL, Reference, TRANSLATION, YAW,
 };
-use facecast_protocol::{Calibration, FrameParams, NUM_POINTS};
+use facecast_protocol::{Calibration, FrameParams, NUM_POINTS, Pose};
+use libfuzzer_sys::arbitrary::{self, Unstructured};
 use libfuzzer_sys::fuzz_target;
 
 /// Bytes before the packet in the structured reading.
@@ -39,7 +43,21 @@ fuzz_target!(|data: &[u8]| {
         packet[PACKET_LEN - 2..].copy_from_slice(&crc.to_be_bytes());
     }
     let mut calib = generic;
-    if control & 2 == 2 && packet.len() > 1 {
+    if control & 4 == 4 {
+        let Ok(params) = arbitrary_frame(&mut Unstructured::new(&packet)) else {
+            return;
+        };
+        calib.epoch = params.epoch;
+        packet = codec::encode(&params, &calib).to_vec();
+        let decoded = codec::decode(&packet, &calib, reference)
+            .unwrap_or_else(|e| panic!("encode's output does not decode: {e}\n{params:?}"));
+        assert!(params.face || !decoded.face, "a face from nothing");
+        assert_eq!(decoded.sequence & 0xFFFF, params.sequence & 0xFFFF);
+        assert_eq!(
+            (decoded.capture_time_us / 1000) & 0xF_FFFF,
+            (params.capture_time_us / 1000) & 0xF_FFFF
+        );
+    } else if control & 2 == 2 && packet.len() > 1 {
         calib.epoch = packet[1];
     }
     let header = codec::peek(&packet);
@@ -98,4 +116,46 @@ fn check_same(a: &FrameParams, b: &FrameParams) {
             near(a.points[i][k], b.points[i][k], unit, "point");
         }
     }
+}
+
+/// A float of any kind: raw bits (NaN payloads, infinities, subnormals), a special
+/// value, or a plain one in the ranges frames use.
+fn value(u: &mut Unstructured) -> arbitrary::Result<f32> {
+    Ok(match u.int_in_range(0u8..=3)? {
+        0 => f32::from_bits(u.arbitrary()?),
+        1 => *u.choose(&[
+            0.0,
+            -0.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::MAX,
+            f32::MIN,
+            1e-40,
+        ])?,
+        2 => f32::from(u.arbitrary::<i16>()?) / 16.0,
+        _ => f32::from(u.arbitrary::<i8>()?) / 32.0,
+    })
+}
+
+fn arbitrary_frame(u: &mut Unstructured) -> arbitrary::Result<FrameParams> {
+    let mut p = FrameParams::no_face(u.arbitrary()?, u.arbitrary()?, u.arbitrary()?);
+    p.face = u.arbitrary()?;
+    p.reset = u.arbitrary()?;
+    p.pose = Pose {
+        roll_deg: value(u)?,
+        pitch_deg: value(u)?,
+        yaw_deg: value(u)?,
+    };
+    p.translation = [value(u)?, value(u)?];
+    p.scale = value(u)?;
+    for eye in 0..2 {
+        p.gaze_deg[eye] = [value(u)?, value(u)?];
+        p.eye_open[eye] = value(u)?;
+    }
+    p.valid = u.arbitrary()?;
+    for point in &mut p.points {
+        *point = [value(u)?, value(u)?];
+    }
+    Ok(p)
 }

@@ -3,7 +3,8 @@
 //! The iterator must cut the file into whole 64-byte packets in order and end with one
 //! `WrongLength` error carrying the length of an incomplete tail, if there is one; each
 //! whole packet is then peeked and decoded against the generic calibration, chaining
-//! the reference from frame to frame as a receiver does.
+//! the reference from frame to frame as a receiver does. The file is read twice: as it
+//! is, and with every packet's CRC rewritten so that decoding gets past the checksum.
 #![no_main]
 
 use facecast_protocol::Calibration;
@@ -11,6 +12,16 @@ use facecast_protocol::codec::{self, DecodeError, PACKET_LEN, Reference};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
+    read_file(data);
+    let mut fixed = data.to_vec();
+    for packet in fixed.chunks_exact_mut(PACKET_LEN) {
+        let crc = codec::crc16(&packet[..PACKET_LEN - 2]);
+        packet[PACKET_LEN - 2..].copy_from_slice(&crc.to_be_bytes());
+    }
+    read_file(&fixed);
+});
+
+fn read_file(data: &[u8]) {
     let calib = Calibration::generic();
     let mut reference = Reference::default();
     let mut count = 0;
@@ -20,8 +31,9 @@ fuzz_target!(|data: &[u8]| {
         match item {
             Ok(packet) => {
                 assert_eq!(packet, &data[start..start + PACKET_LEN]);
-                let _ = codec::peek(packet);
+                let header = codec::peek(packet);
                 if let Ok(frame) = codec::decode(packet, &calib, reference) {
+                    assert!(header.is_ok(), "decode succeeded where peek failed");
                     reference = Reference::of(&frame);
                 }
             }
@@ -33,4 +45,4 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     assert_eq!(count, data.len().div_ceil(PACKET_LEN));
-});
+}
