@@ -9,7 +9,9 @@
 //!    epoch so that face packets of any epoch decode. Control bit 2 instead reads the
 //!    packet bytes as the fields of a `FrameParams` (any floats: NaN, infinities, huge,
 //!    tiny, or plain values) and encodes it first: `encode` must not panic and its
-//!    output must decode. When decode succeeds, the frame is encoded again and decoded
+//!    output must decode. Control bit 3 reads the bytes after the 64th of the packet as
+//!    a calibration layout, as a peer could send one: any that passes
+//!    `Calibration::validate` replaces the generic one. When decode succeeds, the frame is encoded again and decoded
 //!    again: the codec must be idempotent on its own output, every field within half a
 //!    quantization step, every discrete field equal.
 #![no_main]
@@ -38,11 +40,18 @@ fuzz_target!(|data: &[u8]| {
         capture_time_us: u64::from_be_bytes(data[9..17].try_into().unwrap()),
     };
     let mut packet = data[PRELUDE..].to_vec();
+    let mut calib = generic;
+    if control & 8 == 8 && packet.len() > PACKET_LEN {
+        let rest = packet.split_off(PACKET_LEN);
+        let Ok(c) = arbitrary_calibration(&mut Unstructured::new(&rest)) else {
+            return;
+        };
+        calib = c;
+    }
     if control & 1 == 1 && packet.len() == PACKET_LEN {
         let crc = codec::crc16(&packet[..PACKET_LEN - 2]);
         packet[PACKET_LEN - 2..].copy_from_slice(&crc.to_be_bytes());
     }
-    let mut calib = generic;
     if control & 4 == 4 {
         let Ok(params) = arbitrary_frame(&mut Unstructured::new(&packet)) else {
             return;
@@ -72,11 +81,11 @@ fuzz_target!(|data: &[u8]| {
     let again = codec::encode(&first, &calib);
     let second = codec::decode(&again, &calib, reference)
         .unwrap_or_else(|e| panic!("the codec's own output does not decode: {e}\n{first:?}"));
-    check_same(&first, &second);
+    check_same(&first, &second, &calib);
 });
 
 /// `b` is `a` within half a quantization step of every field.
-fn check_same(a: &FrameParams, b: &FrameParams) {
+fn check_same(a: &FrameParams, b: &FrameParams, calib: &Calibration) {
     let ctx = || format!("\nfirst:  {a:?}\nsecond: {b:?}");
     assert_eq!(a.sequence, b.sequence, "sequence{}", ctx());
     assert_eq!(a.capture_time_us, b.capture_time_us, "capture time{}", ctx());
@@ -109,8 +118,7 @@ fn check_same(a: &FrameParams, b: &FrameParams) {
     // The scale is coded as log2 of the face size; the calibration is the same on
     // both sides, so log2 of the scale differs by the same amount.
     near(a.scale.log2(), b.scale.log2(), LOG2_FACE.step, "log2 scale");
-    let ipd = Calibration::generic().ipd;
-    let unit = a.scale * ipd * RESIDUAL_STEP;
+    let unit = a.scale * calib.ipd * RESIDUAL_STEP;
     for i in 0..NUM_POINTS {
         for k in 0..2 {
             near(a.points[i][k], b.points[i][k], unit, "point");
@@ -158,4 +166,15 @@ fn arbitrary_frame(u: &mut Unstructured) -> arbitrary::Result<FrameParams> {
         *point = [value(u)?, value(u)?];
     }
     Ok(p)
+}
+
+/// A layout a peer could send: any values that pass `Calibration::validate`.
+fn arbitrary_calibration(u: &mut Unstructured) -> arbitrary::Result<Calibration> {
+    let mut points = [[0.0; 3]; NUM_POINTS];
+    for v in points.iter_mut().flatten() {
+        *v = value(u)?;
+    }
+    let c = Calibration::new(u.arbitrary()?, points);
+    c.validate().map_err(|_| arbitrary::Error::IncorrectFormat)?;
+    Ok(c)
 }

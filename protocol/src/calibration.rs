@@ -14,6 +14,18 @@ use crate::pose::{Pose, rotation};
 /// names [`Calibration::generic`], which every build of the protocol knows.
 pub type Epoch = u8;
 
+/// The smallest inter-pupil distance [`Calibration::validate`] accepts, in calibration
+/// units (millimetres or pixels: a real one is 50–70 mm or tens of pixels).
+pub const MIN_IPD: f32 = 1e-3;
+
+/// The largest inter-pupil distance [`Calibration::validate`] accepts.
+pub const MAX_IPD: f32 = 1e6;
+
+/// How far from the eye-corner centroid a calibration point may lie, in inter-pupil
+/// distances. The chin of a real face is about 2 ipd below the eyes; 8 leaves room for
+/// any layout and keeps projected points within 8 face sizes of the translation.
+pub const MAX_REACH_IPD: f32 = 8.0;
+
 /// The neutral, frontal 3D layout of the 22 points of one subject.
 ///
 /// Units are the calibration's own (millimetres for the simulator, pixels of the
@@ -56,8 +68,15 @@ impl Calibration {
             / EYE_CORNERS.len() as f32
     }
 
-    /// Check that the layout can be used: finite, inter-pupil distance positive and
-    /// consistent with the points.
+    /// Check that the layout can be used: finite, inter-pupil distance within
+    /// [`MIN_IPD`, `MAX_IPD`] and consistent with the points, and every point within
+    /// [`MAX_REACH_IPD`] inter-pupil distances of the eye-corner centroid.
+    ///
+    /// The last two bound what [`Calibration::project`] can return: a frame's scale is
+    /// its face size over the ipd, so a point `k` ipds from the centroid projects at
+    /// most `k` face sizes from the translation. Without them a layout from a peer
+    /// (a tiny ipd and one far point, found by the `packet` fuzz target) made every
+    /// decoded point NaN.
     pub fn validate(&self) -> Result<(), &'static str> {
         if !self.points.iter().flatten().all(|v| v.is_finite()) {
             return Err("a calibration point is not a finite number");
@@ -66,8 +85,21 @@ impl Calibration {
         if !(self.ipd.is_finite() && self.ipd > 0.0) {
             return Err("the inter-pupil distance is not a positive number");
         }
+        if !(MIN_IPD..=MAX_IPD).contains(&self.ipd) {
+            return Err("the inter-pupil distance is outside [1e-3, 1e6] calibration units");
+        }
         if (measured - self.ipd).abs() > 1e-3 * self.ipd.max(1.0) {
             return Err("the inter-pupil distance disagrees with the pupil points");
+        }
+        let c = self.corner_centroid();
+        let reach = MAX_REACH_IPD * self.ipd;
+        // `!(d <= reach)` also refuses a distance that overflowed to NaN.
+        if self
+            .points
+            .iter()
+            .any(|&p| !((Vec3::from(p) - c).length() <= reach))
+        {
+            return Err("a calibration point lies more than 8 inter-pupil distances from the eyes");
         }
         Ok(())
     }
@@ -125,6 +157,36 @@ mod tests {
         let c = Calibration::generic();
         c.validate().unwrap();
         assert!((c.ipd - 63.0).abs() < 1e-4);
+    }
+
+    /// Regression (fuzz target `packet`): this layout passed validation, and every
+    /// point of a face packet decoded against it was NaN.
+    #[test]
+    fn layouts_that_project_out_of_range_are_refused() {
+        let mut points = GENERIC_MM;
+        points[PointId::RightPupil.index()] = [-5e-3, 0.0, 0.0];
+        points[PointId::LeftPupil.index()] = [5e-3, 0.0, 0.0];
+        points[0] = [-3e38, 0.0, 0.0];
+        let far = Calibration::new(0, points);
+        assert!(far.ipd > 0.0 && far.ipd.is_finite());
+        let pose = Pose::FRONTAL;
+        let projected = far.project(pose, [320.0, 240.0], 64.0 / far.ipd);
+        assert!(
+            projected.iter().flatten().any(|v| !v.is_finite()),
+            "the layout is hostile"
+        );
+        assert!(far.validate().is_err());
+
+        let tiny = GENERIC_MM.map(|p| p.map(|v| v * 1e-5));
+        assert!(
+            Calibration::new(0, tiny).validate().is_err(),
+            "ipd 6.3e-4 < MIN_IPD"
+        );
+        let mut huge = GENERIC_MM;
+        huge[20] = [0.0, 8.1 * 63.0, 0.0];
+        assert!(Calibration::new(0, huge).validate().is_err(), "chin 8.1 ipd away");
+        huge[20] = [0.0, 7.9 * 63.0, 0.0];
+        assert!(Calibration::new(0, huge).validate().is_ok(), "chin 7.9 ipd away");
     }
 
     #[test]
