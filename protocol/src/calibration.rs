@@ -93,12 +93,11 @@ impl Calibration {
         }
         let c = self.corner_centroid();
         let reach = MAX_REACH_IPD * self.ipd;
-        // `!(d <= reach)` also refuses a distance that overflowed to NaN.
-        if self
-            .points
-            .iter()
-            .any(|&p| !((Vec3::from(p) - c).length() <= reach))
-        {
+        let too_far = |p: [f32; 3]| {
+            let d = (Vec3::from(p) - c).length();
+            d.is_nan() || d > reach
+        };
+        if self.points.iter().any(|&p| too_far(p)) {
             return Err("a calibration point lies more than 8 inter-pupil distances from the eyes");
         }
         Ok(())
