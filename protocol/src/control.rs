@@ -290,11 +290,20 @@ impl ControlDecoder {
     /// Append bytes from the stream.
     ///
     /// # Errors
-    /// [`ControlError::TooLong`] as soon as a length prefix over the limit is seen,
-    /// before any body byte is stored.
-    pub fn feed(&mut self, data: &[u8]) -> Result<(), ControlError> {
+    /// [`ControlError::TooLong`] as soon as the pending message's length prefix is
+    /// complete and over the limit, before any of its body is stored. A later
+    /// message's prefix in the same chunk is checked by
+    /// [`ControlDecoder::next_message`], so the decoder holds at most one chunk beyond
+    /// the message it assembles.
+    pub fn feed(&mut self, mut data: &[u8]) -> Result<(), ControlError> {
+        if self.buf.len() < PREFIX {
+            let take = (PREFIX - self.buf.len()).min(data.len());
+            self.buf.extend_from_slice(&data[..take]);
+            data = &data[take..];
+            self.check_prefix()?;
+        }
         self.buf.extend_from_slice(data);
-        self.check_prefix()
+        Ok(())
     }
 
     fn check_prefix(&self) -> Result<(), ControlError> {
