@@ -1,0 +1,5 @@
+//! The animation stages of the paper's sections 3 and 4: MP → AP ([`mp_to_ap`]).
+
+pub mod mp_to_ap;
+
+pub use mp_to_ap::{ApError, FrameAps, ViewTransform, frame_aps};

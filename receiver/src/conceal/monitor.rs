@@ -1,0 +1,703 @@
+//! The second line of concealment: the animation data itself, after MP → AP (paper,
+//! section 6; issue 5, item 5).
+//!
+//! The check runs on the APs, not on the image points, so a fast head turn is not an
+//! outlier once the pose is taken out. For each feature the change of its AP from the
+//! value shown is compared with its recent variance; a change beyond
+//! `max(k·σ, floor·dt)` is flagged low-confidence and the previous value is kept
+//! (the paper: "the current data will be discarded, eventually data from the previous
+//! frame is to be used instead"). Points the sender marked invalid are handled the
+//! same way. A change that persists — the same outlying value, give or take the
+//! threshold, for [`ConcealConfig::accept_after`] frames — is real (the tracker
+//! re-acquired a point) and is accepted.
+//!
+//! Whatever is accepted reaches the avatar through a rate limit
+//! ([`ConcealConfig::max_speed_iod`]), which is what bounds the per-frame motion of
+//! every vertex: after a gap the avatar eases to the new data instead of jumping. Lost
+//! frames are held. After a long loss ([`ConcealConfig::reset_after`], default 1 s,
+//! of no frame with a face) the avatar eases back to neutral and waits (the paper's
+//! "automatically reset to the initial condition").
+
+use std::time::{Duration, Instant};
+
+use facecast_protocol::{Calibration, FrameParams, NUM_POINTS};
+use glam::{Vec2, Vec3};
+
+use crate::animate::mp_to_ap::frame_aps;
+
+/// Thresholds of the concealment. Speeds are per second of capture time; a frame's
+/// allowance is the speed times the time since the previous frame, that time clamped
+/// to `[1/240 s, max_dt]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ConcealConfig {
+    /// Without a face for this long, ease to neutral (default 1 s).
+    pub reset_after: Duration,
+    /// How long the ease to neutral takes (default 0.3 s).
+    pub reset_ease: Duration,
+    /// Outlier threshold in standard deviations of the recent per-frame change.
+    pub outlier_sigmas: f32,
+    /// Changes below this speed are never outliers, in inter-pupil distances per
+    /// second (default 8: a jaw opening 0.4 IPD in 100 ms peaks near 6).
+    pub outlier_floor_iod: f32,
+    /// The fastest any AP is allowed to move on the avatar, IPD per second.
+    pub max_speed_iod: f32,
+    /// Head rotation changes below this speed are never outliers, degrees per second.
+    pub pose_floor_deg: f32,
+    /// The fastest the head may turn on the avatar, degrees per second.
+    pub max_pose_speed_deg: f32,
+    /// The fastest the face may move in the image, face sizes per second; changes below
+    /// it are never outliers.
+    pub max_translation_speed: f32,
+    /// The fastest the eyes may open or close, eye-open ratio per second.
+    pub max_eye_speed: f32,
+    /// The fastest gaze may change, degrees per second (saccades reach ~500).
+    pub max_gaze_speed_deg: f32,
+    /// Weight of the newest accepted change in the running variance.
+    pub variance_alpha: f32,
+    /// Consecutive consistent outlying frames after which the new value is accepted.
+    pub accept_after: u32,
+    /// The longest frame interval the rate limits are given, seconds: after a gap
+    /// the avatar eases over several frames rather than jumping.
+    pub max_dt: f32,
+}
+
+impl Default for ConcealConfig {
+    fn default() -> Self {
+        ConcealConfig {
+            reset_after: Duration::from_secs(1),
+            reset_ease: Duration::from_millis(300),
+            outlier_sigmas: 4.0,
+            outlier_floor_iod: 8.0,
+            max_speed_iod: 6.0,
+            pose_floor_deg: 360.0,
+            max_pose_speed_deg: 400.0,
+            max_translation_speed: 8.0,
+            max_eye_speed: 12.0,
+            max_gaze_speed_deg: 600.0,
+            variance_alpha: 0.1,
+            accept_after: 3,
+            max_dt: 1.0 / 15.0,
+        }
+    }
+}
+
+/// What the avatar shows: the concealed animation data of the current instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaceState {
+    /// APs `δv'` in the source subject's calibration units, model frame.
+    pub deltas: [Vec3; NUM_POINTS],
+    /// `[roll, pitch, yaw]` degrees.
+    pub pose_deg: [f32; 3],
+    /// Image position of the eye-corner centroid, pixels.
+    pub translation: Vec2,
+    /// Pixels per calibration unit.
+    pub scale: f32,
+    /// Per eye `[yaw, pitch]` degrees relative to the head.
+    pub gaze_deg: [[f32; 2]; 2],
+    /// Per eye opening, 1 as calibrated.
+    pub eye_open: [f32; 2],
+}
+
+impl FaceState {
+    /// The neutral face: no deformation, frontal, eyes open and straight ahead, at
+    /// the given place in the image.
+    pub fn neutral(translation: Vec2, scale: f32) -> FaceState {
+        FaceState {
+            deltas: [Vec3::ZERO; NUM_POINTS],
+            pose_deg: [0.0; 3],
+            translation,
+            scale,
+            gaze_deg: [[0.0; 2]; 2],
+            eye_open: [1.0; 2],
+        }
+    }
+
+    fn lerp(&self, to: &FaceState, f: f32) -> FaceState {
+        let l = |a: f32, b: f32| a + (b - a) * f;
+        FaceState {
+            deltas: std::array::from_fn(|i| self.deltas[i].lerp(to.deltas[i], f)),
+            pose_deg: std::array::from_fn(|i| l(self.pose_deg[i], to.pose_deg[i])),
+            translation: self.translation.lerp(to.translation, f),
+            scale: l(self.scale, to.scale),
+            gaze_deg: std::array::from_fn(|e| {
+                std::array::from_fn(|k| l(self.gaze_deg[e][k], to.gaze_deg[e][k]))
+            }),
+            eye_open: std::array::from_fn(|e| l(self.eye_open[e], to.eye_open[e])),
+        }
+    }
+}
+
+/// Where the concealment stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// No face frame yet (or since a reset to neutral finished): the avatar waits.
+    Waiting,
+    /// The latest frame was used.
+    Live,
+    /// Frames are missing or faceless: the last state is held.
+    Holding,
+    /// The loss has lasted past [`ConcealConfig::reset_after`]: easing to neutral.
+    Resetting,
+}
+
+/// Counters of the animation-data check.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MonitorStats {
+    /// Face frames whose data was used.
+    pub frames_used: u64,
+    /// Frames without a face or whose header was unusable.
+    pub frames_without_face: u64,
+    /// Point values flagged as outliers and replaced by the previous value.
+    pub outlier_points: u64,
+    /// Point values the sender marked invalid, replaced by the previous value.
+    pub invalid_points: u64,
+    /// Frames whose head pose or translation was flagged and held.
+    pub outlier_poses: u64,
+    /// Eases to neutral after a long loss.
+    pub resets_to_neutral: u64,
+}
+
+/// Per-channel outlier memory: running variance and the run of consistent outliers.
+#[derive(Clone, Copy, Debug, Default)]
+struct Channel {
+    var: f32,
+    run: u32,
+    pending: Option<Vec3>,
+}
+
+impl Channel {
+    /// Decide on a new value `new` of a channel shown at `shown`; `floor` is the
+    /// change always accepted. Returns the accepted target, or `None` to hold.
+    fn check(&mut self, shown: Vec3, new: Vec3, floor: f32, cfg: &ConcealConfig) -> Option<Vec3> {
+        let change = new.distance(shown);
+        let threshold = (cfg.outlier_sigmas * self.var.sqrt()).max(floor);
+        if change <= threshold {
+            self.var = (1.0 - cfg.variance_alpha) * self.var + cfg.variance_alpha * change * change;
+            self.run = 0;
+            self.pending = None;
+            return Some(new);
+        }
+        self.run = match self.pending {
+            Some(p) if p.distance(new) <= threshold => self.run + 1,
+            _ => 1,
+        };
+        self.pending = Some(new);
+        if self.run >= cfg.accept_after {
+            self.run = 0;
+            self.pending = None;
+            // Accepted as real; the variance learns the new level of motion slowly.
+            self.var = (1.0 - cfg.variance_alpha) * self.var + cfg.variance_alpha * threshold * threshold;
+            return Some(new);
+        }
+        None
+    }
+}
+
+/// The concealer: frames with their calibration in, the face state to show out.
+/// Sans-IO: the caller passes every instant.
+#[derive(Debug)]
+pub struct Concealer {
+    cfg: ConcealConfig,
+    /// The state shown, as of the last frame or settle.
+    shown: FaceState,
+    /// The state when the ease to neutral began.
+    ease_from: Option<FaceState>,
+    status: Status,
+    /// Arrival of the last frame with a usable face.
+    last_face_at: Option<Instant>,
+    /// Capture time of the last frame with a usable face, microseconds.
+    last_capture_us: Option<u64>,
+    points: [Channel; NUM_POINTS],
+    pose: Channel,
+    place: Channel,
+    confident: [bool; NUM_POINTS],
+    /// Whether any face frame has been used since construction.
+    started: bool,
+    stats: MonitorStats,
+}
+
+fn clamp_step(from: Vec3, to: Vec3, max: f32) -> Vec3 {
+    let d = to - from;
+    let len = d.length();
+    if len <= max { to } else { from + d * (max / len) }
+}
+
+fn clamp_scalar(from: f32, to: f32, max: f32) -> f32 {
+    from + (to - from).clamp(-max, max)
+}
+
+impl Concealer {
+    /// A concealer that waits for its first frame.
+    pub fn new(cfg: ConcealConfig) -> Concealer {
+        Concealer {
+            cfg,
+            shown: FaceState::neutral(Vec2::ZERO, 1.0),
+            ease_from: None,
+            status: Status::Waiting,
+            last_face_at: None,
+            last_capture_us: None,
+            points: Default::default(),
+            pose: Channel::default(),
+            place: Channel::default(),
+            confident: [false; NUM_POINTS],
+            started: false,
+            stats: MonitorStats::default(),
+        }
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ConcealConfig {
+        &self.cfg
+    }
+
+    /// Forget the outlier statistics: a new calibration epoch, or the tracker
+    /// restarted. The state shown is kept, so the avatar does not jump; the next frame
+    /// is accepted as the new reference (through the rate limit).
+    pub fn reset(&mut self) {
+        self.points = Default::default();
+        self.pose = Channel::default();
+        self.place = Channel::default();
+        self.last_capture_us = None;
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> MonitorStats {
+        self.stats
+    }
+
+    /// Where the concealment stands.
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    /// Whether each point's shown value comes from the latest frame (`true`) or was
+    /// held as low-confidence.
+    pub fn confident(&self) -> [bool; NUM_POINTS] {
+        self.confident
+    }
+
+    /// Take in one frame, delivered in order, that arrived at `now`, with the
+    /// calibration of its epoch. Frames without a face count toward the long loss.
+    pub fn push(&mut self, frame: &FrameParams, calib: &Calibration, now: Instant) {
+        self.settle(now);
+        if frame.reset {
+            self.reset();
+        }
+        let Ok(aps) = frame_aps(frame, calib) else {
+            self.stats.frames_without_face += 1;
+            self.confident = [false; NUM_POINTS];
+            return;
+        };
+        let cfg = self.cfg;
+        // A face ends any ease to neutral where it stands.
+        self.ease_from = None;
+        let first = !self.started;
+        self.started = true;
+        let dt = match self.last_capture_us {
+            Some(prev) if frame.capture_time_us > prev => (frame.capture_time_us - prev) as f32 * 1e-6,
+            _ => cfg.max_dt,
+        }
+        .clamp(1.0 / 240.0, cfg.max_dt);
+        let ipd = calib.ipd;
+        let face_px = frame.scale * ipd;
+        if first {
+            // Nothing to compare with: take the frame's place and pose as they are and
+            // let the expression come in through the rate limit from neutral.
+            self.shown = FaceState::neutral(Vec2::from(frame.translation), frame.scale);
+            self.shown.pose_deg = frame.pose.to_array();
+        }
+        let mut next = self.shown;
+        let floor = cfg.outlier_floor_iod * ipd * dt;
+        let max_step = cfg.max_speed_iod * ipd * dt;
+        for i in 0..NUM_POINTS {
+            let shown = self.shown.deltas[i];
+            self.confident[i] = false;
+            if !aps.valid[i] {
+                self.stats.invalid_points += 1;
+                continue;
+            }
+            match self.points[i].check(shown, aps.deltas[i], floor, &cfg) {
+                Some(target) => {
+                    next.deltas[i] = clamp_step(shown, target, max_step);
+                    self.confident[i] = true;
+                }
+                None => self.stats.outlier_points += 1,
+            }
+        }
+        // The rigid part: rotation and place in the image, each checked the same way.
+        let pose = Vec3::from(frame.pose.to_array());
+        let shown_pose = Vec3::from(self.shown.pose_deg);
+        let place = Vec3::new(frame.translation[0], frame.translation[1], 0.0) / face_px.max(1e-6);
+        let shown_place = self.shown.translation.extend(0.0) / face_px.max(1e-6);
+        let pose_ok = self.pose.check(shown_pose, pose, cfg.pose_floor_deg * dt, &cfg);
+        let place_ok = self
+            .place
+            .check(shown_place, place, cfg.max_translation_speed * dt, &cfg);
+        match (pose_ok, place_ok) {
+            (Some(p), Some(_)) => {
+                next.pose_deg = clamp_step(shown_pose, p, cfg.max_pose_speed_deg * dt).to_array();
+                let step = cfg.max_translation_speed * face_px * dt;
+                next.translation = clamp_step(
+                    self.shown.translation.extend(0.0),
+                    Vec3::new(frame.translation[0], frame.translation[1], 0.0),
+                    step,
+                )
+                .truncate();
+                let ratio = (cfg.max_translation_speed * dt).exp();
+                next.scale = frame
+                    .scale
+                    .clamp(self.shown.scale / ratio, self.shown.scale * ratio);
+            }
+            _ => self.stats.outlier_poses += 1,
+        }
+        for e in 0..2 {
+            next.eye_open[e] =
+                clamp_scalar(self.shown.eye_open[e], frame.eye_open[e], cfg.max_eye_speed * dt);
+            for k in 0..2 {
+                next.gaze_deg[e][k] = clamp_scalar(
+                    self.shown.gaze_deg[e][k],
+                    frame.gaze_deg[e][k],
+                    cfg.max_gaze_speed_deg * dt,
+                );
+            }
+        }
+        self.shown = next;
+        self.status = Status::Live;
+        self.stats.frames_used += 1;
+        self.last_face_at = Some(now);
+        self.last_capture_us = Some(frame.capture_time_us);
+    }
+
+    /// The state to show at `now`: the latest, held, or easing to neutral after a
+    /// long loss.
+    pub fn state_at(&mut self, now: Instant) -> &FaceState {
+        self.settle(now);
+        &self.shown
+    }
+
+    /// Apply the passage of time: hold, then after the long-loss delay ease to
+    /// neutral and wait.
+    fn settle(&mut self, now: Instant) {
+        let Some(last) = self.last_face_at else {
+            return;
+        };
+        let idle = now.saturating_duration_since(last);
+        if idle <= self.cfg.reset_after {
+            if self.status == Status::Live && idle > Duration::from_secs_f32(self.cfg.max_dt) {
+                self.status = Status::Holding;
+            }
+            return;
+        }
+        let from = *self.ease_from.get_or_insert_with(|| {
+            self.stats.resets_to_neutral += 1;
+            self.shown
+        });
+        let neutral = FaceState::neutral(from.translation, from.scale);
+        let f = ((idle - self.cfg.reset_after).as_secs_f32() / self.cfg.reset_ease.as_secs_f32().max(1e-6))
+            .clamp(0.0, 1.0);
+        let smooth = f * f * (3.0 - 2.0 * f);
+        self.shown = from.lerp(&neutral, smooth);
+        self.confident = [false; NUM_POINTS];
+        if f >= 1.0 {
+            self.status = Status::Waiting;
+            self.ease_from = None;
+            self.last_face_at = None;
+            self.reset();
+        } else {
+            self.status = Status::Resetting;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::animate::mp_to_ap::ViewTransform;
+    use facecast_protocol::{PointId, Pose};
+
+    const FPS: f32 = 30.0;
+
+    /// A frame of the generic subject with deformations `deltas` (calibration units)
+    /// under `pose`, captured at frame `n` of a 30 fps stream.
+    fn frame(n: u64, pose: Pose, deltas: &[Vec3; NUM_POINTS]) -> FrameParams {
+        let calib = Calibration::generic();
+        let mut p = FrameParams::no_face(n, (n as f64 * 1e6 / FPS as f64) as u64, 0);
+        p.face = true;
+        p.pose = pose;
+        p.translation = [320.0, 240.0];
+        p.scale = 110.0 / calib.ipd;
+        let view = ViewTransform::new(pose, p.translation, p.scale, &calib);
+        p.points = std::array::from_fn(|i| view.to_image(Vec3::from(calib.points[i]) + deltas[i]).to_array());
+        p.valid = [true; NUM_POINTS];
+        p.eye_open = [1.0; 2];
+        p
+    }
+
+    fn at(t0: Instant, p: &FrameParams) -> Instant {
+        t0 + Duration::from_micros(p.capture_time_us)
+    }
+
+    /// A small deterministic generator (no dependency needed for a test's noise).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f32 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 40) as f32 / (1u64 << 24) as f32
+        }
+        fn signed(&mut self) -> f32 {
+            2.0 * self.next() - 1.0
+        }
+    }
+
+    fn max_point_step(a: &FaceState, b: &FaceState) -> f32 {
+        (0..NUM_POINTS)
+            .map(|i| a.deltas[i].distance(b.deltas[i]))
+            .fold(0.0, f32::max)
+    }
+
+    fn max_pose_step(a: &FaceState, b: &FaceState) -> f32 {
+        Vec3::from(a.pose_deg).distance(Vec3::from(b.pose_deg))
+    }
+
+    /// A slow, real expression and head motion: a smile coming and going, a nod.
+    fn truth(n: u64) -> (Pose, [Vec3; NUM_POINTS]) {
+        let t = n as f32 / FPS;
+        let smile = 4.0 * (0.5 - 0.5 * (t * 2.0).cos());
+        let mut d = [Vec3::ZERO; NUM_POINTS];
+        d[PointId::MouthRightCorner.index()] = Vec3::new(-smile, -smile * 0.6, 0.0);
+        d[PointId::MouthLeftCorner.index()] = Vec3::new(smile, -smile * 0.6, 0.0);
+        let pose = Pose {
+            roll_deg: 3.0 * t.sin(),
+            pitch_deg: 8.0 * (t * 1.3).sin(),
+            yaw_deg: 20.0 * (t * 0.7).sin(),
+        };
+        (pose, d)
+    }
+
+    #[test]
+    fn wild_bursts_and_invalid_points_never_make_the_avatar_jump() {
+        let calib = Calibration::generic();
+        let cfg = ConcealConfig::default();
+        let bound = cfg.max_speed_iod * calib.ipd / FPS * 1.001;
+        let pose_bound = cfg.max_pose_speed_deg / FPS * 1.001;
+        let mut c = Concealer::new(cfg);
+        let t0 = Instant::now();
+        let mut rng = Lcg(7);
+        let mut prev: Option<FaceState> = None;
+        let mut raw_jump = 0.0f32;
+        let mut prev_raw: Option<[Vec3; NUM_POINTS]> = None;
+        let mut worst_error_outside_bursts = 0.0f32;
+        for n in 0..600u64 {
+            let (pose, d) = truth(n);
+            let mut p = frame(n, pose, &d);
+            let clean = frame_aps(&p, &calib).unwrap().deltas;
+            let in_burst = (n / 40) % 2 == 1 && n % 40 < 6;
+            if in_burst {
+                // 1–6 frames of wild values on a third of the points, a wild pose
+                // now and then, and points flagged invalid with garbage in them.
+                for i in 0..NUM_POINTS {
+                    let r = rng.next();
+                    if r < 0.33 {
+                        p.points[i][0] += rng.signed() * 120.0;
+                        p.points[i][1] += rng.signed() * 120.0;
+                    } else if r < 0.5 {
+                        p.points[i] = [rng.signed() * 900.0, rng.signed() * 900.0];
+                        p.valid[i] = false;
+                    }
+                }
+                if rng.next() < 0.5 {
+                    p.pose.yaw_deg += rng.signed() * 60.0;
+                    p.pose.roll_deg += rng.signed() * 40.0;
+                }
+            }
+            let raw = frame_aps(&p, &calib).unwrap().deltas;
+            if let Some(pr) = prev_raw {
+                raw_jump = raw_jump.max(
+                    (0..NUM_POINTS)
+                        .map(|i| raw[i].distance(pr[i]))
+                        .fold(0.0, f32::max),
+                );
+            }
+            prev_raw = Some(raw);
+            c.push(&p, &calib, at(t0, &p));
+            let s = *c.state_at(at(t0, &p));
+            if let Some(pr) = prev {
+                assert!(
+                    max_point_step(&pr, &s) <= bound,
+                    "frame {n}: {} > {bound}",
+                    max_point_step(&pr, &s)
+                );
+                assert!(
+                    max_pose_step(&pr, &s) <= pose_bound,
+                    "frame {n}: pose step {}",
+                    max_pose_step(&pr, &s)
+                );
+            }
+            if !in_burst && n > 60 && n % 40 > 8 {
+                let err = (0..NUM_POINTS)
+                    .map(|i| s.deltas[i].distance(clean[i]))
+                    .fold(0.0, f32::max);
+                worst_error_outside_bursts = worst_error_outside_bursts.max(err);
+            }
+            prev = Some(s);
+        }
+        // The input did jump: the bound above is the concealment's doing.
+        assert!(raw_jump > 5.0 * bound, "raw jump {raw_jump}");
+        // And away from the bursts the avatar is back on the clean data.
+        assert!(
+            worst_error_outside_bursts < 0.02 * calib.ipd,
+            "{worst_error_outside_bursts}"
+        );
+        let st = c.stats();
+        assert!(
+            st.outlier_points > 0 && st.invalid_points > 0 && st.outlier_poses > 0,
+            "{st:?}"
+        );
+    }
+
+    #[test]
+    fn lost_packets_are_held_then_eased() {
+        let calib = Calibration::generic();
+        let cfg = ConcealConfig::default();
+        let mut c = Concealer::new(cfg);
+        let t0 = Instant::now();
+        let mut prev: Option<FaceState> = None;
+        let mut held_checked = false;
+        for n in 0..200u64 {
+            let (pose, mut d) = truth(n);
+            // A jaw drop of 0.3 IPD during a 15-frame loss: the avatar sees it only
+            // when the packets resume.
+            if n >= 100 {
+                d[PointId::LowerLipCenter.index()].y += 0.3 * calib.ipd;
+            }
+            let p = frame(n, pose, &d);
+            if (90..105).contains(&n) {
+                let s = *c.state_at(at(t0, &p));
+                if let Some(pr) = prev {
+                    assert_eq!(pr.deltas, s.deltas, "frame {n}: held");
+                    held_checked = true;
+                }
+                continue;
+            }
+            c.push(&p, &calib, at(t0, &p));
+            let s = *c.state_at(at(t0, &p));
+            if let Some(pr) = prev {
+                let bound = cfg.max_speed_iod * calib.ipd * cfg.max_dt * 1.001;
+                assert!(max_point_step(&pr, &s) <= bound, "frame {n}");
+            }
+            prev = Some(s);
+        }
+        assert!(held_checked);
+        let s = prev.unwrap();
+        let (_, d) = truth(199);
+        let err = s.deltas[PointId::LowerLipCenter.index()].y - d[PointId::LowerLipCenter.index()].y;
+        assert!(
+            (err - 0.3 * calib.ipd).abs() < 0.01 * calib.ipd,
+            "the jaw arrived after the loss: {err}"
+        );
+    }
+
+    #[test]
+    fn a_real_jaw_opening_over_100ms_is_followed_within_two_frames() {
+        let calib = Calibration::generic();
+        let mut c = Concealer::new(ConcealConfig::default());
+        let t0 = Instant::now();
+        let amplitude = 0.4 * calib.ipd;
+        let jaw = |n: u64| {
+            // Opens over 100 ms (3 frames) from frame 30, smoothstep in time.
+            let f = ((n as f32 - 30.0) / 3.0).clamp(0.0, 1.0);
+            amplitude * f * f * (3.0 - 2.0 * f)
+        };
+        let mut lag_ok = true;
+        for n in 0..60u64 {
+            let mut d = [Vec3::ZERO; NUM_POINTS];
+            for k in [
+                PointId::LowerLipLeft,
+                PointId::LowerLipCenter,
+                PointId::LowerLipRight,
+            ] {
+                d[k.index()].y = jaw(n);
+            }
+            let p = frame(
+                n,
+                Pose {
+                    yaw_deg: 10.0,
+                    ..Pose::FRONTAL
+                },
+                &d,
+            );
+            c.push(&p, &calib, at(t0, &p));
+            let s = c.state_at(at(t0, &p));
+            let shown = s.deltas[PointId::LowerLipCenter.index()].y;
+            // Within two frames: the shown value is at least where the truth was two
+            // frames ago, give or take 2 % of the opening.
+            let two_ago = jaw(n.saturating_sub(2));
+            if shown < two_ago - 0.02 * amplitude {
+                lag_ok = false;
+            }
+            assert!(
+                c.confident()[PointId::LowerLipCenter.index()],
+                "frame {n}: flagged"
+            );
+        }
+        assert!(lag_ok);
+        let s = c.state_at(t0 + Duration::from_millis(2000 - 1000));
+        assert!((s.deltas[PointId::LowerLipCenter.index()].y - amplitude).abs() < 0.01 * amplitude);
+    }
+
+    #[test]
+    fn a_long_loss_eases_to_neutral_within_1_5_s() {
+        let calib = Calibration::generic();
+        let mut c = Concealer::new(ConcealConfig::default());
+        let t0 = Instant::now();
+        let mut d = [Vec3::ZERO; NUM_POINTS];
+        d[PointId::LowerLipCenter.index()].y = 15.0;
+        d[PointId::MouthLeftCorner.index()].x = 5.0;
+        let pose = Pose {
+            roll_deg: 10.0,
+            pitch_deg: -12.0,
+            yaw_deg: 25.0,
+        };
+        let mut last = t0;
+        for n in 0..30u64 {
+            let mut p = frame(n, pose, &d);
+            p.eye_open = [0.4, 0.6];
+            p.gaze_deg = [[10.0, -5.0]; 2];
+            last = at(t0, &p);
+            c.push(&p, &calib, last);
+        }
+        // Faceless frames keep arriving: that is a loss of the face all the same.
+        for n in 30..40u64 {
+            let p = FrameParams::no_face(n, (n as f64 * 1e6 / 30.0) as u64, 0);
+            c.push(&p, &calib, at(t0, &p));
+        }
+        let held = *c.state_at(last + Duration::from_millis(900));
+        assert!(
+            held.deltas[PointId::LowerLipCenter.index()].y > 14.0,
+            "still held at 0.9 s"
+        );
+        assert_eq!(c.status(), Status::Holding);
+        let s = *c.state_at(last + Duration::from_millis(1500));
+        assert_eq!(c.status(), Status::Waiting);
+        assert!(s.deltas.iter().all(|d| d.length() < 1e-4));
+        assert!(s.pose_deg.iter().all(|a| a.abs() < 1e-4));
+        assert_eq!(s.eye_open, [1.0; 2]);
+        assert_eq!(s.gaze_deg, [[0.0; 2]; 2]);
+        assert_eq!(c.stats().resets_to_neutral, 1);
+        // The ease itself has no jump: sampled at 60 Hz it moves a little each time.
+        let mut c2 = Concealer::new(ConcealConfig::default());
+        for n in 0..30u64 {
+            let p = frame(n, pose, &d);
+            c2.push(&p, &calib, at(t0, &p));
+        }
+        let mut prev = *c2.state_at(last);
+        for k in 1..=120 {
+            let s = *c2.state_at(last + Duration::from_secs_f32(k as f32 / 60.0));
+            assert!(max_point_step(&prev, &s) < 0.05 * calib.ipd);
+            prev = s;
+        }
+    }
+}

@@ -1,0 +1,336 @@
+//! The first line of concealment: datagrams put in order by sequence number and
+//! calibration epoch, before any animation data is looked at (issue 5, item 5).
+//!
+//! Frames are played as soon as they arrive; there is no jitter buffer, because a
+//! frame that is late by more than a frame interval is worth less to a live avatar
+//! than the latency a buffer adds. So a frame older than the last one delivered is
+//! dropped (counted `late` if it filled a gap, `duplicates` if it was delivered
+//! before), and a gap in the sequence is counted `lost` and concealed downstream.
+//!
+//! Calibrations arrive on the reliable control stream, datagrams on the unreliable
+//! one, so a frame can overtake the calibration it refers to. Such datagrams are held
+//! (a bounded number) until their epoch's calibration comes, then delivered in
+//! sequence order. Epochs are compared for equality only (the protocol's rule); the
+//! order calibrations arrive in defines which one is current. A datagram of an older
+//! epoch than the current one is stale and dropped.
+
+use std::collections::VecDeque;
+
+use facecast_protocol::codec::{self, DecodeError, Reference};
+use facecast_protocol::{Calibration, Epoch, FrameParams, PACKET_LEN};
+
+/// How many datagrams of an unknown epoch are kept at most (3 s at 30 fps); beyond it
+/// the oldest are dropped.
+pub const MAX_HELD: usize = 90;
+
+/// How many past calibrations are remembered, so that their late datagrams are
+/// recognised as stale rather than held.
+const MAX_CALIBRATIONS: usize = 8;
+
+/// How far back (in sequence numbers) gaps are remembered, to tell a late frame from a
+/// duplicate.
+const MISSING_WINDOW: u64 = 256;
+
+/// Counters of what the orderer saw, for the receiver's stats.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OrderStats {
+    /// Datagrams given to [`Orderer::push_datagram`].
+    pub datagrams: u64,
+    /// Frames delivered in order.
+    pub delivered: u64,
+    /// Sequence numbers skipped that never arrived later.
+    pub lost: u64,
+    /// Frames that arrived after a later frame had been delivered; not used.
+    pub late: u64,
+    /// Frames delivered or dropped before, arriving again.
+    pub duplicates: u64,
+    /// Datagrams that did not decode (wrong length, checksum, version, field range).
+    pub malformed: u64,
+    /// Datagrams of an epoch older than the current calibration.
+    pub stale: u64,
+    /// Datagrams held for a calibration and dropped because too many were waiting.
+    pub held_dropped: u64,
+}
+
+/// A frame delivered in order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Delivered {
+    /// The decoded frame.
+    pub params: FrameParams,
+    /// This is the first frame of a new calibration epoch: the pipeline resets.
+    pub new_epoch: bool,
+    /// Frames lost between the previous delivered frame and this one.
+    pub lost_before: u64,
+}
+
+/// Sequence and epoch ordering, sans-IO: datagrams and calibrations in, frames out.
+#[derive(Debug)]
+pub struct Orderer {
+    /// Known calibrations, oldest first; the last is current.
+    calibrations: VecDeque<Calibration>,
+    /// Datagrams whose epoch has no calibration yet, in arrival order.
+    held: VecDeque<[u8; PACKET_LEN]>,
+    /// The last delivered frame, the reference for extending sequence numbers.
+    last: Option<Reference>,
+    /// The epoch of the last delivered frame.
+    last_epoch: Option<Epoch>,
+    /// Recent sequence numbers skipped over, ascending.
+    missing: VecDeque<u64>,
+    out: VecDeque<Delivered>,
+    stats: OrderStats,
+}
+
+impl Default for Orderer {
+    fn default() -> Self {
+        Orderer::new()
+    }
+}
+
+impl Orderer {
+    /// An orderer that knows only the generic calibration (epoch 0).
+    pub fn new() -> Orderer {
+        Orderer {
+            calibrations: VecDeque::from([Calibration::generic()]),
+            held: VecDeque::new(),
+            last: None,
+            last_epoch: None,
+            missing: VecDeque::new(),
+            out: VecDeque::new(),
+            stats: OrderStats::default(),
+        }
+    }
+
+    /// The current calibration: the one that arrived last.
+    pub fn calibration(&self) -> &Calibration {
+        self.calibrations
+            .back()
+            .expect("the generic calibration is never removed")
+    }
+
+    /// What has been counted so far.
+    pub fn stats(&self) -> OrderStats {
+        self.stats
+    }
+
+    /// A new calibration epoch from the control stream. It becomes current; held
+    /// datagrams of its epoch are delivered in sequence order.
+    ///
+    /// # Errors
+    /// The calibration's own validation message when it is unusable; it is then
+    /// ignored.
+    pub fn push_calibration(&mut self, calib: Calibration) -> Result<(), &'static str> {
+        calib.validate()?;
+        self.calibrations.retain(|c| c.epoch != calib.epoch);
+        self.calibrations.push_back(calib);
+        while self.calibrations.len() > MAX_CALIBRATIONS {
+            self.calibrations.pop_front();
+        }
+        let epoch = self.calibration().epoch;
+        let (mine, others): (Vec<_>, Vec<_>) = self
+            .held
+            .drain(..)
+            .partition(|d| codec::peek(d).is_ok_and(|h| h.epoch == epoch));
+        self.held = others.into();
+        let reference = self.last.unwrap_or_default();
+        let mut frames: Vec<FrameParams> = mine
+            .iter()
+            .filter_map(|d| match codec::decode(d, self.calibration(), reference) {
+                Ok(p) => Some(p),
+                Err(_) => {
+                    self.stats.malformed += 1;
+                    None
+                }
+            })
+            .collect();
+        frames.sort_by_key(|p| p.sequence);
+        for p in frames {
+            self.accept(p);
+        }
+        Ok(())
+    }
+
+    /// One datagram from the network. Never fails: whatever is wrong is counted.
+    pub fn push_datagram(&mut self, bytes: &[u8]) {
+        self.stats.datagrams += 1;
+        let header = match codec::peek(bytes) {
+            Ok(h) => h,
+            Err(_) => {
+                self.stats.malformed += 1;
+                return;
+            }
+        };
+        let current = self.calibration().epoch;
+        if header.epoch != current {
+            if self.calibrations.iter().any(|c| c.epoch == header.epoch) {
+                self.stats.stale += 1;
+            } else {
+                if self.held.len() == MAX_HELD {
+                    self.held.pop_front();
+                    self.stats.held_dropped += 1;
+                }
+                let mut d = [0; PACKET_LEN];
+                d.copy_from_slice(bytes);
+                self.held.push_back(d);
+            }
+            return;
+        }
+        match codec::decode(bytes, self.calibration(), self.last.unwrap_or_default()) {
+            Ok(p) => self.accept(p),
+            Err(DecodeError::EpochMismatch { .. }) => self.stats.stale += 1,
+            Err(_) => self.stats.malformed += 1,
+        }
+    }
+
+    /// The next frame in order, if one is ready.
+    pub fn poll_frame(&mut self) -> Option<Delivered> {
+        self.out.pop_front()
+    }
+
+    fn accept(&mut self, p: FrameParams) {
+        let new_epoch = self.last_epoch != Some(p.epoch);
+        let lost_before = match self.last {
+            Some(last) if !new_epoch && p.sequence <= last.sequence => {
+                if let Some(k) = self.missing.iter().position(|&s| s == p.sequence) {
+                    self.missing.remove(k);
+                    self.stats.late += 1;
+                    self.stats.lost -= 1;
+                } else {
+                    self.stats.duplicates += 1;
+                }
+                return;
+            }
+            Some(last) if !new_epoch => {
+                let gap = p.sequence - last.sequence - 1;
+                let first = p.sequence.saturating_sub(MISSING_WINDOW).max(last.sequence + 1);
+                self.missing.extend(first..p.sequence);
+                gap
+            }
+            _ => {
+                self.missing.clear();
+                0
+            }
+        };
+        while self
+            .missing
+            .front()
+            .is_some_and(|&s| s + MISSING_WINDOW < p.sequence)
+        {
+            self.missing.pop_front();
+        }
+        self.stats.lost += lost_before;
+        self.stats.delivered += 1;
+        self.last = Some(Reference::of(&p));
+        self.last_epoch = Some(p.epoch);
+        self.out.push_back(Delivered {
+            params: p,
+            new_epoch,
+            lost_before,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use facecast_protocol::{NUM_POINTS, Pose, encode};
+
+    fn calib(epoch: Epoch) -> Calibration {
+        let mut c = Calibration::generic();
+        c.epoch = epoch;
+        c
+    }
+
+    fn packet(calib: &Calibration, seq: u64) -> [u8; PACKET_LEN] {
+        let mut p = FrameParams::no_face(seq, seq * 33_333, calib.epoch);
+        p.face = true;
+        p.pose = Pose::FRONTAL;
+        p.translation = [320.0, 240.0];
+        p.scale = 110.0 / calib.ipd;
+        p.points = calib.project(p.pose, p.translation, p.scale);
+        p.valid = [true; NUM_POINTS];
+        encode(&p, calib)
+    }
+
+    fn drain(o: &mut Orderer) -> Vec<u64> {
+        std::iter::from_fn(|| o.poll_frame())
+            .map(|d| d.params.sequence)
+            .collect()
+    }
+
+    #[test]
+    fn in_order_frames_pass_and_gaps_count_as_lost() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        for s in [0, 1, 2, 5, 6] {
+            o.push_datagram(&packet(&c, s));
+        }
+        assert_eq!(drain(&mut o), vec![0, 1, 2, 5, 6]);
+        assert_eq!(o.stats().lost, 2);
+        assert_eq!(o.stats().delivered, 5);
+    }
+
+    #[test]
+    fn duplicates_and_late_frames_are_dropped_and_told_apart() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        for s in [0, 1, 3, 2, 3, 1, 4] {
+            o.push_datagram(&packet(&c, s));
+        }
+        assert_eq!(drain(&mut o), vec![0, 1, 3, 4]);
+        let st = o.stats();
+        assert_eq!((st.late, st.duplicates, st.lost), (1, 2, 0));
+    }
+
+    #[test]
+    fn datagrams_before_their_calibration_are_held_until_it_comes() {
+        let c0 = calib(0);
+        let c5 = calib(5);
+        let mut o = Orderer::new();
+        o.push_datagram(&packet(&c0, 10));
+        for s in [13, 11, 12] {
+            o.push_datagram(&packet(&c5, s));
+        }
+        let first: Vec<_> = std::iter::from_fn(|| o.poll_frame()).collect();
+        assert_eq!(first.len(), 1);
+        o.push_calibration(c5.clone()).unwrap();
+        let next: Vec<_> = std::iter::from_fn(|| o.poll_frame()).collect();
+        let seqs: Vec<_> = next.iter().map(|d| d.params.sequence).collect();
+        assert_eq!(seqs, vec![11, 12, 13]);
+        assert!(next[0].new_epoch && !next[1].new_epoch);
+        // A late frame of the old epoch is stale now.
+        o.push_datagram(&packet(&c0, 9));
+        assert_eq!(o.stats().stale, 1);
+        assert!(o.poll_frame().is_none());
+    }
+
+    #[test]
+    fn garbage_is_counted_not_fatal() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        o.push_datagram(&[1, 2, 3]);
+        let mut bad = packet(&c, 4);
+        bad[20] ^= 0x40;
+        o.push_datagram(&bad);
+        o.push_datagram(&packet(&c, 5));
+        assert_eq!(drain(&mut o), vec![5]);
+        assert_eq!(o.stats().malformed, 2);
+        let mut broken = calib(3);
+        broken.ipd = -1.0;
+        assert!(o.push_calibration(broken).is_err());
+        assert_eq!(o.calibration().epoch, 0);
+    }
+
+    #[test]
+    fn holding_is_bounded() {
+        let c7 = calib(7);
+        let mut o = Orderer::new();
+        for s in 0..(MAX_HELD as u64 + 10) {
+            o.push_datagram(&packet(&c7, s));
+        }
+        assert_eq!(o.stats().held_dropped, 10);
+        o.push_calibration(c7).unwrap();
+        let seqs = drain(&mut o);
+        assert_eq!(seqs.len(), MAX_HELD);
+        assert_eq!(seqs[0], 10);
+    }
+}

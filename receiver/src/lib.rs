@@ -1,0 +1,17 @@
+//! facecast's receiver: from decoded frame parameters to a moving avatar.
+//!
+//! The stages follow the paper's figure 4 and section 6, each a plain type over plain
+//! data, none reading the clock or a socket (the caller passes every instant):
+//!
+//! 1. [`conceal::order`]: datagrams and calibrations in, frames out in sequence order;
+//!    loss, reordering, duplicates and early datagrams of a new epoch handled.
+//! 2. [`animate::mp_to_ap`]: the 2D motion parameters taken back to the front view as
+//!    3D animation parameters (section 3.1).
+//! 3. [`conceal::monitor`]: outliers and invalid points held, lost frames held then
+//!    eased, a long loss eased to neutral (section 6).
+//!
+//! It is not a renderer and not a daemon: those sit on top of it.
+#![warn(missing_docs)]
+
+pub mod animate;
+pub mod conceal;
