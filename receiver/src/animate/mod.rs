@@ -1,5 +1,7 @@
-//! The animation stages of the paper's sections 3 and 4: MP → AP ([`mp_to_ap`]).
+//! The animation stages of the paper's sections 3 and 4: MP → AP ([`mp_to_ap`]) and
+//! the dynamic inference of non-feature vertices ([`inference`]).
 
+pub mod inference;
 pub mod mp_to_ap;
 
 pub use mp_to_ap::{ApError, FrameAps, ViewTransform, frame_aps};
