@@ -1,6 +1,8 @@
 //! The animation stages of the paper's sections 3 and 4: MP → AP ([`mp_to_ap`]) and
 //! the dynamic inference of non-feature vertices ([`inference`]).
 
+pub mod adapt;
+pub mod eyelid;
 pub mod inference;
 pub mod mp_to_ap;
 
