@@ -9,9 +9,17 @@
 //!    3D animation parameters (section 3.1).
 //! 3. [`conceal::monitor`]: outliers and invalid points held, lost frames held then
 //!    eased, a long loss eased to neutral (section 6).
+//! 4. [`avatar`]: the APs adapted to the avatar ([`animate::adapt`], section 3.2), the
+//!    lids and eyeballs moved ([`animate::eyelid`], section 4.1), every other vertex
+//!    inferred from a precomputed table ([`animate::inference`], section 4.2), then the
+//!    head turned to the current view.
 //!
 //! It is not a renderer and not a daemon: those sit on top of it.
 #![warn(missing_docs)]
 
 pub mod animate;
+pub mod avatar;
 pub mod conceal;
+pub mod eval;
+
+pub use avatar::{Animator, Avatar, AvatarFrame, AvatarParts};

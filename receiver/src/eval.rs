@@ -1,0 +1,330 @@
+//! Fidelity of the animation parameters against 3D ground truth (issue 5, "Measured
+//! and asserted"): what `facecast eval` reports as `ap_error_iod_mean`.
+//!
+//! The truth records of the simulated camera carry, besides the record fields, the
+//! subject's neutral front-view feature points `neutral3d_front` (the paper's `v_o`),
+//! this frame's expression in the front view `points3d_front` (`v_o + δv`) and `scale`
+//! (pixels per millimetre at the eye-corner centroid). The receiver's APs `δv'` of a
+//! frame are compared with the truth `δv` **in the front view**, that is on the `x`, `y`
+//! of the model frame (the plane the avatar's expression is seen in; depth is what a
+//! single camera cannot observe and the paper approximates), relative to the
+//! inter-pupil distance. The do-nothing baseline is a neutral avatar, `δv' = 0`.
+
+use std::collections::BTreeMap;
+
+use facecast_protocol::points::{FEATURE_POINTS, Region};
+use facecast_protocol::record::FrameRecord;
+use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS};
+use glam::Vec3;
+
+use crate::animate::mp_to_ap::frame_aps;
+
+/// Why a truth file cannot be scored against.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// A truth record lacks a field the scoring needs, or it has the wrong shape.
+    #[error("truth frame {frame}: field `{field}` is missing or not 22 [x, y, z] triples / a number")]
+    MissingTruth {
+        /// The record's frame index.
+        frame: u64,
+        /// The field.
+        field: &'static str,
+    },
+    /// No truth record had a face.
+    #[error("the truth has no frame with a face")]
+    NoFace,
+}
+
+/// What is scored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvalConfig {
+    /// Frames whose yaw or pitch is beyond this many degrees are left out of the
+    /// means (the paper's tracker tolerates ±30°).
+    pub max_rotation_deg: f32,
+    /// A frame is expressive when some point moves more than this fraction of the
+    /// inter-pupil distance from neutral (3D).
+    pub expressive_iod: f32,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            max_rotation_deg: 30.0,
+            expressive_iod: 0.05,
+        }
+    }
+}
+
+/// The front-view AP error of a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ApErrorReport {
+    /// Frames scored (face in both, within the rotation limit).
+    pub frames: usize,
+    /// Point scores summed over them (valid in the truth and in the frame).
+    pub points: usize,
+    /// Mean error over all scored points, in inter-pupil distances: `ap_error_iod_mean`.
+    pub ap_error_iod_mean: f64,
+    /// The same for the neutral-avatar baseline.
+    pub baseline_iod_mean: f64,
+    /// Mean error per region of the protocol's feature table (`right_brow`, …, `mouth`).
+    pub per_region: BTreeMap<String, f64>,
+    /// The baseline per region.
+    pub baseline_per_region: BTreeMap<String, f64>,
+    /// Expressive frames among the scored.
+    pub expressive_frames: usize,
+    /// Mean error over the expressive frames.
+    pub expressive_iod_mean: f64,
+    /// The baseline over the expressive frames.
+    pub expressive_baseline_iod_mean: f64,
+}
+
+/// The snake_case name of a feature region, as reports spell it.
+pub fn region_name(region: Region) -> &'static str {
+    match region {
+        Region::RightBrow => "right_brow",
+        Region::LeftBrow => "left_brow",
+        Region::RightEye => "right_eye",
+        Region::LeftEye => "left_eye",
+        Region::Nose => "nose",
+        Region::Mouth => "mouth",
+    }
+}
+
+fn points3d(rec: &FrameRecord, field: &'static str) -> Result<[Vec3; NUM_POINTS], EvalError> {
+    let missing = || EvalError::MissingTruth {
+        frame: rec.frame,
+        field,
+    };
+    let v: Vec<[f32; 3]> = rec
+        .extra
+        .get(field)
+        .and_then(|v| serde_json::from_value(v.clone()).ok())
+        .ok_or_else(missing)?;
+    let arr: [[f32; 3]; NUM_POINTS] = v.try_into().map_err(|_| missing())?;
+    Ok(arr.map(Vec3::from))
+}
+
+/// The subject's calibration from a truth record's `neutral3d_front`, millimetres.
+///
+/// # Errors
+/// [`EvalError::MissingTruth`] when the field is absent or malformed.
+pub fn calibration_from_truth(rec: &FrameRecord, epoch: Epoch) -> Result<Calibration, EvalError> {
+    Ok(Calibration::new(
+        epoch,
+        points3d(rec, "neutral3d_front")?.map(|v| v.to_array()),
+    ))
+}
+
+/// The frame parameters the simulator's true 2D points give, against `calib` (made by
+/// [`calibration_from_truth`]): what a perfect tracker would send, before the codec.
+///
+/// # Errors
+/// [`EvalError::MissingTruth`] when a face record lacks its points, pose or `scale`.
+pub fn params_from_truth(truth: &[FrameRecord], calib: &Calibration) -> Result<Vec<FrameParams>, EvalError> {
+    truth
+        .iter()
+        .map(|rec| {
+            let scale = if rec.face {
+                rec.extra
+                    .get("scale")
+                    .and_then(|v| v.as_f64())
+                    .ok_or(EvalError::MissingTruth {
+                        frame: rec.frame,
+                        field: "scale",
+                    })? as f32
+            } else {
+                0.0
+            };
+            rec.to_params(calib.epoch, scale)
+                .map_err(|_| EvalError::MissingTruth {
+                    frame: rec.frame,
+                    field: "points",
+                })
+        })
+        .collect()
+}
+
+/// The front-view AP error of `frames` (decoded or tracked, relative to `calib`, in
+/// any units) against the 3D `truth`, matched by sequence number = truth frame index.
+///
+/// APs are converted to millimetres by the ratio of the truth's inter-pupil distance
+/// to the calibration's, so a tracker's calibration in pixels is scored fairly.
+///
+/// # Errors
+/// [`EvalError::MissingTruth`] when a truth record lacks its 3D points,
+/// [`EvalError::NoFace`] when none has a face.
+pub fn ap_error(
+    frames: &[FrameParams],
+    calib: &Calibration,
+    truth: &[FrameRecord],
+    cfg: &EvalConfig,
+) -> Result<ApErrorReport, EvalError> {
+    let by_frame: BTreeMap<u64, &FrameRecord> = truth.iter().map(|r| (r.frame, r)).collect();
+    let mut sum = 0.0f64;
+    let mut base = 0.0f64;
+    let mut regions: BTreeMap<&'static str, (f64, f64, usize)> = BTreeMap::new();
+    let (mut ex_sum, mut ex_base, mut ex_n) = (0.0f64, 0.0f64, 0usize);
+    let mut report = ApErrorReport::default();
+    let mut any_face = false;
+    for p in frames {
+        let Some(rec) = by_frame.get(&p.sequence) else {
+            continue;
+        };
+        if !rec.face {
+            continue;
+        }
+        any_face = true;
+        let Some(pose) = rec.pose_deg else { continue };
+        if pose[1].abs() > cfg.max_rotation_deg || pose[2].abs() > cfg.max_rotation_deg {
+            continue;
+        }
+        let Ok(aps) = frame_aps(p, calib) else { continue };
+        let front = points3d(rec, "points3d_front")?;
+        let neutral = points3d(rec, "neutral3d_front")?;
+        let ipd = (neutral[10] - neutral[11]).length() as f64;
+        if !(ipd > 0.0) {
+            continue;
+        }
+        let to_mm = ipd as f32 / calib.ipd;
+        let visible = rec.valid.unwrap_or([true; NUM_POINTS]);
+        let truth_d: [Vec3; NUM_POINTS] = std::array::from_fn(|i| front[i] - neutral[i]);
+        let expressive = truth_d
+            .iter()
+            .any(|d| d.length() as f64 > cfg.expressive_iod as f64 * ipd);
+        let (mut f_sum, mut f_base, mut f_n) = (0.0f64, 0.0f64, 0usize);
+        for i in 0..NUM_POINTS {
+            if !(visible[i] && aps.valid[i]) {
+                continue;
+            }
+            let err = ((aps.deltas[i] * to_mm - truth_d[i]).truncate().length() as f64) / ipd;
+            let b = (truth_d[i].truncate().length() as f64) / ipd;
+            f_sum += err;
+            f_base += b;
+            f_n += 1;
+            let r = regions.entry(region_name(FEATURE_POINTS[i].region)).or_default();
+            r.0 += err;
+            r.1 += b;
+            r.2 += 1;
+        }
+        if f_n == 0 {
+            continue;
+        }
+        report.frames += 1;
+        report.points += f_n;
+        sum += f_sum;
+        base += f_base;
+        if expressive {
+            ex_sum += f_sum / f_n as f64;
+            ex_base += f_base / f_n as f64;
+            ex_n += 1;
+        }
+    }
+    if !any_face {
+        return Err(EvalError::NoFace);
+    }
+    let n = report.points.max(1) as f64;
+    report.ap_error_iod_mean = sum / n;
+    report.baseline_iod_mean = base / n;
+    for (name, (e, b, k)) in regions {
+        report.per_region.insert(name.into(), e / k.max(1) as f64);
+        report
+            .baseline_per_region
+            .insert(name.into(), b / k.max(1) as f64);
+    }
+    report.expressive_frames = ex_n;
+    report.expressive_iod_mean = ex_sum / ex_n.max(1) as f64;
+    report.expressive_baseline_iod_mean = ex_base / ex_n.max(1) as f64;
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::animate::mp_to_ap::ViewTransform;
+    use facecast_protocol::{PointId, Pose};
+
+    /// Truth records of the generic subject under weak perspective, with a jaw drop.
+    fn truth(pose: Pose, jaw: f32) -> FrameRecord {
+        let calib = Calibration::generic();
+        let mut d = [Vec3::ZERO; NUM_POINTS];
+        d[PointId::LowerLipCenter.index()] = Vec3::new(0.0, jaw, 0.0);
+        let front: [Vec3; NUM_POINTS] = std::array::from_fn(|i| Vec3::from(calib.points[i]) + d[i]);
+        let view = ViewTransform::new(pose, [320.0, 240.0], 1.8, &calib);
+        let mut p = FrameParams::no_face(0, 0, 0);
+        p.face = true;
+        p.pose = pose;
+        p.translation = [320.0, 240.0];
+        p.scale = 1.8;
+        p.points = front.map(|v| view.to_image(v).to_array());
+        p.valid = [true; NUM_POINTS];
+        let mut rec = FrameRecord::from_params(0, &p);
+        rec.extra.insert(
+            "points3d_front".into(),
+            serde_json::json!(front.map(|v| v.to_array())),
+        );
+        rec.extra
+            .insert("neutral3d_front".into(), serde_json::json!(calib.points));
+        rec
+    }
+
+    #[test]
+    fn exact_points_score_zero_and_the_baseline_scores_the_motion() {
+        let rec = truth(Pose::FRONTAL, 6.3);
+        let calib = calibration_from_truth(&rec, 1).unwrap();
+        let frames = params_from_truth(std::slice::from_ref(&rec), &calib).unwrap();
+        let r = ap_error(&frames, &calib, &[rec], &EvalConfig::default()).unwrap();
+        assert_eq!(r.frames, 1);
+        assert!(r.ap_error_iod_mean < 1e-5, "{r:?}");
+        assert!((r.baseline_iod_mean - 0.1 / 22.0).abs() < 1e-5, "{r:?}");
+        assert_eq!(r.expressive_frames, 1);
+        assert!(r.per_region["mouth"] < 1e-5 && r.baseline_per_region["mouth"] > 0.01);
+    }
+
+    #[test]
+    fn a_turned_head_scores_the_depth_approximation_and_large_turns_are_left_out() {
+        let rec = truth(
+            Pose {
+                yaw_deg: 25.0,
+                ..Pose::FRONTAL
+            },
+            6.3,
+        );
+        let calib = calibration_from_truth(&rec, 1).unwrap();
+        let frames = params_from_truth(std::slice::from_ref(&rec), &calib).unwrap();
+        let r = ap_error(
+            &frames,
+            &calib,
+            std::slice::from_ref(&rec),
+            &EvalConfig::default(),
+        )
+        .unwrap();
+        assert!(r.ap_error_iod_mean < r.baseline_iod_mean / 3.0, "{r:?}");
+        let far = truth(
+            Pose {
+                yaw_deg: 40.0,
+                ..Pose::FRONTAL
+            },
+            6.3,
+        );
+        let frames = params_from_truth(std::slice::from_ref(&far), &calib).unwrap();
+        let r = ap_error(&frames, &calib, &[far], &EvalConfig::default()).unwrap();
+        assert_eq!(r.frames, 0);
+    }
+
+    #[test]
+    fn truth_without_3d_points_is_an_error() {
+        let mut rec = truth(Pose::FRONTAL, 0.0);
+        rec.extra.remove("points3d_front");
+        let calib = calibration_from_truth(&rec, 1).unwrap();
+        let frames = params_from_truth(std::slice::from_ref(&rec), &calib).unwrap();
+        let r = ap_error(&frames, &calib, &[rec], &EvalConfig::default());
+        assert!(matches!(
+            r,
+            Err(EvalError::MissingTruth {
+                field: "points3d_front",
+                ..
+            })
+        ));
+    }
+}
