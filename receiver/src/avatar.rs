@@ -70,6 +70,14 @@ pub enum AvatarError {
     /// An eye's lid model could not be built.
     #[error("the avatar's eyelids: {0}")]
     Eyelid(#[from] EyelidError),
+    /// No built-in avatar has this name.
+    #[error(
+        "no built-in avatar is called `{name}`; the built-in avatars are \"male\" and \"female\", or give an OBJ file with its landmark file"
+    )]
+    Unknown {
+        /// The name asked for.
+        name: String,
+    },
     /// The pupils coincide, so the avatar has no size to adapt to.
     #[error("the avatar's pupils coincide; its inter-pupil distance is zero")]
     NoSize,

@@ -21,5 +21,7 @@ pub mod animate;
 pub mod avatar;
 pub mod conceal;
 pub mod eval;
+pub mod pipeline;
 
 pub use avatar::{Animator, Avatar, AvatarFrame, AvatarParts};
+pub use pipeline::{Pipeline, PipelineStats};
