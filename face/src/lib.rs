@@ -1,0 +1,57 @@
+//! Face geometry shared by facecast's simulated camera and the receiver's avatars.
+//!
+//! A [`Head`] is one indexed triangle mesh in millimetres in the model frame of
+//! [`facecast_protocol::pose`] (`x` toward image right = the subject's left, `y` down,
+//! `z` away from the camera; origin at the mean of the four eye-corner feature
+//! vertices), annotated with what the paper's animation (sections 4.1–4.2) and a
+//! renderer need: per-triangle and per-vertex [`Material`]s, a skin coordinate fixed to
+//! the surface, named [`Region`]s (eight lip regions, ten around each eye, brows, nose,
+//! cheeks, chin, forehead, rest), the side of the lip and lid lines of every vertex, the
+//! 22 feature vertices of BRIEF.md, separate [`Eyeball`]s, the lid vertices of the
+//! parabolic eyelid model ([`EyeLids`]) and an expression rig ([`Expression`],
+//! [`Head::deform`]).
+//!
+//! Heads come from [`Head::generate`] (a parametric human head, 2500–3500 vertices,
+//! with presets [`Head::male`], [`Head::female`] and seeded [`Head::random`] subjects)
+//! or from an OBJ mesh plus a landmark file ([`Head::from_obj`]).
+//!
+//! It is not a renderer and it does no I/O beyond the explicit OBJ functions.
+#![warn(missing_docs)]
+
+mod generate;
+mod head;
+mod material;
+mod mathx;
+mod normals;
+mod region;
+mod rig;
+mod shape;
+
+pub use head::{EyeLids, Eyeball, Head, LipLines, Surface, SurfaceKind};
+pub use material::{Material, Reflectance};
+pub use normals::{vertex_normals, vertex_normals_into};
+pub use region::{Half, Region, Side};
+pub use rig::Expression;
+pub use shape::ShapeParams;
+
+impl Head {
+    /// Generate the head of the subject `params` describes.
+    pub fn generate(params: &ShapeParams) -> Head {
+        generate::generate(params)
+    }
+
+    /// The male preset subject ([`ShapeParams::male`]).
+    pub fn male() -> Head {
+        Head::generate(&ShapeParams::male())
+    }
+
+    /// The female preset subject ([`ShapeParams::female`]).
+    pub fn female() -> Head {
+        Head::generate(&ShapeParams::female())
+    }
+
+    /// A random subject ([`ShapeParams::random`]); the same seed gives the same head.
+    pub fn random(seed: u64) -> Head {
+        Head::generate(&ShapeParams::random(seed))
+    }
+}
