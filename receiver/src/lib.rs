@@ -19,6 +19,7 @@
 
 pub mod animate;
 pub mod avatar;
+pub mod builtin;
 pub mod conceal;
 pub mod eval;
 pub mod pipeline;

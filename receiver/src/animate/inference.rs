@@ -23,7 +23,10 @@
 //! regions (a [`VertexClass::fade`] vertex) also carries a fade, an extension of the
 //! paper: with `d_m` its geodesic distance to the nearest vertex that moves with a
 //! region and `d_a` to the nearest anchor, its share of the motion is
-//! `g = d_a / (d_a + d_m)`, and the table stores `g_i / Σⱼ ω_ij g_j` per vertex so that
+//! `g = d_a / (d_a + d_m)`; a fading vertex of a region family measures `d_m` to its
+//! region's drivers and `d_a` to the region's border (anchors and any vertex outside
+//! the region), so a region's motion ends at its border, as the paper's regions
+//! bound the influence of their control points; and the table stores `g_i / Σⱼ ω_ij g_j` per vertex so that
 //! the neighbours' own fades are not counted twice. The weights themselves stay the
 //! paper's.
 
@@ -300,27 +303,41 @@ impl InferenceTable {
             }
         }
 
-        // The fade share g of every vertex.
-        let movers = (0..n).filter(|&i| {
-            let c = classes[i];
-            c.role == Role::Control || (c.role == Role::Inferred && !c.fade)
-        });
-        let d_m = distances_from(&adj, movers);
-        let d_a = distances_from(&adj, (0..n).filter(|&i| classes[i].role == Role::Anchor));
-        let share: Vec<f32> = (0..n)
-            .map(|i| match classes[i].role {
+        // The fade share g of every vertex. Free skin fades between whatever moves
+        // with a region and the anchors; a region's own vertices fade between the
+        // region's drivers and its border (anchors and every vertex outside it).
+        let mut share: Vec<f32> = classes
+            .iter()
+            .map(|c| match c.role {
                 Role::Anchor | Role::Excluded => 0.0,
-                Role::Inferred if classes[i].fade && d_a[i].is_finite() => {
-                    let total = d_a[i] + d_m[i];
-                    if total > 0.0 && total.is_finite() {
-                        d_a[i] / total
-                    } else {
-                        0.0
-                    }
-                }
                 _ => 1.0,
             })
             .collect();
+        let mut groups: Vec<Option<u16>> = classes.iter().filter(|c| c.fade).map(|c| c.family).collect();
+        groups.sort_unstable();
+        groups.dedup();
+        for group in groups {
+            let drives = |c: &VertexClass| {
+                (c.role == Role::Control || (c.role == Role::Inferred && !c.fade))
+                    && (group.is_none() || c.family == group)
+            };
+            let stops = |c: &VertexClass| {
+                c.role == Role::Anchor || (group.is_some() && c.role != Role::Excluded && c.family != group)
+            };
+            let d_m = distances_from(&adj, (0..n).filter(|&i| drives(&classes[i])));
+            let d_a = distances_from(&adj, (0..n).filter(|&i| stops(&classes[i])));
+            for i in 0..n {
+                let c = classes[i];
+                if c.role == Role::Inferred && c.fade && c.family == group && d_a[i].is_finite() {
+                    let total = d_a[i] + d_m[i];
+                    share[i] = if total > 0.0 && total.is_finite() {
+                        d_a[i] / total
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        }
 
         let mut table = InferenceTable {
             starts: vec![0],
@@ -328,6 +345,7 @@ impl InferenceTable {
         };
         let mut local = vec![f32::INFINITY; n];
         let mut touched = Vec::new();
+        let mut stranded = Vec::new();
         for &v in &order {
             let vi = v as usize;
             let me = classes[vi];
@@ -357,7 +375,11 @@ impl InferenceTable {
                         break;
                     }
                     if ui != vi && animated_before(ui) && me.same_sides(&classes[ui]) {
-                        let family_ok = !strict || me.family.is_none() || classes[ui].family == me.family;
+                        // Strictly, a region's vertex follows its region only; failing
+                        // that, free skin and anchors too, never another region.
+                        let theirs = classes[ui].family;
+                        let family_ok =
+                            me.family.is_none() || theirs == me.family || (!strict && theirs.is_none());
                         if family_ok {
                             found.push((ui as u32, d));
                             if found.len() == neighbours {
@@ -388,7 +410,7 @@ impl InferenceTable {
                 }
             }
             if found.is_empty() {
-                table.unreached += 1;
+                stranded.push(vi);
                 continue;
             }
             let d: Vec<f32> = found.iter().map(|f| f.1).collect();
@@ -411,11 +433,44 @@ impl InferenceTable {
             table.weights.extend(w);
             table.starts.push(table.neighbours.len() as u32);
         }
-        table.unreached += classes
-            .iter()
-            .enumerate()
-            .filter(|(i, c)| c.role == Role::Inferred && rank[*i] == u32::MAX)
-            .count();
+        // Inferred vertices on a surface no control reaches (a separate mouth cavity,
+        // a loose vertex), or with no compatible vertex along the surface within the
+        // search: no usable path exists, so they follow their
+        // nearest compatible animated vertices in space, with the same weights.
+        let tabled: Vec<bool> = {
+            let mut t = vec![false; n];
+            for &v in &table.targets {
+                t[v as usize] = true;
+            }
+            t
+        };
+        let animated = |j: usize| matches!(classes[j].role, Role::Control | Role::Anchor) || tabled[j];
+        stranded.extend((0..n).filter(|&i| classes[i].role == Role::Inferred && rank[i] == u32::MAX));
+        for vi in stranded {
+            let me = classes[vi];
+            let mut found: Vec<(u32, f32)> = (0..n)
+                .filter(|&j| j != vi && animated(j) && me.same_sides(&classes[j]))
+                .filter(|&j| {
+                    let theirs = classes[j].family;
+                    me.family.is_none() || theirs == me.family || theirs.is_none()
+                })
+                .map(|j| (j as u32, positions[vi].distance(positions[j])))
+                .collect();
+            if found.is_empty() {
+                table.unreached += 1;
+                continue;
+            }
+            found.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+            let nearest = found[0].1;
+            found.truncate(neighbours);
+            found.retain(|f| f.1 <= RADIUS_FACTOR * nearest.max(1e-6));
+            let d: Vec<f32> = found.iter().map(|f| f.1).collect();
+            table.targets.push(vi as u32);
+            table.fades.push(1.0);
+            table.neighbours.extend(found.iter().map(|f| f.0));
+            table.weights.extend(inverse_order_weights(&d));
+            table.starts.push(table.neighbours.len() as u32);
+        }
         Ok(table)
     }
 
