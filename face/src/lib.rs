@@ -18,15 +18,19 @@
 //! It is not a renderer and it does no I/O beyond the explicit OBJ functions.
 #![warn(missing_docs)]
 
+mod error;
 mod generate;
 mod head;
+mod infer;
 mod material;
 mod mathx;
 mod normals;
+pub mod obj;
 mod region;
 mod rig;
 mod shape;
 
+pub use error::FaceError;
 pub use head::{EyeLids, Eyeball, Head, LipLines, Surface, SurfaceKind};
 pub use material::{Material, Reflectance};
 pub use normals::{vertex_normals, vertex_normals_into};

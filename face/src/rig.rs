@@ -187,7 +187,7 @@ impl Rig {
                 } else {
                     g(p - cheek, 0.35 * ipd) * front
                 };
-                dense[1][v] += gk * Vec3::new(0.0, -2.5 * s, -1.0 * s);
+                dense[1][v] += gk * Vec3::new(0.0, -2.5 * s, -s);
             }
             // Pucker: lips forward and together.
             let gm = g(p - m, 0.8 * mh) * front;
