@@ -78,6 +78,9 @@ pub enum AvatarError {
         /// The name asked for.
         name: String,
     },
+    /// An OBJ avatar or its landmark file could not be loaded.
+    #[error("loading the avatar: {0}")]
+    Load(#[from] facecast_face::FaceError),
     /// The pupils coincide, so the avatar has no size to adapt to.
     #[error("the avatar's pupils coincide; its inter-pupil distance is zero")]
     NoSize,

@@ -143,6 +143,23 @@ pub fn from_head(head: &Head, name: &str) -> Result<Avatar, AvatarError> {
     })
 }
 
+/// The avatar a user names: a built-in name, or the path of an OBJ mesh whose landmark
+/// file sits beside it as `NAME.landmarks.json` (the face crate's export convention).
+///
+/// # Errors
+/// [`AvatarError::Unknown`] for a name that is neither built in nor ends in `.obj`;
+/// [`AvatarError::Load`] when the OBJ or its landmarks cannot be read or do not fit.
+pub fn avatar(spec: &str) -> Result<Avatar, AvatarError> {
+    let path = std::path::Path::new(spec);
+    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")) {
+        return builtin(spec);
+    }
+    let marks = path.with_extension("landmarks.json");
+    let head = Head::load_obj(path, &marks)?;
+    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or(spec);
+    from_head(&head, name)
+}
+
 /// A built-in avatar by name: "male" or "female", the face model's presets.
 ///
 /// # Errors

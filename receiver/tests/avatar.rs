@@ -3,7 +3,7 @@
 
 use facecast_face::{Expression, Half, Head, Region};
 use facecast_protocol::{Calibration, NUM_POINTS, PointId, Pose};
-use facecast_receiver::builtin::{builtin, from_head};
+use facecast_receiver::builtin::{avatar, builtin, from_head};
 use facecast_receiver::conceal::FaceState;
 use facecast_receiver::{Animator, Avatar};
 use glam::{Vec2, Vec3};
@@ -261,4 +261,35 @@ fn the_rigs_expressions_are_reproduced_from_22_points_much_better_than_neutral()
         println!("{name}: mean error over the moving vertices {err:.2} mm, neutral baseline {base:.2} mm");
         assert!(err < 0.7 * base, "{name}: {err} vs baseline {base}");
     }
+}
+
+#[test]
+fn an_obj_with_its_landmarks_is_an_avatar_and_bad_files_are_errors() {
+    let head = Head::male();
+    let dir = std::env::temp_dir().join(format!("facecast-receiver-obj-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let obj = dir.join("bust.obj");
+    let mut text = Vec::new();
+    head.write_obj(head.positions(), &mut text).unwrap();
+    std::fs::write(&obj, &text).unwrap();
+    std::fs::write(dir.join("bust.landmarks.json"), head.landmarks_json()).unwrap();
+    let a = avatar(obj.to_str().unwrap()).unwrap();
+    assert_eq!(a.name(), "bust");
+    assert_eq!(a.vertex_count(), head.vertex_count());
+    let mut anim = Animator::new(a, &source(&head));
+    let mut s = neutral_state();
+    s.deltas[PointId::LowerLipCenter.index()] = Vec3::new(0.0, 8.0, 0.0);
+    let f = anim.animate(&s);
+    let v = head.feature_vertex(PointId::LowerLipCenter) as usize;
+    assert!((f.front[v].y - head.positions()[v].y - 8.0).abs() < 1e-3);
+    std::fs::write(dir.join("broken.obj"), "v 1 2\nf 1 2 3\n").unwrap();
+    std::fs::write(dir.join("broken.landmarks.json"), head.landmarks_json()).unwrap();
+    let err = avatar(dir.join("broken.obj").to_str().unwrap()).unwrap_err();
+    assert!(
+        matches!(err, facecast_receiver::avatar::AvatarError::Load(_)),
+        "{err}"
+    );
+    let err = avatar(dir.join("missing.obj").to_str().unwrap()).unwrap_err();
+    assert!(err.to_string().contains("missing"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }
