@@ -3,7 +3,8 @@
 //! It holds the 22 feature points ([`points`]), one frame of tracking output
 //! ([`FrameParams`]), the single pose convention ([`pose::rotation`]), the subject's
 //! neutral layout ([`Calibration`]), the JSON Lines frame records ([`record`]), the
-//! 64-byte frame packet ([`codec`]) and the control messages ([`control`]).
+//! 64-byte frame packet ([`codec`]), the control messages ([`control`]) and the Y4M
+//! video format ([`y4m`]) the simulated camera writes and the file source reads.
 //!
 //! It is not a network library: nothing here opens a socket, reads the clock or
 //! starts a task (the session crate and the daemons do). Every function is a plain
@@ -19,6 +20,7 @@ pub mod params;
 pub mod points;
 pub mod pose;
 pub mod record;
+pub mod y4m;
 
 pub use calibration::{Calibration, Epoch};
 pub use codec::{PACKET_LEN, decode, encode};
