@@ -12,6 +12,12 @@
 //! equation 12 builds `H` from a face normal and a constant up vector, which cannot
 //! express roll, so it is not used.
 //!
+//! Equation 17 has a useful reading: `δv' = Rᵀ · (Δq, 0)` with `Δq` the point's image
+//! offset from the neutral projection (in calibration units), which is the smallest 3D
+//! motion consistent with what the camera saw. Measured against the face model's rig
+//! under ±30° (`tests/fidelity_rig.rs`) it beats the alternative assumption of motion
+//! in the face plane (`δz = 0`, a 2×2 solve): jaw and pucker move in depth.
+//!
 //! Translation and scale are the packet's: the tracker judges translation from the
 //! displacement of the eye-corner centre and scale from the inter-pupil distance, as
 //! the paper's section 3.1 ends by suggesting.
