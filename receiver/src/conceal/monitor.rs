@@ -7,9 +7,10 @@
 //! `max(k·σ, floor·dt)` is flagged low-confidence and the previous value is kept
 //! (the paper: "the current data will be discarded, eventually data from the previous
 //! frame is to be used instead"). Points the sender marked invalid are handled the
-//! same way. A change that persists — the same outlying value, give or take the
-//! threshold, for [`ConcealConfig::accept_after`] frames — is real (the tracker
-//! re-acquired a point) and is accepted.
+//! same way. A change beyond the threshold that the next frame confirms — it moves on
+//! the same way by a similar amount, [`ConcealConfig::accept_after`] frames in a row —
+//! is real (a jaw opening, a re-acquired point) and is accepted: it costs one frame
+//! of delay, where a spike or a burst of random values never gets through.
 //!
 //! Whatever is accepted reaches the avatar through a rate limit
 //! ([`ConcealConfig::max_speed_iod`]), which is what bounds the per-frame motion of
@@ -37,16 +38,19 @@ pub struct ConcealConfig {
     /// Outlier threshold in standard deviations of the recent per-frame change.
     pub outlier_sigmas: f32,
     /// Changes below this speed are never outliers, in inter-pupil distances per
-    /// second (default 8: a jaw opening 0.4 IPD in 100 ms peaks near 6).
+    /// second (default 1, 2 mm a frame at 30 fps for a 63 mm IPD; faster changes
+    /// wait a frame for confirmation).
     pub outlier_floor_iod: f32,
     /// The fastest any AP is allowed to move on the avatar, IPD per second.
     pub max_speed_iod: f32,
-    /// Head rotation changes below this speed are never outliers, degrees per second.
+    /// Head rotation changes below this speed are never outliers, degrees per second
+    /// (faster ones wait a frame for confirmation).
     pub pose_floor_deg: f32,
     /// The fastest the head may turn on the avatar, degrees per second.
     pub max_pose_speed_deg: f32,
-    /// The fastest the face may move in the image, face sizes per second; changes below
-    /// it are never outliers.
+    /// Image motion below this speed is never an outlier, face sizes per second.
+    pub translation_floor: f32,
+    /// The fastest the face may move in the image, face sizes per second.
     pub max_translation_speed: f32,
     /// The fastest the eyes may open or close, eye-open ratio per second.
     pub max_eye_speed: f32,
@@ -67,15 +71,16 @@ impl Default for ConcealConfig {
             reset_after: Duration::from_secs(1),
             reset_ease: Duration::from_millis(300),
             outlier_sigmas: 4.0,
-            outlier_floor_iod: 8.0,
+            outlier_floor_iod: 1.0,
             max_speed_iod: 6.0,
-            pose_floor_deg: 360.0,
+            pose_floor_deg: 120.0,
             max_pose_speed_deg: 400.0,
+            translation_floor: 3.0,
             max_translation_speed: 8.0,
             max_eye_speed: 12.0,
             max_gaze_speed_deg: 600.0,
             variance_alpha: 0.1,
-            accept_after: 3,
+            accept_after: 2,
             max_dt: 1.0 / 15.0,
         }
     }
@@ -168,28 +173,40 @@ struct Channel {
 impl Channel {
     /// Decide on a new value `new` of a channel shown at `shown`; `floor` is the
     /// change always accepted. Returns the accepted target, or `None` to hold.
+    ///
+    /// A larger change is held for a frame: if the next one confirms it (it moves the
+    /// same way, by a similar amount, instead of coming back) it is real — a jaw that
+    /// opens keeps opening — and is accepted; a spike or a burst of random values is
+    /// not.
     fn check(&mut self, shown: Vec3, new: Vec3, floor: f32, cfg: &ConcealConfig) -> Option<Vec3> {
         let change = new.distance(shown);
         let threshold = (cfg.outlier_sigmas * self.var.sqrt()).max(floor);
         if change <= threshold {
-            self.var = (1.0 - cfg.variance_alpha) * self.var + cfg.variance_alpha * change * change;
+            self.learn(change, cfg);
             self.run = 0;
             self.pending = None;
             return Some(new);
         }
-        self.run = match self.pending {
-            Some(p) if p.distance(new) <= threshold => self.run + 1,
-            _ => 1,
-        };
+        let confirms = self.pending.is_some_and(|p| {
+            let (a, b) = (p - shown, new - shown);
+            let (la, lb) = (a.length(), b.length());
+            la > 0.0 && a.dot(b) > 0.9 * la * lb && (0.7 * la..=3.0 * la).contains(&lb)
+        });
+        self.run = if confirms { self.run + 1 } else { 1 };
         self.pending = Some(new);
         if self.run >= cfg.accept_after {
             self.run = 0;
             self.pending = None;
-            // Accepted as real; the variance learns the new level of motion slowly.
-            self.var = (1.0 - cfg.variance_alpha) * self.var + cfg.variance_alpha * threshold * threshold;
+            // Real motion: the variance learns its level, so that the rest of the
+            // movement passes without another frame's wait.
+            self.learn(change, cfg);
             return Some(new);
         }
         None
+    }
+
+    fn learn(&mut self, change: f32, cfg: &ConcealConfig) {
+        self.var = (1.0 - cfg.variance_alpha) * self.var + cfg.variance_alpha * change * change;
     }
 }
 
@@ -307,24 +324,9 @@ impl Concealer {
             self.shown.pose_deg = frame.pose.to_array();
         }
         let mut next = self.shown;
-        let floor = cfg.outlier_floor_iod * ipd * dt;
-        let max_step = cfg.max_speed_iod * ipd * dt;
-        for i in 0..NUM_POINTS {
-            let shown = self.shown.deltas[i];
-            self.confident[i] = false;
-            if !aps.valid[i] {
-                self.stats.invalid_points += 1;
-                continue;
-            }
-            match self.points[i].check(shown, aps.deltas[i], floor, &cfg) {
-                Some(target) => {
-                    next.deltas[i] = clamp_step(shown, target, max_step);
-                    self.confident[i] = true;
-                }
-                None => self.stats.outlier_points += 1,
-            }
-        }
-        // The rigid part: rotation and place in the image, each checked the same way.
+        // The rigid part first: rotation and place in the image, each checked like the
+        // points. The APs are computed under the frame's pose (H = Rᵀ), so a frame
+        // whose pose is an outlier has untrustworthy APs too: all are held.
         let pose = Vec3::from(frame.pose.to_array());
         let shown_pose = Vec3::from(self.shown.pose_deg);
         let place = Vec3::new(frame.translation[0], frame.translation[1], 0.0) / face_px.max(1e-6);
@@ -332,8 +334,8 @@ impl Concealer {
         let pose_ok = self.pose.check(shown_pose, pose, cfg.pose_floor_deg * dt, &cfg);
         let place_ok = self
             .place
-            .check(shown_place, place, cfg.max_translation_speed * dt, &cfg);
-        match (pose_ok, place_ok) {
+            .check(shown_place, place, cfg.translation_floor * dt, &cfg);
+        let rigid_ok = match (pose_ok, place_ok) {
             (Some(p), Some(_)) => {
                 next.pose_deg = clamp_step(shown_pose, p, cfg.max_pose_speed_deg * dt).to_array();
                 let step = cfg.max_translation_speed * face_px * dt;
@@ -347,8 +349,32 @@ impl Concealer {
                 next.scale = frame
                     .scale
                     .clamp(self.shown.scale / ratio, self.shown.scale * ratio);
+                true
             }
-            _ => self.stats.outlier_poses += 1,
+            _ => {
+                self.stats.outlier_poses += 1;
+                false
+            }
+        };
+        let floor = cfg.outlier_floor_iod * ipd * dt;
+        let max_step = cfg.max_speed_iod * ipd * dt;
+        for i in 0..NUM_POINTS {
+            let shown = self.shown.deltas[i];
+            self.confident[i] = false;
+            if !rigid_ok {
+                continue;
+            }
+            if !aps.valid[i] {
+                self.stats.invalid_points += 1;
+                continue;
+            }
+            match self.points[i].check(shown, aps.deltas[i], floor, &cfg) {
+                Some(target) => {
+                    next.deltas[i] = clamp_step(shown, target, max_step);
+                    self.confident[i] = true;
+                }
+                None => self.stats.outlier_points += 1,
+            }
         }
         for e in 0..2 {
             next.eye_open[e] =
@@ -612,6 +638,7 @@ mod tests {
             amplitude * f * f * (3.0 - 2.0 * f)
         };
         let mut lag_ok = true;
+        let mut held = 0;
         for n in 0..60u64 {
             let mut d = [Vec3::ZERO; NUM_POINTS];
             for k in [
@@ -638,12 +665,12 @@ mod tests {
             if shown < two_ago - 0.02 * amplitude {
                 lag_ok = false;
             }
-            assert!(
-                c.confident()[PointId::LowerLipCenter.index()],
-                "frame {n}: flagged"
-            );
+            if !c.confident()[PointId::LowerLipCenter.index()] {
+                held += 1;
+            }
         }
         assert!(lag_ok);
+        assert!(held <= 1, "the opening waited {held} frames for confirmation");
         let s = c.state_at(t0 + Duration::from_millis(2000 - 1000));
         assert!((s.deltas[PointId::LowerLipCenter.index()].y - amplitude).abs() < 0.01 * amplitude);
     }
