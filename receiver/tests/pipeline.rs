@@ -229,9 +229,12 @@ fn faults_never_make_the_avatar_jump_yet_it_follows_the_jaw_and_resets() {
     let calm = |r: &Run| max_step(&r.front[100..]).0;
     let (clean_calm, faulty_calm) = (calm(&clean), calm(&faulty));
     println!("from 3.3 s on: clean {clean_calm:.2} mm, with faults {faulty_calm:.2} mm");
+    // What may get through is a wild value below the outlier floor, which no check can
+    // tell from motion: at most the floor's one frame more than the performance.
+    let floor = cfg.outlier_floor_iod * ipd / FPS as f32;
     assert!(
-        faulty_calm <= 2.0 * clean_calm + 0.5,
-        "{faulty_calm} vs {clean_calm}"
+        faulty_calm <= clean_calm + 1.1 * floor,
+        "{faulty_calm} vs {clean_calm} (floor {floor})"
     );
 
     // The wild bursts and loss are concealed, not ignored: every counter saw them.
