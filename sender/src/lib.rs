@@ -1,1 +1,13 @@
-//! sender
+//! facecast's sender: camera sources, and (later) the active-IR tracker and the sender
+//! daemon.
+//!
+//! - [`source`]: where frames come from — the simulated camera (`sim[:SCRIPT]`), a Y4M
+//!   file (`file:VIDEO.y4m`) or a V4L2 camera (`v4l:/dev/videoN`, not built yet) —
+//!   behind one [`source::Source`] trait.
+//!
+//! The tracker will depend only on [`source::Source`] and `facecast-protocol`, never on
+//! the simulator; the simulator is reached only through [`source::sim`].
+#![warn(missing_docs)]
+
+pub mod simulate;
+pub mod source;

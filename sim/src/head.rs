@@ -56,8 +56,13 @@ pub struct Expression {
     pub gaze_deg: [[f32; 2]; 2],
 }
 
-/// The rig: writes the deformed positions of an expression.
+/// The rig: writes the deformed positions of an expression (all of them, starting
+/// from the neutral ones).
 pub type Rig = Box<dyn Fn(&Expression, &mut [Vec3]) + Send + Sync>;
+
+/// The head's own eye-open measure for deformed positions, per eye, relative to
+/// neutral (`None` when the head cannot say).
+pub type EyeOpenFn = Box<dyn Fn(&[Vec3]) -> Option<[f32; 2]> + Send + Sync>;
 
 /// Reflectances the eye shader needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -90,6 +95,8 @@ pub struct HeadModel {
     pub eye_albedo: EyeAlbedo,
     /// The expression rig.
     pub rig: Rig,
+    /// The head's eye-open measure; the renderer measures it itself when `None`.
+    pub eye_open: Option<EyeOpenFn>,
 }
 
 impl std::fmt::Debug for HeadModel {

@@ -23,7 +23,10 @@
 //! - [`sensor`]: blur, gain, noise, quantisation;
 //! - [`noise`]: deterministic random numbers;
 //! - [`head`]: the head as the renderer sees it;
-//! - [`script`]: performances.
+//! - [`subject`]: the face crate's head made renderable;
+//! - [`script`]: performances;
+//! - [`simulator`]: the camera that runs a performance;
+//! - [`truth`]: the ground truth of each frame.
 #![warn(missing_docs)]
 
 pub mod background;
@@ -36,4 +39,7 @@ pub mod props;
 pub mod raster;
 pub mod script;
 pub mod sensor;
+pub mod simulator;
+pub mod subject;
 pub mod texture;
+pub mod truth;

@@ -77,8 +77,12 @@ impl FieldTarget {
     }
 
     /// Draw triangles; triangle `k` gets id `id_base + k`. Degenerate triangles and
-    /// triangles with a vertex behind the camera (non-finite coordinates) are skipped.
-    pub fn draw(&mut self, verts: &[ScreenVertex], tris: &[[u32; 3]], id_base: u32) {
+    /// triangles with a vertex behind the camera (non-finite coordinates) are skipped;
+    /// with `cull`, so are triangles facing away from the camera — those whose
+    /// outward normal `(b − a) × (c − a)` points away, i.e. that run clockwise on screen
+    /// (positive area with `y` down) — which is right for closed, outward-wound
+    /// meshes and halves the work.
+    pub fn draw(&mut self, verts: &[ScreenVertex], tris: &[[u32; 3]], id_base: u32, cull: bool) {
         let p = self.parity as f32;
         for (k, t) in tris.iter().enumerate() {
             let (Some(a), Some(b), Some(c)) = (
@@ -92,6 +96,9 @@ impl FieldTarget {
             let fa = [a.x, (a.y - p) * 0.5, a.z];
             let fb = [b.x, (b.y - p) * 0.5, b.z];
             let fc = [c.x, (c.y - p) * 0.5, c.z];
+            if cull && (fb[0] - fa[0]) * (fc[1] - fa[1]) - (fb[1] - fa[1]) * (fc[0] - fa[0]) >= 0.0 {
+                continue;
+            }
             self.triangle(fa, fb, fc, id_base + k as u32);
         }
     }
@@ -179,7 +186,7 @@ mod tests {
             let mut count = vec![0u32; t.id.len()];
             for (k, tri) in [[0u32, 1, 2], [0, 2, 3]].iter().enumerate() {
                 t.clear();
-                t.draw(&verts, std::slice::from_ref(tri), k as u32);
+                t.draw(&verts, std::slice::from_ref(tri), k as u32, false);
                 for (c, &id) in count.iter_mut().zip(&t.id) {
                     *c += (id != NO_TRIANGLE) as u32;
                 }
@@ -196,8 +203,8 @@ mod tests {
         let mut t = FieldTarget::new(40, 40, 1);
         let far = [v(0.0, 0.0, 100.0), v(39.0, 0.0, 100.0), v(0.0, 39.0, 100.0)];
         let near = [v(0.0, 0.0, 50.0), v(0.0, 39.0, 50.0), v(39.0, 0.0, 50.0)];
-        t.draw(&far, &[[0, 1, 2]], 0);
-        t.draw(&near, &[[0, 1, 2]], 1);
+        t.draw(&far, &[[0, 1, 2]], 0, false);
+        t.draw(&near, &[[0, 1, 2]], 1, false);
         let i = t.nearest(10.0, 11.0).unwrap();
         assert_eq!(t.id[i], 1);
         assert!((t.depth[i] - 50.0).abs() < 1e-3);
@@ -211,6 +218,21 @@ mod tests {
     }
 
     #[test]
+    fn culling_drops_the_back_face_only() {
+        // Seen from the camera (y down), a -> b -> c counter-clockwise on screen faces
+        // the camera when its normal (b - a) x (c - a) points to -z.
+        let front = [v(2.0, 2.0, 10.0), v(2.0, 12.0, 10.0), v(12.0, 2.0, 10.0)];
+        let n = glam::Vec3::new(0.0, 10.0, 0.0).cross(glam::Vec3::new(10.0, 0.0, 0.0));
+        assert!(n.z < 0.0);
+        let mut t = FieldTarget::new(16, 16, 0);
+        t.draw(&front, &[[0, 1, 2]], 0, true);
+        assert!(t.id.iter().any(|&i| i == 0));
+        t.clear();
+        t.draw(&front, &[[0, 2, 1]], 0, true);
+        assert!(t.id.iter().all(|&i| i == NO_TRIANGLE));
+    }
+
+    #[test]
     fn off_screen_and_degenerate_are_safe() {
         let mut t = FieldTarget::new(10, 10, 0);
         let verts = [
@@ -219,7 +241,7 @@ mod tests {
             v(f32::NAN, 4.0, 1.0),
             v(5.0, 5.0, 1.0),
         ];
-        t.draw(&verts, &[[0, 1, 2], [0, 1, 3], [3, 3, 3], [0, 1, 99]], 0);
+        t.draw(&verts, &[[0, 1, 2], [0, 1, 3], [3, 3, 3], [0, 1, 99]], 0, false);
         assert!(t.depth.iter().all(|d| !d.is_nan()));
     }
 }

@@ -62,7 +62,8 @@ pub fn expose_field(
             let rr = src[(x + 1).min(width - 1)];
             let v = BLACK_LEVEL + g * (l + 2.0 * src[x] + rr) + sigma * gauss.sample(bits as u16);
             bits >>= 16;
-            out[x] = v.clamp(0.0, 255.0).round() as u8;
+            // `as u8` saturates: below 0 gives 0, above 255 gives 255.
+            out[x] = (v + 0.5) as u8;
         }
     }
 }

@@ -1,0 +1,653 @@
+//! The simulated camera: a performance in, interlaced frames and their truth out.
+//!
+//! Frame `n` has its even field (inner ring, bright pupils) exposed at `n / fps` and its
+//! odd field (outer ring, dark pupils) at `n / fps + 1 / (2 fps)`: each field is
+//! rendered at its own instant, so fast motion combs. The frame's capture time and its
+//! truth are those of the odd field (BRIEF.md, "Conventions").
+
+use glam::{Vec2, Vec3};
+
+use facecast_protocol::pose::{Pose, rotation};
+use facecast_protocol::record::FrameRecord;
+use facecast_protocol::{GrayFrame, NUM_POINTS};
+
+use crate::background::Background;
+use crate::camera::Camera;
+use crate::eyes::{self, EyeView};
+use crate::head::{Expression, HeadModel, Placement, TriKind};
+use crate::light::{OUTER_RING_MM, lambert};
+use crate::noise::{GaussTable, Rng};
+use crate::props::{self, Lens, PropMesh, specular_point};
+use crate::raster::{FieldTarget, NO_TRIANGLE, ScreenVertex};
+use crate::script::{Channel, Script, State};
+use crate::sensor::{GAIN, expose_field};
+use crate::texture::Texture;
+use crate::truth;
+
+/// First triangle id of the glasses frame in the field targets.
+const GLASSES_ID: u32 = 1 << 28;
+/// First triangle id of the hand.
+const HAND_ID: u32 = 2 << 28;
+
+/// Radius of the cornea's front surface, mm.
+const CORNEA_RADIUS_MM: f32 = 7.8;
+/// How far the cornea's apex stands out of the eyeball's sphere, mm.
+const CORNEA_BULGE_MM: f32 = 0.6;
+
+/// The outer ring's LEDs as point lights for glints and glare (four of the ring).
+const OUTER_LEDS: [Vec3; 4] = [
+    Vec3::new(OUTER_RING_MM, 0.0, 0.0),
+    Vec3::new(-OUTER_RING_MM, 0.0, 0.0),
+    Vec3::new(0.0, OUTER_RING_MM, 0.0),
+    Vec3::new(0.0, -OUTER_RING_MM, 0.0),
+];
+
+/// What can go wrong building a simulator.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// The script is unusable.
+    #[error(transparent)]
+    Script(#[from] crate::script::ScriptError),
+    /// The subject cannot be built.
+    #[error("subject: {0}")]
+    Subject(String),
+}
+
+/// A saturated spot: a glint on the cornea or a glare spot on a lens.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spot {
+    /// Centre in frame pixels.
+    pub at: Vec2,
+    /// Radius in pixels (Gaussian sigma for glints, disc radius for glare).
+    pub radius: f32,
+    /// Peak radiance.
+    pub peak: f32,
+    /// Camera depth of the spot, mm (it is hidden behind anything nearer).
+    pub z: f32,
+    /// Glare disc (true) or small Gaussian glint (false).
+    pub disc: bool,
+    /// For a glint, the eye it is on: it shows only where that eyeball is what the
+    /// camera sees (not on a lid that covers it).
+    pub eye: Option<u8>,
+}
+
+/// The geometry of one rendered field, kept for the truth.
+#[derive(Clone, Debug, Default)]
+pub struct FieldGeometry {
+    /// Head vertices in the camera frame.
+    pub cam: Vec<Vec3>,
+    /// Head vertices after the expression, model frame.
+    pub deformed: Vec<Vec3>,
+    /// Glare discs of this field.
+    pub glare: Vec<Spot>,
+}
+
+/// The simulated camera running one performance.
+pub struct Simulator {
+    script: Script,
+    camera: Camera,
+    head: HeadModel,
+    texture: Texture,
+    background: Background,
+    gauss: GaussTable,
+    glasses: (PropMesh, [Lens; 2]),
+    hand: PropMesh,
+    neutral_open: [f32; 2],
+    // Scratch, reused every field.
+    geom: FieldGeometry,
+    normals: Vec<Vec3>,
+    screen: Vec<ScreenVertex>,
+    shade: Vec<f32>,
+    prop_cam: Vec<Vec3>,
+    prop_screen: Vec<ScreenVertex>,
+    prop_shade: Vec<f32>,
+    hand_cam: Vec<Vec3>,
+    hand_screen: Vec<ScreenVertex>,
+    hand_shade: Vec<f32>,
+    radiance: Vec<f32>,
+    tmp: Vec<f32>,
+    target: FieldTarget,
+    other_target: FieldTarget,
+    next: u64,
+}
+
+impl std::fmt::Debug for Simulator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulator")
+            .field("script", &self.script.name)
+            .field("camera", &self.camera)
+            .field("head", &self.head)
+            .finish_non_exhaustive()
+    }
+}
+
+/// One simulated frame and its truth.
+#[derive(Clone, Debug)]
+pub struct SimFrame {
+    /// The interlaced frame; its capture time is the odd field's instant.
+    pub frame: GrayFrame,
+    /// The ground truth at the odd field's instant.
+    pub truth: FrameRecord,
+}
+
+impl Simulator {
+    /// A simulator of `script` with the subject the script names.
+    ///
+    /// # Errors
+    /// [`SimError::Subject`] when the subject cannot be built (an unknown preset or
+    /// shape parameter).
+    pub fn new(script: Script) -> Result<Simulator, SimError> {
+        let head = crate::subject::subject(&script.subject).map_err(SimError::Subject)?;
+        // The skin is the subject's: the same subject has the same skin in every script.
+        let texture_seed = match (script.subject.preset.as_deref(), script.subject.seed) {
+            (Some("male"), _) => 101,
+            (Some("female"), _) => 202,
+            (_, Some(seed)) => seed,
+            _ => 303,
+        };
+        Ok(Simulator::with_head(script, head, texture_seed))
+    }
+
+    /// A simulator of `script` rendering `head`.
+    pub fn with_head(script: Script, head: HeadModel, texture_seed: u64) -> Simulator {
+        let camera = Camera::with_size(script.width, script.height);
+        let background = Background::new(&camera, script.seed);
+        let glasses = props::glasses(&head.eyes, 0.09);
+        let hand = props::hand(0.55);
+        let target = FieldTarget::new(camera.width, camera.height, 0);
+        let mut sim = Simulator {
+            texture: Texture::skin(texture_seed, 1.0),
+            script,
+            camera,
+            background,
+            gauss: GaussTable::new(),
+            glasses,
+            hand,
+            neutral_open: [1.0; 2],
+            geom: FieldGeometry::default(),
+            normals: Vec::new(),
+            screen: Vec::new(),
+            shade: Vec::new(),
+            prop_cam: Vec::new(),
+            prop_screen: Vec::new(),
+            prop_shade: Vec::new(),
+            hand_cam: Vec::new(),
+            hand_screen: Vec::new(),
+            hand_shade: Vec::new(),
+            radiance: Vec::new(),
+            tmp: Vec::new(),
+            target,
+            other_target: FieldTarget::new(camera.width, camera.height, 1),
+            next: 0,
+            head,
+        };
+        let neutral = sim.head.neutral.clone();
+        sim.neutral_open = truth::eye_uncovered(&sim.head, &neutral);
+        sim
+    }
+
+    /// The performance.
+    pub fn script(&self) -> &Script {
+        &self.script
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// The head.
+    pub fn head(&self) -> &HeadModel {
+        &self.head
+    }
+
+    /// The rasterizer's output of the last field rendered (after [`Simulator::render`],
+    /// the odd field: depth, triangle ids and barycentrics per pixel). Head triangles
+    /// have ids `0..triangles`; props have higher ids.
+    pub fn last_field(&self) -> &FieldTarget {
+        &self.target
+    }
+
+    /// Frames in the performance.
+    pub fn frame_count(&self) -> u64 {
+        self.script.frame_count()
+    }
+
+    /// Frames per second.
+    pub fn fps(&self) -> f64 {
+        self.script.fps
+    }
+
+    /// The even field's instant of frame `n`, seconds.
+    pub fn even_time(&self, n: u64) -> f64 {
+        n as f64 / self.script.fps
+    }
+
+    /// The odd field's instant of frame `n` (the frame's capture time), seconds.
+    pub fn odd_time(&self, n: u64) -> f64 {
+        (n as f64 + 0.5) / self.script.fps
+    }
+
+    /// The next frame of the performance, or `None` after its end.
+    pub fn next_frame(&mut self) -> Option<SimFrame> {
+        if self.next >= self.frame_count() {
+            return None;
+        }
+        let n = self.next;
+        self.next += 1;
+        Some(self.render(n))
+    }
+
+    /// Render frame `n` (any `n`, in any order: each frame's noise has its own seed).
+    pub fn render(&mut self, n: u64) -> SimFrame {
+        let mut frame = GrayFrame::new(self.camera.width, self.camera.height);
+        let truth = self.render_into(n, &mut frame);
+        SimFrame { frame, truth }
+    }
+
+    /// Render frame `n` into `frame` (which must have the camera's size; it is resized
+    /// otherwise) and return its truth.
+    pub fn render_into(&mut self, n: u64, frame: &mut GrayFrame) -> FrameRecord {
+        let (w, h) = (self.camera.width, self.camera.height);
+        if frame.width != w || frame.height != h || frame.data.len() != w * h {
+            *frame = GrayFrame::new(w, h);
+        }
+        let mut rng = Rng::for_stream(self.script.seed, n);
+        let te = self.even_time(n);
+        let to = self.odd_time(n);
+        self.render_field(0, te, &mut frame.data, &mut rng);
+        let even_glare = std::mem::take(&mut self.geom.glare);
+        let state = self.render_field(1, to, &mut frame.data, &mut rng);
+        frame.capture_time_us = (to * 1e6).round() as u64;
+        let mut glare = even_glare;
+        glare.extend_from_slice(&self.geom.glare);
+        truth::record(
+            n,
+            to,
+            &state,
+            &self.head,
+            &self.camera,
+            &self.geom,
+            &self.target,
+            &glare,
+            self.neutral_open,
+        )
+    }
+
+    /// The expression of a state.
+    fn expression(state: &State) -> Expression {
+        let gaze = [state.get(Channel::GazeYaw), state.get(Channel::GazePitch)];
+        Expression {
+            jaw_open: state.get(Channel::JawOpen),
+            smile: state.get(Channel::Smile),
+            lip_stretch: state.get(Channel::LipStretch),
+            pucker: state.get(Channel::Pucker),
+            brow_raise: state.get(Channel::BrowRaise),
+            brow_frown: state.get(Channel::BrowFrown),
+            blink: [state.get(Channel::BlinkRight), state.get(Channel::BlinkLeft)],
+            gaze_deg: [gaze, gaze],
+        }
+    }
+
+    /// The head's placement in a state.
+    pub fn placement(&self, state: &State) -> Placement {
+        let pose = Pose {
+            roll_deg: state.get(Channel::Roll),
+            pitch_deg: state.get(Channel::Pitch),
+            yaw_deg: state.get(Channel::Yaw),
+        };
+        let at = Vec3::new(
+            state.get(Channel::XMm),
+            state.get(Channel::YMm),
+            state.get(Channel::DistanceMm),
+        );
+        Placement::new(rotation(pose), self.head.eye_midpoint(), at)
+    }
+
+    /// Slow exposure drift (automatic gain hunting, LED warm-up): a few percent over
+    /// seconds, the same function of time for both fields.
+    fn exposure(&self, t: f64) -> f32 {
+        let ph = (self.script.seed % 1000) as f64 * 0.7;
+        let t = t + ph;
+        (1.0 + 0.025 * (t * std::f64::consts::TAU / 6.7).sin()
+            + 0.012 * (t * std::f64::consts::TAU / 2.3).sin()) as f32
+    }
+
+    /// Render one field at time `t` into the frame rows of `parity`.
+    fn render_field(&mut self, parity: usize, t: f64, frame: &mut [u8], rng: &mut Rng) -> State {
+        let outer = parity == 1;
+        let state = self.script.state_at(t);
+        let expr = Self::expression(&state);
+        let place = self.placement(&state);
+        let cam = &self.camera;
+        let light = state.light;
+
+        // Geometry: deform, place, normals, per-vertex shading.
+        let n = self.head.neutral.len();
+        self.geom.deformed.clear();
+        self.geom.deformed.extend_from_slice(&self.head.neutral);
+        (self.head.rig)(&expr, &mut self.geom.deformed);
+        self.geom.cam.clear();
+        self.geom
+            .cam
+            .extend(self.geom.deformed.iter().map(|&p| place.apply(p)));
+        vertex_normals(&self.geom.cam, &self.head.triangles, &mut self.normals);
+        self.screen.clear();
+        self.shade.clear();
+        for i in 0..n {
+            let p = self.geom.cam[i];
+            self.screen.push(to_screen(cam, p));
+            self.shade
+                .push(lambert(p, self.normals[i], self.head.albedo[i], outer) * light);
+        }
+
+        if self.target.parity != parity {
+            std::mem::swap(&mut self.target, &mut self.other_target);
+        }
+        self.target.clear();
+        self.target.draw(&self.screen, &self.head.triangles, 0, true);
+
+        // Glasses ride on the head.
+        let glasses = state.glasses;
+        if glasses.is_some() {
+            let mesh = &self.glasses.0;
+            self.prop_cam.clear();
+            self.prop_cam
+                .extend(mesh.positions.iter().map(|&p| place.apply(p)));
+            vertex_normals(&self.prop_cam, &mesh.triangles, &mut self.normals);
+            self.prop_screen.clear();
+            self.prop_shade.clear();
+            for (i, &p) in self.prop_cam.iter().enumerate() {
+                self.prop_screen.push(to_screen(cam, p));
+                self.prop_shade
+                    .push(lambert(p, self.normals[i], mesh.albedo, outer) * light);
+            }
+            self.target
+                .draw(&self.prop_screen, &mesh.triangles, GLASSES_ID, false);
+        }
+        // A hand in the camera frame, in front of the eyes.
+        if let Some(off) = state.hand {
+            let at = place.apply(self.head.eye_midpoint()) + Vec3::from(off);
+            self.hand_cam.clear();
+            self.hand_cam.extend(self.hand.positions.iter().map(|&p| p + at));
+            vertex_normals(&self.hand_cam, &self.hand.triangles, &mut self.normals);
+            self.hand_screen.clear();
+            self.hand_shade.clear();
+            for (i, &p) in self.hand_cam.iter().enumerate() {
+                self.hand_screen.push(to_screen(cam, p));
+                self.hand_shade
+                    .push(lambert(p, self.normals[i], self.hand.albedo, outer) * light);
+            }
+            self.target
+                .draw(&self.hand_screen, &self.hand.triangles, HAND_ID, false);
+        }
+
+        // Eyes as seen in this field.
+        let scale = cam.scale_at(place.apply(self.head.eye_midpoint()).z);
+        let eye_views = [0, 1].map(|e| {
+            let m = &self.head.eyes[e];
+            let c = place.apply(m.centre);
+            let pupil = self.geom.cam[m.pupil_vertex as usize];
+            let gaze = (pupil - c).normalize_or(place.rotation * Vec3::NEG_Z);
+            EyeView::new(c, gaze, m.radius, m.pupil_radius, m.iris_radius, scale)
+        });
+
+        // Shade every pixel once.
+        let (w, rows) = (self.target.width, self.target.rows);
+        self.radiance.resize(w * rows, 0.0);
+        let ea = self.head.eye_albedo;
+        for r in 0..rows {
+            let fy = self.target.frame_row(r);
+            let bg = &self.background.radiance[fy * w..(fy + 1) * w];
+            for x in 0..w {
+                let i = r * w + x;
+                let id = self.target.id[i];
+                let v = if id == NO_TRIANGLE {
+                    bg[x] * light
+                } else {
+                    let [b1, b2] = self.target.bary[i];
+                    let b0 = 1.0 - b1 - b2;
+                    if id < GLASSES_ID {
+                        let tri = self.head.triangles[id as usize];
+                        let [a, b, c] = tri.map(|k| k as usize);
+                        let s = b0 * self.shade[a] + b1 * self.shade[b] + b2 * self.shade[c];
+                        match self.head.tri_kind[id as usize] {
+                            TriKind::Surface => {
+                                let (ua, ub, uc) = (self.head.uv[a], self.head.uv[b], self.head.uv[c]);
+                                let u = b0 * ua[0] + b1 * ub[0] + b2 * uc[0];
+                                let vv = b0 * ua[1] + b1 * ub[1] + b2 * uc[1];
+                                s * self.texture.at(u, vv)
+                            }
+                            TriKind::Plain => s,
+                            TriKind::Eye(e) => {
+                                let view = &eye_views[e as usize];
+                                let dir = cam.ray(Vec2::new(x as f32, fy as f32));
+                                let p = view.hit(dir).unwrap_or(dir * self.target.depth[i]);
+                                eyes::shade(view, p, ea.sclera, ea.iris, ea.pupil, outer) * light
+                            }
+                        }
+                    } else if id < HAND_ID {
+                        let k = (id - GLASSES_ID) as usize;
+                        let [a, b, c] = self.glasses.0.triangles[k].map(|k| k as usize);
+                        b0 * self.prop_shade[a] + b1 * self.prop_shade[b] + b2 * self.prop_shade[c]
+                    } else {
+                        let k = (id - HAND_ID) as usize;
+                        let [a, b, c] = self.hand.triangles[k].map(|k| k as usize);
+                        let s = b0 * self.hand_shade[a] + b1 * self.hand_shade[b] + b2 * self.hand_shade[c];
+                        let (ua, ub, uc) = (self.hand.uv[a], self.hand.uv[b], self.hand.uv[c]);
+                        let u = b0 * ua[0] + b1 * ub[0] + b2 * uc[0];
+                        let vv = b0 * ua[1] + b1 * ub[1] + b2 * uc[1];
+                        s * self.texture.at(u, vv)
+                    }
+                };
+                self.radiance[i] = v;
+            }
+        }
+
+        // Specular spots: corneal glints, and glare on the lenses.
+        let mut spots: Vec<Spot> = Vec::new();
+        let leds: &[Vec3] = if outer { &OUTER_LEDS } else { &[Vec3::ZERO] };
+        let led_peak = if outer { 1.4 } else { 3.0 };
+        for (e, v) in eye_views.iter().enumerate() {
+            let cornea = v.centre + v.gaze * (v.radius + CORNEA_BULGE_MM - CORNEA_RADIUS_MM);
+            for &led in leds {
+                let g = specular_point(cornea, CORNEA_RADIUS_MM, led);
+                // Only on the cornea's cap, not on the sclera.
+                if (g - cornea).normalize_or_zero().dot(v.gaze) < 0.7 {
+                    continue;
+                }
+                if let Some(at) = cam.project(g) {
+                    spots.push(Spot {
+                        at,
+                        radius: 0.6,
+                        peak: led_peak * light,
+                        z: g.z,
+                        disc: false,
+                        eye: Some(e as u8),
+                    });
+                }
+            }
+        }
+        self.geom.glare.clear();
+        if let Some(glare_mm) = glasses {
+            for lens in &self.glasses.1 {
+                let lc = place.apply(lens.sphere_centre);
+                for &led in leds {
+                    let g = specular_point(lc, lens.sphere_radius, led);
+                    if !in_lens(lens, &place, g) {
+                        continue;
+                    }
+                    if let Some(at) = cam.project(g) {
+                        let r = glare_mm * cam.scale_at(g.z) * if outer { 0.6 } else { 1.0 };
+                        let spot = Spot {
+                            at,
+                            radius: r,
+                            peak: 4.0 * light.sqrt(),
+                            z: g.z,
+                            disc: true,
+                            eye: None,
+                        };
+                        spots.push(spot);
+                        self.geom.glare.push(spot);
+                    }
+                }
+            }
+            // Lenses pass about 92 % of near infrared each way.
+            self.dim_lenses(&place, parity);
+        }
+        for s in &spots {
+            self.draw_spot(s);
+        }
+
+        let sigma = state.noise_sigma;
+        let gain = GAIN * self.exposure(t);
+        expose_field(
+            &self.radiance,
+            &mut self.tmp,
+            w,
+            rows,
+            parity,
+            gain,
+            sigma,
+            rng,
+            &self.gauss,
+            frame,
+        );
+        state
+    }
+
+    /// Darken what is seen through the lenses (two passes through the glass).
+    fn dim_lenses(&mut self, place: &Placement, parity: usize) {
+        let cam = self.camera;
+        for lens in &self.glasses.1 {
+            let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| {
+                cam.project(
+                    place.apply(lens.centre + Vec3::new(sx * lens.half_size.x, sy * lens.half_size.y, 0.0)),
+                )
+            });
+            let Some(bb) = bbox(&corners) else { continue };
+            let normal = place.rotation * Vec3::NEG_Z;
+            let c = place.apply(lens.centre);
+            for (x, r, fy) in self.field_pixels(bb, parity) {
+                let i = r * self.target.width + x;
+                let dir = cam.ray(Vec2::new(x as f32, fy as f32));
+                // Ray–plane intersection with the lens plane.
+                let denom = dir.dot(normal);
+                if denom.abs() < 1e-6 {
+                    continue;
+                }
+                let p = dir * (c.dot(normal) / denom);
+                if p.z < self.target.depth[i] && in_lens(lens, place, p) {
+                    self.radiance[i] *= 0.85;
+                }
+            }
+        }
+    }
+
+    /// The pixels `(column, field row, frame row)` of this field inside a frame bbox.
+    fn field_pixels(
+        &self,
+        bb: [f32; 4],
+        parity: usize,
+    ) -> impl Iterator<Item = (usize, usize, usize)> + use<> {
+        let (w, rows) = (self.target.width, self.target.rows);
+        let x0 = bb[0].floor().max(0.0) as usize;
+        let x1 = (bb[2].ceil().max(0.0) as usize).min(w.saturating_sub(1));
+        let r0 = ((bb[1] - parity as f32) / 2.0).floor().max(0.0) as usize;
+        let r1 = ((((bb[3] - parity as f32) / 2.0).ceil().max(0.0)) as usize).min(rows.saturating_sub(1));
+        (r0..=r1).flat_map(move |r| (x0..=x1).map(move |x| (x, r, 2 * r + parity)))
+    }
+
+    /// Add a spot where nothing nearer hides it.
+    fn draw_spot(&mut self, s: &Spot) {
+        let parity = self.target.parity;
+        let reach = if s.disc {
+            s.radius + 1.5
+        } else {
+            3.0 * s.radius + 1.0
+        };
+        let bb = [s.at.x - reach, s.at.y - reach, s.at.x + reach, s.at.y + reach];
+        for (x, r, fy) in self.field_pixels(bb, parity) {
+            let i = r * self.target.width + x;
+            let shown = match s.eye {
+                Some(e) => {
+                    let id = self.target.id[i];
+                    (id as usize) < self.head.triangles.len()
+                        && self.head.tri_kind[id as usize] == TriKind::Eye(e)
+                }
+                None => self.target.depth[i] >= s.z - 3.0,
+            };
+            if !shown {
+                continue;
+            }
+            let d = Vec2::new(x as f32, fy as f32).distance(s.at);
+            let k = if s.disc {
+                ((s.radius + 0.5 - d).clamp(0.0, 1.0)) * (1.0 - 0.3 * (d / s.radius.max(0.5)).min(1.0))
+            } else {
+                (-(d * d) / (2.0 * s.radius * s.radius)).exp()
+            };
+            self.radiance[i] += s.peak * k;
+        }
+    }
+}
+
+/// Whether camera-frame point `p` (on or near the lens) lies within the lens outline.
+fn in_lens(lens: &Lens, place: &Placement, p: Vec3) -> bool {
+    let local = place.rotation.transpose() * (p - place.translation) - lens.centre;
+    let (x, y) = (local.x / lens.half_size.x, local.y / lens.half_size.y);
+    // The superellipse of the frame's inner outline (exponent 1/0.6).
+    let e = 1.0 / 0.6;
+    x.abs().powf(e) + y.abs().powf(e) <= 1.0
+}
+
+fn bbox(points: &[Option<Vec2>]) -> Option<[f32; 4]> {
+    let mut bb = [f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
+    for p in points {
+        let p = (*p)?;
+        bb = [bb[0].min(p.x), bb[1].min(p.y), bb[2].max(p.x), bb[3].max(p.y)];
+    }
+    Some(bb)
+}
+
+/// A camera-frame point on screen; points behind the near plane become NaN, which
+/// the rasterizer skips.
+fn to_screen(cam: &Camera, p: Vec3) -> ScreenVertex {
+    match cam.project(p) {
+        Some(s) => ScreenVertex {
+            x: s.x,
+            y: s.y,
+            z: p.z,
+        },
+        None => ScreenVertex {
+            x: f32::NAN,
+            y: f32::NAN,
+            z: p.z,
+        },
+    }
+}
+
+/// Area-weighted vertex normals, oriented toward the camera where they face it (the
+/// surfaces are lit from the camera, and a surface turned away is hidden anyway).
+pub fn vertex_normals(pos: &[Vec3], tris: &[[u32; 3]], out: &mut Vec<Vec3>) {
+    out.clear();
+    out.resize(pos.len(), Vec3::ZERO);
+    for t in tris {
+        let [a, b, c] = t.map(|k| k as usize);
+        if a >= pos.len() || b >= pos.len() || c >= pos.len() {
+            continue;
+        }
+        let n = (pos[b] - pos[a]).cross(pos[c] - pos[a]);
+        out[a] += n;
+        out[b] += n;
+        out[c] += n;
+    }
+    for (n, p) in out.iter_mut().zip(pos) {
+        let u = n.normalize_or_zero();
+        // Two-sided: light whichever side faces the camera.
+        *n = if u.dot(*p) > 0.0 { -u } else { u };
+    }
+}
+
+/// Number of feature points (re-exported for the truth module's arrays).
+pub const POINTS: usize = NUM_POINTS;
