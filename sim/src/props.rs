@@ -130,6 +130,11 @@ pub struct Lens {
 /// Distance from the cornea to the back of the lens, mm (the usual vertex distance).
 pub const VERTEX_DISTANCE_MM: f32 = 13.0;
 
+/// Pantoscopic tilt of the lenses, degrees: their lower edge sits nearer the cheek, so
+/// a frontal face facing the camera sees the glare high on the lens, and a chin lifted
+/// by about this much brings it onto the pupil.
+pub const PANTOSCOPIC_DEG: f32 = 8.0;
+
 /// A pair of glasses for eyes `[right, left]`: the frame mesh (model frame) and the two
 /// lenses.
 pub fn glasses(eyes: &[EyeModel; 2], albedo: f32) -> (PropMesh, [Lens; 2]) {
@@ -141,8 +146,11 @@ pub fn glasses(eyes: &[EyeModel; 2], albedo: f32) -> (PropMesh, [Lens; 2]) {
     let rim = 3.2;
     let lenses = eyes.map(|e| {
         let centre = e.centre - Vec3::new(0.0, 0.0, e.radius + VERTEX_DISTANCE_MM) + Vec3::new(0.0, 2.0, 0.0);
+        let tilt = PANTOSCOPIC_DEG.to_radians();
         Lens {
-            sphere_centre: centre + Vec3::new(0.0, 0.0, 130.0),
+            // The lens axis runs back and up from the lens: the front surface faces
+            // slightly down.
+            sphere_centre: centre + 130.0 * Vec3::new(0.0, -tilt.sin(), tilt.cos()),
             sphere_radius: 130.0,
             centre,
             half_size: half,
