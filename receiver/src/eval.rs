@@ -17,7 +17,7 @@ use facecast_protocol::record::FrameRecord;
 use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS};
 use glam::Vec3;
 
-use crate::animate::mp_to_ap::frame_aps;
+use crate::animate::mp_to_ap::{Pinhole, frame_aps_with};
 
 /// Why a truth file cannot be scored against.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -45,6 +45,9 @@ pub struct EvalConfig {
     /// A frame is expressive when some point moves more than this fraction of the
     /// inter-pupil distance from neutral (3D).
     pub expressive_iod: f32,
+    /// The sender's camera, when known: MP → AP then inverts the pinhole (see
+    /// [`Pinhole`]) and the calibration must be metric.
+    pub camera: Option<Pinhole>,
 }
 
 impl Default for EvalConfig {
@@ -52,6 +55,7 @@ impl Default for EvalConfig {
         EvalConfig {
             max_rotation_deg: 30.0,
             expressive_iod: 0.05,
+            camera: None,
         }
     }
 }
@@ -105,7 +109,10 @@ fn points3d(rec: &FrameRecord, field: &'static str) -> Result<[Vec3; NUM_POINTS]
     Ok(arr.map(Vec3::from))
 }
 
-/// The subject's calibration from a truth record's `neutral3d_front`, millimetres.
+/// The subject's calibration from a truth record's `neutral3d_front`, millimetres: the
+/// 3D truth itself (what a perfect 3D calibration would give; under a perspective
+/// camera it disagrees with the image by the perspective, see
+/// [`calibration_from_frontal_truth`]).
 ///
 /// # Errors
 /// [`EvalError::MissingTruth`] when the field is absent or malformed.
@@ -114,6 +121,49 @@ pub fn calibration_from_truth(rec: &FrameRecord, epoch: Epoch) -> Result<Calibra
         epoch,
         points3d(rec, "neutral3d_front")?.map(|v| v.to_array()),
     ))
+}
+
+/// The calibration a sender would make from a frontal, neutral truth frame: the
+/// front view `x`, `y` of each point measured in the image (`(p − t) / scale`, so the
+/// camera's perspective at calibration is part of the layout, as it is for a real
+/// tracker's calibration), the depth pattern `z` from `neutral3d_front`.
+///
+/// Returns `None` when the record has no face or is not frontal within 2°.
+///
+/// # Errors
+/// [`EvalError::MissingTruth`] when the record lacks its points, `scale` or 3D
+/// neutral.
+pub fn calibration_from_frontal_truth(
+    rec: &FrameRecord,
+    epoch: Epoch,
+) -> Result<Option<Calibration>, EvalError> {
+    let (Some(points), Some(pose), Some(t)) = (rec.points, rec.pose_deg, rec.translation_px) else {
+        return Ok(None);
+    };
+    if !rec.face || pose.iter().any(|a| a.abs() > 2.0) {
+        return Ok(None);
+    }
+    let scale = rec
+        .extra
+        .get("scale")
+        .and_then(|v| v.as_f64())
+        .ok_or(EvalError::MissingTruth {
+            frame: rec.frame,
+            field: "scale",
+        })? as f32;
+    let neutral = points3d(rec, "neutral3d_front")?;
+    let front = points3d(rec, "points3d_front")?;
+    if front.iter().zip(&neutral).any(|(a, b)| a.distance(*b) > 0.5) || !(scale > 0.0) {
+        return Ok(None);
+    }
+    let layout = std::array::from_fn(|i| {
+        [
+            (points[i][0] - t[0]) / scale,
+            (points[i][1] - t[1]) / scale,
+            neutral[i].z,
+        ]
+    });
+    Ok(Some(Calibration::new(epoch, layout)))
 }
 
 /// The frame parameters the simulator's true 2D points give, against `calib` (made by
@@ -179,7 +229,9 @@ pub fn ap_error(
         if pose[1].abs() > cfg.max_rotation_deg || pose[2].abs() > cfg.max_rotation_deg {
             continue;
         }
-        let Ok(aps) = frame_aps(p, calib) else { continue };
+        let Ok(aps) = frame_aps_with(p, calib, cfg.camera) else {
+            continue;
+        };
         let front = points3d(rec, "points3d_front")?;
         let neutral = points3d(rec, "neutral3d_front")?;
         let ipd = (neutral[10] - neutral[11]).length() as f64;

@@ -6,4 +6,4 @@ pub mod eyelid;
 pub mod inference;
 pub mod mp_to_ap;
 
-pub use mp_to_ap::{ApError, FrameAps, ViewTransform, frame_aps};
+pub use mp_to_ap::{ApError, FrameAps, Pinhole, ViewTransform, frame_aps, frame_aps_with};

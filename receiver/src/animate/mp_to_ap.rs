@@ -51,6 +51,23 @@ pub enum ApError {
     },
 }
 
+/// The sender's camera as a pinhole, when the receiver knows it.
+///
+/// The protocol's model is weak perspective about the eye-corner centroid, which is
+/// the paper's (`T_z = 0`). A real or simulated camera is a pinhole: at 600 mm a point
+/// 20 mm nearer than the eye corners looks 3 % larger, and a head turned by 30° moves
+/// the eye corners' depths by ±22 mm. With the camera known, the inversion uses the
+/// pinhole instead: the centroid sits at depth `Z = f / s` (calibration units; the
+/// calibration must then be metric, not measured on a perspective image), and each
+/// point's depth is `Z + z'_p` with `z'_p` from the depth pattern as in equation 16.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pinhole {
+    /// Focal length, pixels.
+    pub focal_px: f32,
+    /// Principal point, pixels of the full frame.
+    pub principal: [f32; 2],
+}
+
 /// The rigid part of one frame: the paper's `T · R` with weak-perspective scale, and
 /// its inverse `H · T⁻¹` (equations 5, 6, 9–11).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,6 +80,8 @@ pub struct ViewTransform {
     pub s: f32,
     /// The eye-corner centroid `c_o` of the calibration, the centre of rotation.
     pub c: Vec3,
+    /// The camera, if known: then projection is by pinhole rather than weak perspective.
+    pub camera: Option<Pinhole>,
 }
 
 impl ViewTransform {
@@ -74,7 +93,23 @@ impl ViewTransform {
             t: Vec2::from(translation),
             s: scale,
             c: calib.corner_centroid(),
+            camera: None,
         }
+    }
+
+    /// The same transform seen through a pinhole camera (see [`Pinhole`]).
+    pub fn with_camera(self, camera: Option<Pinhole>) -> ViewTransform {
+        let camera = camera.filter(|c| c.focal_px.is_finite() && c.focal_px > 0.0);
+        ViewTransform { camera, ..self }
+    }
+
+    /// The centroid's camera-frame position under the pinhole, and the focal length.
+    fn pinhole(&self) -> Option<(Vec3, Vec2, f32)> {
+        self.camera.map(|cam| {
+            let pp = Vec2::from(cam.principal);
+            let z = cam.focal_px / self.s;
+            (((self.t - pp) / self.s).extend(z), pp, cam.focal_px)
+        })
     }
 
     /// `H = R⁻¹ = Rᵀ` (equation 10).
@@ -84,7 +119,11 @@ impl ViewTransform {
 
     /// Where a model-frame point lands in the image (equation 4, weak perspective).
     pub fn to_image(&self, v: Vec3) -> Vec2 {
-        self.t + self.s * (self.r * (v - self.c)).truncate()
+        let d = self.r * (v - self.c);
+        match self.pinhole() {
+            Some((c, pp, f)) => pp + f * (c.truncate() + d.truncate()) / (c.z + d.z),
+            None => self.t + self.s * d.truncate(),
+        }
     }
 
     /// The front-view position of an image point whose neutral model position is
@@ -92,7 +131,11 @@ impl ViewTransform {
     /// `T_z = 0`).
     pub fn to_front_view(&self, p: Vec2, v_o: Vec3) -> Vec3 {
         let w_r = self.r.row(2).dot(v_o - self.c);
-        let q = (p - self.t) / self.s;
+        let q = match self.pinhole() {
+            // Back along the pixel's ray to the point's approximate depth.
+            Some((c, pp, f)) => (p - pp) * (c.z + w_r) / f - c.truncate(),
+            None => (p - self.t) / self.s,
+        };
         self.h() * Vec3::new(q.x, q.y, w_r) + self.c
     }
 }
@@ -116,6 +159,18 @@ pub struct FrameAps {
 /// non-finite pose, translation or scale, [`ApError::EpochMismatch`] when the
 /// calibration is of another epoch.
 pub fn frame_aps(params: &FrameParams, calib: &Calibration) -> Result<FrameAps, ApError> {
+    frame_aps_with(params, calib, None)
+}
+
+/// [`frame_aps`] through the sender's camera when it is known (see [`Pinhole`]).
+///
+/// # Errors
+/// As [`frame_aps`].
+pub fn frame_aps_with(
+    params: &FrameParams,
+    calib: &Calibration,
+    camera: Option<Pinhole>,
+) -> Result<FrameAps, ApError> {
     if params.epoch != calib.epoch {
         return Err(ApError::EpochMismatch {
             frame: params.epoch,
@@ -140,7 +195,7 @@ pub fn frame_aps(params: &FrameParams, calib: &Calibration) -> Result<FrameAps, 
             sequence: params.sequence,
         });
     }
-    let view = ViewTransform::new(params.pose, params.translation, params.scale, calib);
+    let view = ViewTransform::new(params.pose, params.translation, params.scale, calib).with_camera(camera);
     let mut deltas = [Vec3::ZERO; NUM_POINTS];
     let mut valid = [false; NUM_POINTS];
     for i in 0..NUM_POINTS {
@@ -278,6 +333,37 @@ mod tests {
             aps.deltas[20].abs_diff_eq(Vec3::new(0.0, 8.0, 0.0), 1e-3),
             "{}",
             aps.deltas[20]
+        );
+    }
+
+    #[test]
+    fn a_pinhole_view_is_undone_exactly_where_weak_perspective_is_not() {
+        let calib = Calibration::generic();
+        let cam = Pinhole {
+            focal_px: 1050.0,
+            principal: [319.5, 239.5],
+        };
+        let pose = Pose {
+            roll_deg: 8.0,
+            pitch_deg: -20.0,
+            yaw_deg: 28.0,
+        };
+        let view = ViewTransform::new(pose, [360.0, 220.0], 1.75, &calib).with_camera(Some(cam));
+        let mut p = frame(&calib, pose, [360.0, 220.0], 1.75);
+        p.points = std::array::from_fn(|i| view.to_image(Vec3::from(calib.points[i])).to_array());
+        let c = view.to_image(calib.corner_centroid());
+        assert!(
+            c.abs_diff_eq(Vec2::new(360.0, 220.0), 1e-3),
+            "the centroid lands on t: {c}"
+        );
+        let exact = frame_aps_with(&p, &calib, Some(cam)).unwrap();
+        let weak = frame_aps(&p, &calib).unwrap();
+        let worst = |a: &FrameAps| a.deltas.iter().map(|d| d.length()).fold(0.0, f32::max);
+        assert!(worst(&exact) < 1e-3, "{}", worst(&exact));
+        assert!(
+            worst(&weak) > 1.0,
+            "weak perspective misreads the pinhole by {} mm",
+            worst(&weak)
         );
     }
 

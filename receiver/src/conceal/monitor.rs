@@ -24,7 +24,7 @@ use std::time::{Duration, Instant};
 use facecast_protocol::{Calibration, FrameParams, NUM_POINTS};
 use glam::{Vec2, Vec3};
 
-use crate::animate::mp_to_ap::frame_aps;
+use crate::animate::mp_to_ap::{Pinhole, frame_aps_with};
 
 /// Thresholds of the concealment. Speeds are per second of capture time; a frame's
 /// allowance is the speed times the time since the previous frame, that time clamped
@@ -63,6 +63,8 @@ pub struct ConcealConfig {
     /// The longest frame interval the rate limits are given, seconds: after a gap
     /// the avatar eases over several frames rather than jumping.
     pub max_dt: f32,
+    /// The sender's camera, when known (MP → AP then inverts the pinhole).
+    pub camera: Option<Pinhole>,
 }
 
 impl Default for ConcealConfig {
@@ -82,6 +84,7 @@ impl Default for ConcealConfig {
             variance_alpha: 0.1,
             accept_after: 2,
             max_dt: 1.0 / 15.0,
+            camera: None,
         }
     }
 }
@@ -300,7 +303,7 @@ impl Concealer {
         if frame.reset {
             self.reset();
         }
-        let Ok(aps) = frame_aps(frame, calib) else {
+        let Ok(aps) = frame_aps_with(frame, calib, self.cfg.camera) else {
             self.stats.frames_without_face += 1;
             self.confident = [false; NUM_POINTS];
             return;
@@ -438,7 +441,7 @@ impl Concealer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::animate::mp_to_ap::ViewTransform;
+    use crate::animate::mp_to_ap::{ViewTransform, frame_aps};
     use facecast_protocol::{PointId, Pose};
 
     const FPS: f32 = 30.0;
