@@ -291,6 +291,11 @@ impl Animator {
         &self.avatar
     }
 
+    /// The source subject's inter-pupil distance, in its calibration's units.
+    pub fn source_ipd(&self) -> f32 {
+        self.source_ipd
+    }
+
     /// The adaptation in use.
     pub fn adaptation(&self) -> &Adaptation {
         &self.adaptation

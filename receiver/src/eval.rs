@@ -60,8 +60,9 @@ impl Default for EvalConfig {
     }
 }
 
-/// The front-view AP error of a run.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// The front-view AP error of a run; serializes with the report keys of BRIEF.md
+/// (`ap_error_iod_mean`) for `facecast eval --report`.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct ApErrorReport {
     /// Frames scored (face in both, within the rotation limit).
     pub frames: usize,

@@ -61,7 +61,8 @@ impl Pipeline {
         while let Some(d) = self.orderer.poll_frame() {
             let calib = self.orderer.calibration();
             if d.new_epoch {
-                self.concealer.reset();
+                let ratio = calib.ipd / self.animator.source_ipd();
+                self.concealer.new_epoch(ratio);
                 self.animator.set_source(calib);
             }
             self.concealer.push(&d.params, calib, now);

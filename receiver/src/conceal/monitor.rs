@@ -280,6 +280,25 @@ impl Concealer {
         self.last_capture_us = None;
     }
 
+    /// A new calibration epoch whose units are `ratio` times the old ones' size (its
+    /// inter-pupil distance over the old one's, in the same physical face): the state
+    /// shown is carried over into the new units, and the statistics reset.
+    pub fn new_epoch(&mut self, ratio: f32) {
+        if ratio.is_finite() && ratio > 0.0 {
+            for d in &mut self.shown.deltas {
+                *d *= ratio;
+            }
+            self.shown.scale /= ratio;
+            if let Some(from) = &mut self.ease_from {
+                for d in &mut from.deltas {
+                    *d *= ratio;
+                }
+                from.scale /= ratio;
+            }
+        }
+        self.reset();
+    }
+
     /// Counters so far.
     pub fn stats(&self) -> MonitorStats {
         self.stats
@@ -729,5 +748,29 @@ mod tests {
             assert!(max_point_step(&prev, &s) < 0.05 * calib.ipd);
             prev = s;
         }
+    }
+
+    #[test]
+    fn a_new_epoch_in_other_units_carries_the_face_over() {
+        let mm = Calibration::generic();
+        let mut px = Calibration::generic();
+        px.epoch = 4;
+        for p in &mut px.points {
+            for v in p.iter_mut() {
+                *v *= 1.75;
+            }
+        }
+        px.ipd *= 1.75;
+        let t0 = Instant::now();
+        let mut c = Concealer::new(ConcealConfig::default());
+        let mut d = [Vec3::ZERO; NUM_POINTS];
+        d[PointId::LowerLipCenter.index()].y = 10.0;
+        for n in 0..20u64 {
+            let p = frame(n, Pose::FRONTAL, &d);
+            c.push(&p, &mm, at(t0, &p));
+        }
+        c.new_epoch(px.ipd / mm.ipd);
+        let shown = c.state_at(t0 + Duration::from_millis(700)).deltas[PointId::LowerLipCenter.index()].y;
+        assert!((shown - 17.5).abs() < 1e-3, "{shown}");
     }
 }
