@@ -142,7 +142,7 @@ impl Avatar {
         let feature_neutral = parts.features.map(|v| parts.positions[v as usize]);
         let ipd = feature_neutral[PointId::RightPupil.index()]
             .distance(feature_neutral[PointId::LeftPupil.index()]);
-        if !(ipd > 0.0) {
+        if ipd.is_nan() || ipd <= 0.0 {
             return Err(AvatarError::NoSize);
         }
         let centroid = facecast_protocol::points::EYE_CORNERS

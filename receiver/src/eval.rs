@@ -154,7 +154,7 @@ pub fn calibration_from_frontal_truth(
         })? as f32;
     let neutral = points3d(rec, "neutral3d_front")?;
     let front = points3d(rec, "points3d_front")?;
-    if front.iter().zip(&neutral).any(|(a, b)| a.distance(*b) > 0.5) || !(scale > 0.0) {
+    if front.iter().zip(&neutral).any(|(a, b)| a.distance(*b) > 0.5) || scale.is_nan() || scale <= 0.0 {
         return Ok(None);
     }
     let layout = std::array::from_fn(|i| {
@@ -236,7 +236,7 @@ pub fn ap_error(
         let front = points3d(rec, "points3d_front")?;
         let neutral = points3d(rec, "neutral3d_front")?;
         let ipd = (neutral[10] - neutral[11]).length() as f64;
-        if !(ipd > 0.0) {
+        if ipd.is_nan() || ipd <= 0.0 {
             continue;
         }
         let to_mm = ipd as f32 / calib.ipd;

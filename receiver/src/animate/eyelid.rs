@@ -78,7 +78,7 @@ impl EyelidModel {
         let (outer, inner) = (lids[0], lids[5]);
         let d = (inner - outer).truncate();
         let width = d.length();
-        if !(width > 1e-6) {
+        if width.is_nan() || width <= 1e-6 {
             return Err(EyelidError::Degenerate);
         }
         let along = d / width;

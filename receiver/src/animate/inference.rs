@@ -183,7 +183,7 @@ impl Ord for Item {
 pub fn inverse_order_weights(sorted_distances: &[f32]) -> Vec<f32> {
     let n = sorted_distances.len();
     let sum: f32 = sorted_distances.iter().sum();
-    if !(sum > 0.0) {
+    if sum.is_nan() || sum <= 0.0 {
         return vec![1.0 / n.max(1) as f32; n];
     }
     (0..n).map(|j| sorted_distances[n - 1 - j] / sum).collect()
