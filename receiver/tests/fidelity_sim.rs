@@ -148,6 +148,21 @@ fn print(title: &str, all: &[Scored]) {
     println!(
         "  all scripts: ap_error_iod_mean {mean:.4}; {ex} expressive frames: {ours:.4} vs neutral {neutral:.4}"
     );
+    // Per region over all scripts, weighted by each script's scored frames.
+    let mut regions: std::collections::BTreeMap<&str, (f64, f64, f64)> = Default::default();
+    for s in all {
+        for (k, v) in &s.report.per_region {
+            let e = regions.entry(k.as_str()).or_default();
+            e.0 += v * s.report.frames as f64;
+            e.1 += s.report.baseline_per_region[k] * s.report.frames as f64;
+            e.2 += s.report.frames as f64;
+        }
+    }
+    let line: Vec<String> = regions
+        .iter()
+        .map(|(k, (e, b, n))| format!("{k} {:.4} (neutral {:.4})", e / n, b / n))
+        .collect();
+    println!("  per region, all scripts: {}", line.join(", "));
 }
 
 #[test]
