@@ -93,7 +93,9 @@ fn nose(p: &ShapeParams, d: &Dims, x: f32, y: f32) -> f32 {
         (3.0 * bump(y - s, 3.0), 0.25 * nw)
     };
     let ala = 7.0 * bump(x.abs() - 0.34 * nw, 0.11 * nw) * bump(y - (s - 5.5), 5.0);
-    prof * bump(x, sig) + ala
+    // A rounded, flat-topped cross-section rather than a ridge.
+    let u = (x / (1.15 * sig)).abs();
+    prof * (-u.powf(2.6)).exp() + ala
 }
 
 /// Everything the rig builder needs to know about the generated lids.
@@ -173,9 +175,10 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     let base = |r: usize, theta: f32| -> (Vec3, f32) {
         let row = &grid.rows[r];
         let (s, c) = theta.sin_cos();
-        let x = row.a * s.signum() * s.abs().powf(E);
         let cz = c.signum() * c.abs().powf(E);
         let t = 0.5 * (1.0 - cz);
+        let a = lerp(row.a, row.ab, smoothstep(0.25, 0.9, t));
+        let x = a * s.signum() * s.abs().powf(E);
         let y = lerp(row.yf, row.yb, t);
         let z = 0.5 * (row.zf + row.zb) - 0.5 * (row.zb - row.zf) * cz;
         (Vec3::new(x, y, z), smoothstep(0.25, 0.7, c))
@@ -261,10 +264,8 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             }
             // The mouth block: lip outlines, stomion, lip protrusion.
             if (r_ph0..=r_c0).contains(&r) {
-                let lips = r_ub..=r_lb;
-                if lips.contains(&r) {
-                    let k = r - r_ub;
-                    let wm = 1.0 - smoothstep(mh, mh + 12.0, ax);
+                if (r_ub..=r_lb).contains(&r) {
+                    let wm = (1.0 - smoothstep(mh, mh + 12.0, ax)) * front;
                     let bow = d.v_up / 8.0 * bump(v.x, 3.5);
                     let st = d.st_y;
                     let my = match tag {
@@ -277,8 +278,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                         Tag::LowerLip(_) => st + 0.65 * d.v_lo * q(ax),
                         _ => st + d.v_lo * q(ax),
                     };
-                    let spread = lerp(d.ub_y, d.lb_y, k as f32 / (r_lb - r_ub) as f32);
-                    v.y = lerp(spread, my, wm);
+                    v.y = lerp(v.y, my, wm);
                     if ah as i32 <= MOUTH {
                         v.x = sgn * mh * ah as f32 / MOUTH as f32;
                     }
@@ -435,16 +435,17 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 continue;
             }
             let q4 = [gid(r, i), gid(r + 1, i), gid(r + 1, i + 1), gid(r, i + 1)].map(|g| canon[g]);
-            let mats = q4.map(|g| vmat[g]);
-            let m = if mats.contains(&Material::Nostril) {
-                Material::Nostril
-            } else if mats.iter().all(|&m| m == mats[0]) {
-                mats[0]
-            } else {
-                Material::Skin
-            };
+            let nostril = q4.iter().any(|&g| vmat[g] == Material::Nostril);
             for t in [[q4[0], q4[1], q4[2]], [q4[0], q4[2], q4[3]]] {
                 if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                    let mats = t.map(|g| vmat[g]);
+                    let m = if nostril {
+                        Material::Nostril
+                    } else if mats.iter().all(|&m| m == mats[0]) {
+                        mats[0]
+                    } else {
+                        Material::Skin
+                    };
                     gtris.push((t, m));
                 }
             }

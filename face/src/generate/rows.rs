@@ -46,6 +46,9 @@ pub(crate) struct Row {
     pub yb: f32,
     pub zb: f32,
     pub a: f32,
+    /// Half-width at the back of the ring (the skull, the nape), blended in from the
+    /// sides so that the back of the head is not as narrow as the jaw.
+    pub ab: f32,
     pub tag: Tag,
 }
 
@@ -79,6 +82,7 @@ pub(crate) struct Dims {
     pub neck_front_z: f32,
     pub neck_back_z: f32,
     pub neck_a: f32,
+    pub skull_rx: f32,
 }
 
 impl Dims {
@@ -122,9 +126,10 @@ impl Dims {
             skull_ry: skull_y - top_y,
             skull_rzf,
             skull_rzb: p.head_depth - skull_rzf,
-            neck_front_z: neck_c - 0.26 * p.jaw_width,
-            neck_back_z: neck_c + 0.27 * p.jaw_width,
-            neck_a: 0.23 * p.jaw_width + 0.1 * p.face_width,
+            neck_front_z: neck_c - 0.42 * p.jaw_width,
+            neck_back_z: neck_c + 0.4 * p.jaw_width,
+            neck_a: 0.3 * p.jaw_width + 0.12 * p.face_width,
+            skull_rx: 0.5 * p.skull_width,
         }
     }
 
@@ -144,9 +149,28 @@ impl Dims {
             spline(
                 &[
                     (self.skull_y, full),
-                    (self.skull_y + 45.0, full - 10.0),
-                    (self.skull_y + 95.0, self.neck_back_z + 4.0),
-                    (self.skull_y + 130.0, self.neck_back_z),
+                    (self.skull_y + 40.0, full - 8.0),
+                    (self.skull_y + 80.0, self.neck_back_z + 12.0),
+                    (self.skull_y + 120.0, self.neck_back_z + 2.0),
+                    (self.skull_y + 150.0, self.neck_back_z),
+                ],
+                y,
+            )
+        }
+    }
+
+    /// Half-width at the back at back height `y`: the skull, then the nape and neck.
+    fn back_a(&self, y: f32) -> f32 {
+        if y <= self.skull_y {
+            let c = ((self.skull_y - y) / self.skull_ry).clamp(-1.0, 1.0);
+            self.skull_rx * (1.0 - c * c).sqrt()
+        } else {
+            spline(
+                &[
+                    (self.skull_y, self.skull_rx),
+                    (self.skull_y + 40.0, 0.93 * self.skull_rx),
+                    (self.skull_y + 85.0, self.neck_a + 6.0),
+                    (self.skull_y + 120.0, self.neck_a),
                 ],
                 y,
             )
@@ -174,6 +198,7 @@ pub(crate) fn rows(p: &ShapeParams, d: &Dims) -> Vec<Row> {
             yb: y,
             zb,
             a,
+            ab: a,
             tag,
         });
     }
@@ -208,14 +233,21 @@ pub(crate) fn rows(p: &ShapeParams, d: &Dims) -> Vec<Row> {
             Tag::Philtrum(k as u8 - 1),
         ));
     }
-    front.push((d.ub_y, 0.0, Tag::UpperBorder));
-    front.push((d.ub_y + 0.38 * d.v_up, 0.0, Tag::UpperLip(0)));
-    front.push((d.ub_y + 0.72 * d.v_up, 0.0, Tag::UpperLip(1)));
-    front.push((d.st_y - 0.15, 0.0, Tag::MouthUpper));
-    front.push((d.st_y + 0.15, 0.0, Tag::MouthLower));
-    front.push((d.st_y + 0.3 * d.v_lo, 0.0, Tag::LowerLip(0)));
-    front.push((d.st_y + 0.65 * d.v_lo, 0.0, Tag::LowerLip(1)));
-    front.push((d.lb_y, 0.0, Tag::LowerBorder));
+    // The lip rows are spread evenly between the lip borders; the generator bends them
+    // into the lips' outline and the closed stomion at the front.
+    let lip_tags = [
+        Tag::UpperBorder,
+        Tag::UpperLip(0),
+        Tag::UpperLip(1),
+        Tag::MouthUpper,
+        Tag::MouthLower,
+        Tag::LowerLip(0),
+        Tag::LowerLip(1),
+        Tag::LowerBorder,
+    ];
+    for (k, tag) in lip_tags.into_iter().enumerate() {
+        front.push((lerp(d.ub_y, d.lb_y, k as f32 / 7.0), 0.0, tag));
+    }
     for k in 1..=5 {
         front.push((
             lerp(d.lb_y, d.chin_y, k as f32 / 6.0),
@@ -300,6 +332,7 @@ pub(crate) fn rows(p: &ShapeParams, d: &Dims) -> Vec<Row> {
             yb,
             zb: d.back_z(yb),
             a,
+            ab: d.back_a(yb),
             tag,
         });
     }
