@@ -106,6 +106,8 @@ pub enum SurfaceKind {
     Eyeball(Side),
     /// The mouth cavity behind the lips (closed).
     MouthInside,
+    /// An ear: a closed, flattened ellipsoid set into the side of the head.
+    Ear(Side),
 }
 
 /// A contiguous range of vertices and triangles forming one surface.

@@ -367,8 +367,22 @@ fn presets_are_different_people_with_realistic_proportions() {
         let ipd = h.ipd();
         assert!((58.0..=70.0).contains(&ipd), "ipd {ipd}");
         assert!((ipd - h.params().unwrap().ipd).abs() < 0.01);
-        let width = h.positions().iter().map(|p| p.x).fold(0.0f32, f32::max) * 2.0;
-        assert!((125.0..=165.0).contains(&width), "head width {width}");
+        // Face width across the cheekbones: the skin's extent at cheek height, in front
+        // of the ears.
+        let skin = h
+            .surfaces()
+            .iter()
+            .find(|s| s.kind == SurfaceKind::Skin)
+            .unwrap()
+            .vertices
+            .clone();
+        let width = skin
+            .map(|v| h.positions()[v as usize])
+            .filter(|p| (0.0..30.0).contains(&p.y) && p.z < 40.0)
+            .map(|p| p.x.abs())
+            .fold(0.0f32, f32::max)
+            * 2.0;
+        assert!((125.0..=155.0).contains(&width), "face width {width}");
     }
     let mean_diff: f32 = m
         .positions()

@@ -13,7 +13,7 @@ mod spheres;
 use std::f32::consts::PI;
 
 use facecast_protocol::points::{NUM_POINTS, PointId};
-use glam::{Vec2, Vec3};
+use glam::{Mat3, Vec2, Vec3};
 
 use crate::head::{EyeLids, Eyeball, Head, LipLines, Surface, SurfaceKind};
 use crate::material::Material;
@@ -534,6 +534,38 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             iris_radius: p.iris_radius,
             vertices: off..off + n,
         });
+    }
+    // Ears: flattened ellipsoids half set into the sides of the head, from brow level
+    // to the nose base, tilted back.
+    let ear_y = 0.5 * (d.brow_y + d.sn_y);
+    let ear_row = (0..nr)
+        .min_by(|&a, &b| {
+            (grid.rows[a].yf - ear_y)
+                .abs()
+                .total_cmp(&(grid.rows[b].yf - ear_y).abs())
+        })
+        .unwrap_or(r_lu);
+    let ear_radii = Vec3::new(6.0, 0.5 * (d.sn_y - d.brow_y) + 4.0, 15.0);
+    for side in Side::BOTH {
+        let (side_pt, _) = base(ear_row, side.sign() * 0.5 * PI);
+        let c = Vec3::new(side_pt.x + side.sign() * 2.5, side_pt.y, side_pt.z + 12.0);
+        let mut part = spheres::cavity(c, ear_radii);
+        let tilt = Mat3::from_rotation_x(-12f32.to_radians())
+            * Mat3::from_rotation_y(side.sign() * 15f32.to_radians());
+        for v in &mut part.positions {
+            *v = c + tilt * (*v - c);
+        }
+        part.vertex_materials.fill(Material::Skin);
+        part.triangle_materials.fill(Material::Skin);
+        append(
+            part,
+            SurfaceKind::Ear(side),
+            Region::Rest,
+            Half::Upper,
+            &|v: Vec3| if v.y < 0.0 { Half::Upper } else { Half::Lower },
+            &mut head_pos,
+            &mut surfaces,
+        );
     }
     // Mouth cavity, behind the closed lips.
     let z_st = pos[gid(r_mu, 0)].z;
