@@ -230,11 +230,9 @@ impl Rig {
             let c = eye_centers[e.eye];
             let (u, l) = (pos[e.upper_edge as usize], pos[e.lower_edge as usize]);
             let meet = u.y + 0.78 * (l.y - u.y);
-            let (edge, target) = if e.upper {
-                (u, meet - 0.05)
-            } else {
-                (l, meet + 0.05)
-            };
+            // Both edges go to the same line, so a shut eye covers the pupil entirely.
+            let edge = if e.upper { u } else { l };
+            let target = meet;
             let rho = ((edge.y - c.y).powi(2) + (edge.z - c.z).powi(2)).sqrt();
             let psi_t = ((target - c.y) / rho).clamp(-1.0, 1.0).asin();
             let delta = psi_t - lid_angle(edge, c);
