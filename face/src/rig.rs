@@ -101,6 +101,9 @@ struct Channel {
 struct LidMove {
     vertex: u32,
     pitch_full_deg: f32,
+    /// Share of the gaze pitch this vertex follows (upper lid 0.6, lower 0.25, times
+    /// its share of the edge's motion).
+    follow: f32,
 }
 
 /// The precomputed rig of one head.
@@ -239,6 +242,7 @@ impl Rig {
             lids[e.eye].push(LidMove {
                 vertex: e.vertex,
                 pitch_full_deg: -(delta * e.share).to_degrees(),
+                follow: if e.upper { 0.6 } else { 0.25 } * e.share,
             });
         }
         let eyes = head
@@ -261,8 +265,9 @@ impl Head {
     ///
     /// Blend channels add their weighted displacements; then each lid turns about its
     /// eyeball's centre by its blink (the upper lid comes down about 80% of the way, the
-    /// lower lid up the rest, so the edges meet over the pupil); then each eyeball turns
-    /// about its centre by its gaze. Channels at exactly zero are skipped, so the
+    /// lower lid up the rest, so the edges meet over the pupil) and follows the eye's
+    /// vertical gaze (upper lid 60%, lower 25% of the pitch, fading as the lid shuts), as
+    /// real lids do; then each eyeball turns about its centre by its gaze. Channels at exactly zero are skipped, so the
     /// neutral expression writes the neutral positions bit for bit. A loaded OBJ head has
     /// the blend channels only (no lids or eyeballs to turn).
     ///
@@ -286,13 +291,15 @@ impl Head {
         }
         for eye in 0..2 {
             let b = unit(expression.blink[eye]);
-            if b == 0.0 {
+            let gaze_pitch = angle(expression.gaze_deg[eye][1]);
+            if b == 0.0 && gaze_pitch == 0.0 {
                 continue;
             }
             let c = rig.eye_centers[eye];
             for m in &rig.lids[eye] {
+                // The lids follow the eye's vertical gaze, less so as they close.
                 let r = rotation(Pose {
-                    pitch_deg: m.pitch_full_deg * b,
+                    pitch_deg: m.pitch_full_deg * b + m.follow * gaze_pitch * (1.0 - b),
                     ..Pose::FRONTAL
                 });
                 let p = &mut out[m.vertex as usize];

@@ -427,3 +427,29 @@ fn random_subjects_are_deterministic_and_varied() {
         assert!((58.0..=70.0).contains(&ipd), "seed {seed}: ipd {ipd}");
     }
 }
+
+#[test]
+fn many_random_subjects_are_sound() {
+    for seed in 100..130 {
+        let h = Head::random(seed);
+        let skin = h.surfaces().iter().find(|s| s.kind == SurfaceKind::Skin).unwrap();
+        for t in &h.triangles()[skin.triangles.start as usize..skin.triangles.end as usize] {
+            let [a, b, c] = t.map(|i| h.positions()[i as usize]);
+            assert!(
+                0.5 * (b - a).cross(c - a).length() > 0.01,
+                "seed {seed}: degenerate triangle at {a}"
+            );
+            // No skin in front of an eyeball cuts into it.
+            for s in [(a + b + c) / 3.0, (a + b) / 2.0, (b + c) / 2.0, (a + c) / 2.0] {
+                for e in h.eyeballs() {
+                    assert!(
+                        (s - e.center).length() > e.radius,
+                        "seed {seed}: skin inside an eyeball at {s}"
+                    );
+                }
+            }
+        }
+        assert!((58.0..=70.0).contains(&h.ipd()));
+        assert!((2500..=3500).contains(&h.vertex_count()));
+    }
+}
