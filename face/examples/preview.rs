@@ -52,9 +52,10 @@ fn main() -> anyhow::Result<()> {
     };
     for (k, r) in views.iter().enumerate() {
         let mut depth = vec![f32::INFINITY; w / 2 * h];
-        let scale = 2.0;
+        let zoom = std::env::var("ZOOM").is_ok();
+        let scale = if zoom { 4.0 } else { 2.0 };
         let cx = (w / 4) as f32;
-        let cy = 260.0;
+        let cy = if zoom { 200.0 } else { 260.0 };
         let proj = |p: Vec3| {
             let q = *r * p;
             Vec3::new(cx + q.x * scale, cy + q.y * scale, q.z)

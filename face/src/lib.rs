@@ -54,6 +54,19 @@ impl Head {
         Head::generate(&ShapeParams::female())
     }
 
+    /// A built-in avatar by name: `"male"` or `"female"` (the receiver's built-in
+    /// avatars, issue 5 item 6), or `"random:SEED"`; `None` for any other name.
+    pub fn preset(name: &str) -> Option<Head> {
+        match name {
+            "male" => Some(Head::male()),
+            "female" => Some(Head::female()),
+            _ => name
+                .strip_prefix("random:")
+                .and_then(|s| s.parse().ok())
+                .map(Head::random),
+        }
+    }
+
     /// A random subject ([`ShapeParams::random`]); the same seed gives the same head.
     pub fn random(seed: u64) -> Head {
         Head::generate(&ShapeParams::random(seed))

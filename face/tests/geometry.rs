@@ -453,3 +453,22 @@ fn many_random_subjects_are_sound() {
         assert!((2500..=3500).contains(&h.vertex_count()));
     }
 }
+
+#[test]
+fn presets_by_name() {
+    assert_eq!(
+        Head::preset("male").unwrap().positions(),
+        Head::male().positions()
+    );
+    assert_eq!(
+        Head::preset("female").unwrap().positions(),
+        Head::female().positions()
+    );
+    assert_eq!(
+        Head::preset("random:9").unwrap().positions(),
+        Head::random(9).positions()
+    );
+    for bad in ["", "Male", "random:", "random:x", "robot"] {
+        assert!(Head::preset(bad).is_none(), "{bad}");
+    }
+}

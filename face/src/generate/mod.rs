@@ -229,6 +229,14 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             let ax = v.x.abs();
             if matches!(tag, Tag::BrowTop | Tag::BrowMid | Tag::BrowBottom) {
                 v.y += brow_arch(ax) * front;
+                // Brows thin toward both ends.
+                let u = ((ax - x_eye[6]) / (0.5 * (x_eye[9] - x_eye[3]))).clamp(-1.3, 1.3);
+                let taper = p.brow_thickness * u * u * front;
+                match tag {
+                    Tag::BrowTop => v.y += 0.3 * taper,
+                    Tag::BrowBottom => v.y -= 0.12 * taper,
+                    _ => v.y += 0.09 * taper,
+                }
             }
             // The eye block: lid lines on a sphere just outside the eyeball, lid skin
             // above and below blended into the face.
@@ -435,11 +443,11 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 continue;
             }
             let q4 = [gid(r, i), gid(r + 1, i), gid(r + 1, i + 1), gid(r, i + 1)].map(|g| canon[g]);
-            let nostril = q4.iter().any(|&g| vmat[g] == Material::Nostril);
             for t in [[q4[0], q4[1], q4[2]], [q4[0], q4[2], q4[3]]] {
                 if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
                     let mats = t.map(|g| vmat[g]);
-                    let m = if nostril {
+                    // The nostril is the fan of triangles round its dimple vertex.
+                    let m = if mats.contains(&Material::Nostril) {
                         Material::Nostril
                     } else if mats.iter().all(|&m| m == mats[0]) {
                         mats[0]
