@@ -76,6 +76,7 @@ impl Material {
 /// brows and hair darker, the pupil's retro-reflection is the renderer's business (it
 /// depends on the light's angle, not only on the surface).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Reflectance {
     /// Skin albedo.
     pub skin: f32,

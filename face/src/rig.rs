@@ -59,6 +59,26 @@ impl Expression {
         gaze_deg: [[0.0; 2]; 2],
     };
 
+    /// Linear interpolation between two expressions, every channel and gaze angle
+    /// (`t = 0` gives `self`, `t = 1` gives `other`), for keyframed performances.
+    pub fn lerp(&self, other: &Expression, t: f32) -> Expression {
+        let l = |a: f32, b: f32| a + (b - a) * t;
+        let l2 = |a: [f32; 2], b: [f32; 2]| [l(a[0], b[0]), l(a[1], b[1])];
+        Expression {
+            jaw_open: l(self.jaw_open, other.jaw_open),
+            smile: l(self.smile, other.smile),
+            lip_stretch: l(self.lip_stretch, other.lip_stretch),
+            pucker: l(self.pucker, other.pucker),
+            brow_raise: l(self.brow_raise, other.brow_raise),
+            brow_frown: l(self.brow_frown, other.brow_frown),
+            blink: l2(self.blink, other.blink),
+            gaze_deg: [
+                l2(self.gaze_deg[0], other.gaze_deg[0]),
+                l2(self.gaze_deg[1], other.gaze_deg[1]),
+            ],
+        }
+    }
+
     fn weights(&self) -> [f32; 6] {
         [
             self.jaw_open,

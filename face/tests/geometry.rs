@@ -472,3 +472,21 @@ fn presets_by_name() {
         assert!(Head::preset(bad).is_none(), "{bad}");
     }
 }
+
+#[test]
+fn skin_coordinates_chart_the_surface() {
+    let h = Head::female();
+    let skin = h.surfaces().iter().find(|s| s.kind == SurfaceKind::Skin).unwrap();
+    let uv = h.skin_uv();
+    for t in &h.triangles()[skin.triangles.start as usize..skin.triangles.end as usize] {
+        let [a, b, c] = t.map(|i| uv[i as usize]);
+        assert!(
+            (b - a).perp_dot(c - a).abs() > 1e-3,
+            "flat skin-coordinate triangle {t:?}"
+        );
+    }
+    // Millimetre-like scale: across the face from eye corner to eye corner.
+    let f = |id: PointId| uv[h.feature_vertex(id) as usize];
+    let span = (f(PointId::LeftEyeOuter) - f(PointId::RightEyeOuter)).length();
+    assert!((70.0..130.0).contains(&span), "{span}");
+}

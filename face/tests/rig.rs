@@ -245,3 +245,32 @@ fn out_of_range_and_nan_inputs_are_clamped() {
     let corner = h.feature_vertex(PointId::MouthLeftCorner) as usize;
     assert_eq!(p[corner], one[corner]);
 }
+
+#[test]
+fn expressions_interpolate_and_deserialize_with_defaults() {
+    let a = Expression {
+        jaw_open: 1.0,
+        blink: [0.0, 1.0],
+        gaze_deg: [[10.0, -4.0], [0.0, 0.0]],
+        ..Expression::NEUTRAL
+    };
+    let mid = Expression::NEUTRAL.lerp(&a, 0.5);
+    assert_eq!(mid.jaw_open, 0.5);
+    assert_eq!(mid.blink, [0.0, 0.5]);
+    assert_eq!(mid.gaze_deg[0], [5.0, -2.0]);
+    assert_eq!(Expression::NEUTRAL.lerp(&a, 1.0), a);
+    let e: Expression = serde_json::from_str(r#"{"smile": 0.5, "blink": [1.0, 0.0]}"#).unwrap();
+    assert_eq!(
+        e,
+        Expression {
+            smile: 0.5,
+            blink: [1.0, 0.0],
+            ..Expression::NEUTRAL
+        }
+    );
+    let p: facecast_face::ShapeParams =
+        serde_json::from_str(r#"{"ipd": 61.5, "reflectance": {"skin": 0.5}}"#).unwrap();
+    assert_eq!(p.ipd, 61.5);
+    assert_eq!(p.reflectance.skin, 0.5);
+    assert_eq!(p.reflectance.brow, facecast_face::Reflectance::default().brow);
+}
