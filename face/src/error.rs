@@ -25,6 +25,9 @@ pub enum FaceError {
     /// The OBJ text parses but cannot be a head (no vertices, no faces, …).
     #[error("OBJ mesh: {0}")]
     Mesh(String),
+    /// A shape parameter is not a number or out of its range.
+    #[error("shape parameters: {0}")]
+    Shape(String),
     /// The landmark file is malformed or does not fit the mesh.
     #[error("landmark file: {0}")]
     Landmarks(String),

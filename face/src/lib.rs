@@ -40,8 +40,12 @@ pub use shape::ShapeParams;
 
 impl Head {
     /// Generate the head of the subject `params` describes.
+    ///
+    /// Parameters out of range are clamped into it ([`ShapeParams::clamped`]; check
+    /// parameters from a file with [`ShapeParams::validate`] first to report them), so
+    /// this never fails; [`Head::params`] gives the values used.
     pub fn generate(params: &ShapeParams) -> Head {
-        generate::generate(params)
+        generate::generate(&params.clamped())
     }
 
     /// The male preset subject ([`ShapeParams::male`]).

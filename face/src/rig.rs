@@ -279,6 +279,9 @@ impl Rig {
     }
 }
 
+/// Openings narrower than this (floating-point residue of lids that meet) count as shut.
+const OPEN_TOLERANCE_MM: f32 = 1e-4;
+
 impl Head {
     /// Deform the neutral head by an expression into `out` (one position per vertex),
     /// without allocating.
@@ -383,7 +386,7 @@ impl Head {
             let l = &lids[k];
             out[k] = match (at(l.upper_line()), at(l.lower_line())) {
                 (Some(top), Some(bottom)) if hi > lo => {
-                    ((bottom.min(hi) - top.max(lo)).max(0.0) / (hi - lo)).min(1.0)
+                    ((bottom.min(hi) - top.max(lo) - OPEN_TOLERANCE_MM).max(0.0) / (hi - lo)).min(1.0)
                 }
                 _ => 0.0,
             };

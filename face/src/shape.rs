@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::FaceError;
 use crate::material::Reflectance;
 
 /// Dimensions of one subject's head, in millimetres, plus its IR reflectances.
@@ -185,6 +186,82 @@ impl ShapeParams {
                 ..Reflectance::default()
             },
         }
+    }
+}
+
+impl ShapeParams {
+    /// Every dimension with its accepted range (millimetres, or a factor/albedo), in
+    /// declaration order: what [`ShapeParams::validate`] checks and
+    /// [`ShapeParams::clamped`] enforces. The ranges are wide adult ranges; outside them
+    /// the generator's features would collide.
+    fn fields_mut(&mut self) -> [(&'static str, &mut f32, f32, f32); 28] {
+        let r = &mut self.reflectance;
+        [
+            ("face_width", &mut self.face_width, 110.0, 165.0),
+            ("face_height", &mut self.face_height, 95.0, 145.0),
+            ("skull_width", &mut self.skull_width, 130.0, 175.0),
+            ("head_depth", &mut self.head_depth, 165.0, 220.0),
+            ("jaw_width", &mut self.jaw_width, 85.0, 140.0),
+            ("chin_projection", &mut self.chin_projection, 0.0, 15.0),
+            ("ipd", &mut self.ipd, 52.0, 75.0),
+            ("eye_width", &mut self.eye_width, 22.0, 34.0),
+            ("eye_height", &mut self.eye_height, 6.0, 14.0),
+            ("iris_radius", &mut self.iris_radius, 4.5, 7.0),
+            ("pupil_radius", &mut self.pupil_radius, 1.0, 4.0),
+            ("nose_length", &mut self.nose_length, 38.0, 62.0),
+            ("nose_width", &mut self.nose_width, 24.0, 45.0),
+            ("nose_projection", &mut self.nose_projection, 12.0, 32.0),
+            ("brow_height", &mut self.brow_height, 13.0, 28.0),
+            ("brow_thickness", &mut self.brow_thickness, 3.0, 14.0),
+            ("lip_fullness", &mut self.lip_fullness, 0.5, 1.6),
+            ("mouth_width", &mut self.mouth_width, 38.0, 62.0),
+            ("forehead_height", &mut self.forehead_height, 35.0, 70.0),
+            ("reflectance.skin", &mut r.skin, 0.0, 1.0),
+            ("reflectance.brow", &mut r.brow, 0.0, 1.0),
+            ("reflectance.lip", &mut r.lip, 0.0, 1.0),
+            ("reflectance.hair", &mut r.hair, 0.0, 1.0),
+            ("reflectance.sclera", &mut r.sclera, 0.0, 1.0),
+            ("reflectance.iris", &mut r.iris, 0.0, 1.0),
+            ("reflectance.pupil", &mut r.pupil, 0.0, 1.0),
+            ("reflectance.mouth_inside", &mut r.mouth_inside, 0.0, 1.0),
+            ("reflectance.nostril", &mut r.nostril, 0.0, 1.0),
+        ]
+    }
+
+    /// Check that every dimension is a number within its accepted range (use it on
+    /// parameters read from a file, to report them rather than silently clamp).
+    ///
+    /// # Errors
+    /// [`FaceError::Shape`] naming the first field out of range, its value and range.
+    pub fn validate(&self) -> Result<(), FaceError> {
+        let mut copy = self.clone();
+        let pupil = copy.pupil_radius;
+        let iris = copy.iris_radius;
+        for (name, v, lo, hi) in copy.fields_mut() {
+            if !(v.is_finite() && *v >= lo && *v <= hi) {
+                return Err(FaceError::Shape(format!("{name} is {v}, expected {lo}..={hi}")));
+            }
+        }
+        if pupil >= iris {
+            return Err(FaceError::Shape(format!(
+                "pupil_radius {pupil} must be smaller than iris_radius {iris}"
+            )));
+        }
+        Ok(())
+    }
+
+    /// These parameters with every dimension clamped into its range (a non-number
+    /// becomes the default's value), as the generator uses them, so that
+    /// [`crate::Head::generate`] never fails.
+    pub fn clamped(&self) -> ShapeParams {
+        let mut out = self.clone();
+        let mut defaults = ShapeParams::default();
+        let fallback: Vec<f32> = defaults.fields_mut().iter().map(|(_, v, _, _)| **v).collect();
+        for ((_, v, lo, hi), d) in out.fields_mut().into_iter().zip(fallback) {
+            *v = if v.is_finite() { v.clamp(lo, hi) } else { d };
+        }
+        out.pupil_radius = out.pupil_radius.min(out.iris_radius - 0.5);
+        out
     }
 }
 

@@ -490,3 +490,99 @@ fn skin_coordinates_chart_the_surface() {
     let span = (f(PointId::LeftEyeOuter) - f(PointId::RightEyeOuter)).length();
     assert!((70.0..130.0).contains(&span), "{span}");
 }
+
+#[test]
+fn bad_shape_parameters_are_reported_and_clamped() {
+    use facecast_face::ShapeParams;
+    assert!(ShapeParams::default().validate().is_ok());
+    assert!(ShapeParams::male().validate().is_ok());
+    assert!(ShapeParams::female().validate().is_ok());
+    for seed in 0..20 {
+        assert!(ShapeParams::random(seed).validate().is_ok(), "seed {seed}");
+    }
+    let bad = ShapeParams {
+        ipd: f32::NAN,
+        nose_width: -3.0,
+        ..ShapeParams::default()
+    };
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("ipd") && e.contains("NaN"), "{e}");
+    let e = ShapeParams {
+        pupil_radius: 3.9,
+        iris_radius: 4.6,
+        ..ShapeParams::default()
+    }
+    .validate();
+    assert!(e.is_ok());
+    let e = ShapeParams {
+        pupil_radius: 3.9,
+        iris_radius: 5.0,
+        eye_height: 100.0,
+        ..ShapeParams::default()
+    }
+    .validate();
+    assert!(e.unwrap_err().to_string().contains("eye_height"));
+    // Wild values still make a sound head.
+    let wild = ShapeParams {
+        face_width: 1e9,
+        face_height: -5.0,
+        ipd: f32::INFINITY,
+        nose_projection: f32::NAN,
+        lip_fullness: 100.0,
+        pupil_radius: 9.0,
+        ..ShapeParams::default()
+    };
+    let h = Head::generate(&wild);
+    assert_eq!(h.vertex_count(), Head::male().vertex_count());
+    assert!(h.positions().iter().all(|p| p.is_finite()));
+    assert!(h.params().unwrap().validate().is_ok());
+    assert_eq!(h.params().unwrap().ipd, ShapeParams::default().ipd);
+}
+
+#[test]
+fn extreme_subjects_are_sound() {
+    use facecast_face::ShapeParams;
+    // Every dimension at the bottom of its range, then at the top.
+    let at = |v: f32| {
+        ShapeParams {
+            face_width: v,
+            face_height: v,
+            skull_width: v,
+            head_depth: v,
+            jaw_width: v,
+            chin_projection: v,
+            ipd: v,
+            eye_width: v,
+            eye_height: v,
+            iris_radius: v,
+            pupil_radius: v,
+            nose_length: v,
+            nose_width: v,
+            nose_projection: v,
+            brow_height: v,
+            brow_thickness: v,
+            lip_fullness: v,
+            mouth_width: v,
+            forehead_height: v,
+            ..ShapeParams::default()
+        }
+        .clamped()
+    };
+    for p in [at(-1e6), at(1e6)] {
+        assert!(p.validate().is_ok(), "{p:?}");
+        let h = Head::generate(&p);
+        for (k, t) in h.triangles().iter().enumerate() {
+            let [a, b, c] = t.map(|i| h.positions()[i as usize]);
+            assert!(
+                0.5 * (b - a).cross(c - a).length() > 0.01,
+                "{p:?}: triangle {k} degenerate at {a}"
+            );
+        }
+        let shut = h.deformed(&facecast_face::Expression {
+            blink: [1.0; 2],
+            ..Default::default()
+        });
+        assert_eq!(h.eye_open(&shut), Some([0.0, 0.0]));
+        assert_eq!(h.eye_open(h.positions()), Some([1.0, 1.0]));
+    }
+}
