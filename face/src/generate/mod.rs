@@ -355,10 +355,11 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     }
 
     // Per grid vertex annotations.
-    let hairline = |theta: f32| -> f32 {
-        let t = theta.abs();
-        let side = lerp(d.hair_y, d.skull_y + 18.0, smoothstep(0.55, 1.15, t));
-        lerp(side, d.skull_y + 95.0, smoothstep(1.75, 2.45, t))
+    // Scalp hair along grid lines, so its edges are straight rather than stepped: the
+    // crown down to the hairline row, the temples and above the ears down to ear top,
+    // and behind the ears down to the nape.
+    let is_hair = |r: usize, ah: i32, y: f32| -> bool {
+        r < r_hair || (ah >= 10 && y < d.skull_y + 18.0) || (ah >= 15 && y < d.skull_y + 95.0)
     };
     let mut vmat = vec![Material::Skin; nv];
     let mut region = vec![Region::Rest; nv];
@@ -378,7 +379,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 Material::Brow
             } else if r == r_nos && ah == 2 {
                 Material::Nostril
-            } else if uv[id].y < hairline(theta_of[id]) {
+            } else if is_hair(r, ah, uv[id].y) {
                 Material::Hair
             } else {
                 Material::Skin
