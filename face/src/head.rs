@@ -97,6 +97,50 @@ pub struct LipLines {
     pub lower: Vec<u32>,
 }
 
+/// The measured shape of one eye in the paper's parabolic eyelid model (section 4.1):
+/// `W_i = h_i · (1 − (V/L)²)`, measured in the front view (model `x`, `y`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LidShape {
+    /// Midpoint of the two corners (`x`, `y`), the model's central point.
+    pub center: Vec2,
+    /// `L`: half the corner-to-corner distance (the parabolas reach 0 at the corners).
+    pub half_width: f32,
+    /// `h_1`: how far the upper lid's highest vertex is above the centre.
+    pub upper_height: f32,
+    /// `h_2`: how far the lower lid's lowest vertex is below the centre.
+    pub lower_height: f32,
+}
+
+impl EyeLids {
+    /// Measure this eye's parabolic model in `positions` (neutral or deformed). The
+    /// heights are the paper's "distance between the up-most (under-most) vertex and
+    /// the central point", taken vertically.
+    ///
+    /// # Panics
+    /// If `positions` is shorter than the vertex count.
+    pub fn measure(&self, positions: &[Vec3]) -> LidShape {
+        let p = |v: u32| positions[v as usize].truncate();
+        let (o, i) = (p(self.outer_corner), p(self.inner_corner));
+        let center = 0.5 * (o + i);
+        let up = self
+            .upper
+            .iter()
+            .map(|&v| center.y - p(v).y)
+            .fold(0.0f32, f32::max);
+        let down = self
+            .lower
+            .iter()
+            .map(|&v| p(v).y - center.y)
+            .fold(0.0f32, f32::max);
+        LidShape {
+            center,
+            half_width: 0.5 * (o - i).length(),
+            upper_height: up,
+            lower_height: down,
+        }
+    }
+}
+
 /// What a contiguous part of the mesh is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SurfaceKind {
@@ -272,6 +316,41 @@ impl Head {
     /// The shape parameters a generated head was made from (`None` for a loaded mesh).
     pub fn params(&self) -> Option<&ShapeParams> {
         self.params.as_ref()
+    }
+
+    /// The most forward skin vertex of the neutral head (smallest `z`): the nose tip.
+    pub fn nose_tip(&self) -> u32 {
+        let skin = self
+            .surfaces
+            .iter()
+            .find(|s| s.kind == SurfaceKind::Skin)
+            .map(|s| s.vertices.clone())
+            .unwrap_or(0..self.positions.len() as u32);
+        skin.min_by(|&a, &b| {
+            self.positions[a as usize]
+                .z
+                .total_cmp(&self.positions[b as usize].z)
+        })
+        .unwrap_or(0)
+    }
+
+    /// Each vertex's neighbours along mesh edges (sorted, no duplicates): the graph over
+    /// which distances "along the surface" are measured. The mouth and eye openings are
+    /// holes, so no edge crosses from one lip or lid to the other except at the corners.
+    pub fn neighbors(&self) -> Vec<Vec<u32>> {
+        let mut n: Vec<Vec<u32>> = vec![Vec::new(); self.positions.len()];
+        for t in &self.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                n[a as usize].push(b);
+                n[b as usize].push(a);
+            }
+        }
+        for l in &mut n {
+            l.sort_unstable();
+            l.dedup();
+        }
+        n
     }
 
     /// The 3D inter-pupil distance of the neutral head, millimetres.

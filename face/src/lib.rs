@@ -31,7 +31,7 @@ mod rig;
 mod shape;
 
 pub use error::FaceError;
-pub use head::{EyeLids, Eyeball, Head, LipLines, Surface, SurfaceKind};
+pub use head::{EyeLids, Eyeball, Head, LidShape, LipLines, Surface, SurfaceKind};
 pub use material::{Material, Reflectance};
 pub use normals::{vertex_normals, vertex_normals_into};
 pub use region::{Half, Region, Side};

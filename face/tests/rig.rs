@@ -274,3 +274,41 @@ fn expressions_interpolate_and_deserialize_with_defaults() {
     assert_eq!(p.reflectance.skin, 0.5);
     assert_eq!(p.reflectance.brow, facecast_face::Reflectance::default().brow);
 }
+
+#[test]
+fn lid_shape_follows_the_parabolic_model() {
+    let h = Head::male();
+    let params = h.params().unwrap().clone();
+    for lids in h.lids().unwrap() {
+        let s = lids.measure(h.positions());
+        assert!((2.0 * s.half_width - params.eye_width).abs() < 0.5, "{s:?}");
+        assert!(
+            (s.upper_height + s.lower_height - params.eye_height).abs() < 1.5,
+            "{s:?}"
+        );
+        assert!(s.upper_height > s.lower_height);
+        let shut = lids.measure(&h.deformed(&Expression {
+            blink: [1.0; 2],
+            ..Expression::NEUTRAL
+        }));
+        assert!(shut.upper_height < 0.5 * s.upper_height, "{shut:?}");
+        assert!((shut.half_width - s.half_width).abs() < 1e-4, "corners stay put");
+    }
+}
+
+#[test]
+fn surface_graph_does_not_cross_the_mouth() {
+    let h = Head::male();
+    let n = h.neighbors();
+    let lines = h.lip_lines().unwrap();
+    let inner_upper = &lines.upper[1..lines.upper.len() - 1];
+    let inner_lower = &lines.lower[1..lines.lower.len() - 1];
+    for &u in inner_upper {
+        assert!(
+            n[u as usize].iter().all(|v| !inner_lower.contains(v)),
+            "an edge crosses the mouth"
+        );
+        assert!(n[u as usize].len() >= 3);
+    }
+    assert_eq!(h.regions()[h.nose_tip() as usize], facecast_face::Region::Nose);
+}
