@@ -578,8 +578,8 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     }
     // Mouth cavity, behind the closed lips.
     let z_st = pos[gid(r_mu, 0)].z;
-    let radii = Vec3::new(0.85 * mh, 13.0, 20.0);
-    let cav_c = Vec3::new(0.0, d.st_y + 3.0, z_st + 4.0 + radii.z);
+    let radii = Vec3::new(1.1 * mh, 15.0, 22.0);
+    let cav_c = Vec3::new(0.0, d.st_y + 3.0, z_st + 3.0 + radii.z);
     let st_y = d.st_y;
     append(
         spheres::cavity(cav_c, radii),
