@@ -30,11 +30,14 @@ pub enum Material {
     Hair,
     /// The dark interior of a nostril.
     Nostril,
+    /// The upper lid's lash line: a dark strip along the upper lid edge that closes with
+    /// the lid. Its albedo is the brow's ([`Reflectance::of`]).
+    Lash,
 }
 
 impl Material {
     /// Every material, in declaration order.
-    pub const ALL: [Material; 9] = [
+    pub const ALL: [Material; 10] = [
         Material::Skin,
         Material::Brow,
         Material::Lip,
@@ -44,6 +47,7 @@ impl Material {
         Material::Pupil,
         Material::Hair,
         Material::Nostril,
+        Material::Lash,
     ];
 
     /// Stable lower-case name (also what an OBJ `usemtl` line is matched against).
@@ -58,6 +62,7 @@ impl Material {
             Material::Pupil => "pupil",
             Material::Hair => "hair",
             Material::Nostril => "nostril",
+            Material::Lash => "lash",
         }
     }
 
@@ -111,6 +116,7 @@ impl Reflectance {
             Material::Pupil => self.pupil,
             Material::Hair => self.hair,
             Material::Nostril => self.nostril,
+            Material::Lash => self.brow,
         }
     }
 }

@@ -250,7 +250,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 let y_line_l = yl(vv);
                 let (ey, blend_z) = match tag {
                     Tag::Fold(k) => {
-                        let f = [0.35, 0.65, 0.88][k as usize];
+                        let f = [0.35, 0.65, 0.93][k as usize];
                         let g = [0.9, 0.65, 0.35][k as usize];
                         (
                             lerp(brow_bot_y(x_eye[ah]), y_line_u - 1.2, f),
@@ -379,6 +379,8 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 Material::Brow
             } else if r == r_nos && ah == 2 {
                 Material::Nostril
+            } else if (r == r_lu || r + 1 == r_lu) && (EYE_IN..=EYE_OUT).contains(&ah) {
+                Material::Lash
             } else if is_hair(r, ah, uv[id].y) {
                 Material::Hair
             } else {

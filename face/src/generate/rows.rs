@@ -210,7 +210,7 @@ pub(crate) fn rows(p: &ShapeParams, d: &Dims) -> Vec<Row> {
     front.push((brow_top, 0.0, Tag::BrowTop));
     front.push((d.brow_y, 0.0, Tag::BrowMid));
     front.push((brow_bot, 0.0, Tag::BrowBottom));
-    for (k, f) in [0.35, 0.65, 0.88].into_iter().enumerate() {
+    for (k, f) in [0.35, 0.65, 0.93].into_iter().enumerate() {
         front.push((lerp(brow_bot, -d.h_up - 1.0, f), 0.0, Tag::Fold(k as u8)));
     }
     front.push((-0.25, 0.0, Tag::LidUpper));
