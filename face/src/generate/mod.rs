@@ -7,6 +7,8 @@
 //! lip line, the brows, the nostrils), so every feature vertex is a grid vertex whose
 //! index does not depend on the subject.
 
+mod annotate;
+mod relief;
 mod rows;
 mod spheres;
 
@@ -22,6 +24,7 @@ use crate::normals::vertex_normals;
 use crate::region::{Half, Region, Side};
 use crate::rig::{LidEntry, Rig};
 use crate::shape::ShapeParams;
+use relief::relief;
 use rows::{Dims, Row, Tag};
 
 /// Half-columns: 0 is the front midline, `H` the back midline.
@@ -64,38 +67,54 @@ fn theta_of_x(x: f32, a: f32) -> f32 {
     (x / a).clamp(0.0, 0.97).powf(1.0 / E).asin()
 }
 
-/// Forward relief of the face (mm toward the camera) at frontal `(x, y)`: brow ridge,
-/// eye sockets, cheekbones, temples, nose and chin.
-fn relief(p: &ShapeParams, d: &Dims, x: f32, y: f32) -> f32 {
-    let ax = x.abs();
-    let mut f = 4.0 * bump(y - (d.brow_y + 3.0), 7.0) * (1.0 - smoothstep(40.0, 68.0, ax));
-    f -= 6.5 * bump(ax - d.eye_x, d.half_eye * 1.05) * bump(y + 1.0, 10.0);
-    f += 5.0 * bump(ax - (d.eye_x + 8.0), 16.0) * bump(y - 24.0, 13.0);
-    f -= 4.0 * bump(ax - 62.0, 10.0) * bump(y + 25.0, 18.0);
-    f += nose(p, d, x, y);
-    f += p.chin_projection * bump(x, 16.0) * bump(y - (d.chin_y - 12.0), 11.0);
-    f
+/// Indices of the tagged rows the generator places features on.
+pub(crate) struct RowIx {
+    pub lu: usize,
+    pub ll: usize,
+    pub mu: usize,
+    pub ml: usize,
+    pub ub: usize,
+    pub lb: usize,
+    pub bt: usize,
+    pub bm: usize,
+    pub bb: usize,
+    pub f0: usize,
+    pub b1: usize,
+    pub b2: usize,
+    pub nos: usize,
+    pub sn: usize,
+    pub ph0: usize,
+    pub c0: usize,
+    pub cb: usize,
+    pub hair: usize,
+    pub fh4: usize,
 }
 
-fn nose(p: &ShapeParams, d: &Dims, x: f32, y: f32) -> f32 {
-    let (n, t, s) = (d.nasion_y, d.tip_y, d.sn_y);
-    let proj = p.nose_projection;
-    let nw = p.nose_width;
-    let (prof, sig) = if y < n {
-        (4.0 * bump(y - n, 6.0), 6.0)
-    } else if y < t {
-        let u = (y - n) / (t - n);
-        (lerp(4.0, proj, u.powf(1.6)), lerp(5.5, 0.2 * nw, u))
-    } else if y < s {
-        let u = (y - t) / (s - t);
-        (lerp(proj, 3.0, u * u), 0.2 * nw + 0.05 * nw * u)
-    } else {
-        (3.0 * bump(y - s, 3.0), 0.25 * nw)
-    };
-    let ala = 7.0 * bump(x.abs() - 0.34 * nw, 0.11 * nw) * bump(y - (s - 5.5), 5.0);
-    // A rounded, flat-topped cross-section rather than a ridge.
-    let u = (x / (1.15 * sig)).abs();
-    prof * (-u.powf(2.6)).exp() + ala
+impl RowIx {
+    fn new(grid: &Grid) -> RowIx {
+        let bt = grid.row(Tag::BrowTop);
+        RowIx {
+            lu: grid.row(Tag::LidUpper),
+            ll: grid.row(Tag::LidLower),
+            mu: grid.row(Tag::MouthUpper),
+            ml: grid.row(Tag::MouthLower),
+            ub: grid.row(Tag::UpperBorder),
+            lb: grid.row(Tag::LowerBorder),
+            bt: grid.row(Tag::BrowTop),
+            bm: grid.row(Tag::BrowMid),
+            bb: grid.row(Tag::BrowBottom),
+            f0: grid.row(Tag::Fold(0)),
+            b1: grid.row(Tag::Below(1)),
+            b2: grid.row(Tag::Below(2)),
+            nos: grid.row(Tag::Nostril),
+            sn: grid.row(Tag::Subnasale),
+            ph0: grid.row(Tag::Philtrum(0)),
+            c0: grid.row(Tag::Chin(0)),
+            cb: grid.row(Tag::ChinBottom),
+            hair: grid.row(Tag::Hairline),
+            fh4: bt - 1,
+        }
+    }
 }
 
 /// Everything the rig builder needs to know about the generated lids.
@@ -110,31 +129,13 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
         rows: rows::rows(p, &d),
     };
     let nr = grid.rows.len();
-    let r_lu = grid.row(Tag::LidUpper);
-    let r_ll = grid.row(Tag::LidLower);
-    let r_mu = grid.row(Tag::MouthUpper);
-    let r_ml = grid.row(Tag::MouthLower);
-    let r_ub = grid.row(Tag::UpperBorder);
-    let r_lb = grid.row(Tag::LowerBorder);
-    let r_bt = grid.row(Tag::BrowTop);
-    let r_bm = grid.row(Tag::BrowMid);
-    let r_bb = grid.row(Tag::BrowBottom);
-    let r_f0 = grid.row(Tag::Fold(0));
-    let r_b1 = grid.row(Tag::Below(1));
-    let r_b2 = grid.row(Tag::Below(2));
-    let r_nos = grid.row(Tag::Nostril);
-    let r_sn = grid.row(Tag::Subnasale);
-    let r_ph0 = grid.row(Tag::Philtrum(0));
-    let r_c0 = grid.row(Tag::Chin(0));
-    let r_cb = grid.row(Tag::ChinBottom);
-    let r_hair = grid.row(Tag::Hairline);
-    let r_fh4 = r_bt - 1;
+    let ix = RowIx::new(&grid);
     let half_eye = d.half_eye;
     let mh = d.mouth_half;
 
     // Column layouts (per side, half-columns 0..=FRONT) in millimetres of x.
-    let a_eye = grid.rows[r_lu].a;
-    let a_m = grid.rows[r_mu].a;
+    let a_eye = grid.rows[ix.lu].a;
+    let a_m = grid.rows[ix.mu].a;
     let ic = d.eye_x - half_eye;
     let oc = d.eye_x + half_eye;
     let mut x_eye = [0.0f32; FRONT + 1];
@@ -153,12 +154,12 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     }
     let th_eye: Vec<f32> = x_eye.iter().map(|&x| theta_of_x(x, a_eye)).collect();
     let th_mouth: Vec<f32> = x_mouth.iter().map(|&x| theta_of_x(x, a_m)).collect();
-    let y_b1 = grid.rows[r_b1].yf;
-    let y_ub = grid.rows[r_ub].yf;
+    let y_b1 = grid.rows[ix.b1].yf;
+    let y_ub = grid.rows[ix.ub].yf;
     let thetas = |r: usize| -> [f32; H + 1] {
-        let w = if r <= r_ll {
+        let w = if r <= ix.ll {
             0.0
-        } else if r >= r_ub {
+        } else if r >= ix.ub {
             1.0
         } else {
             smoothstep(y_b1, y_ub, grid.rows[r].yf)
@@ -189,7 +190,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     let lid_r = radius + 0.8;
     let eye_centers: [Vec3; 2] = Side::BOTH.map(|side| {
         let th = theta_of_x(d.eye_x, a_eye);
-        let (b, _) = base(r_lu, th);
+        let (b, _) = base(ix.lu, th);
         let z_face = b.z - relief(p, &d, d.eye_x, 0.0);
         Vec3::new(side.sign() * d.eye_x, 0.0, z_face + lid_r + 1.0)
     });
@@ -197,7 +198,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     let yu = |v: f32| -d.h_up * (1.0 - (v / half_eye).powi(2)).max(0.0);
     let yl = |v: f32| d.h_lo * (1.0 - (v / half_eye).powi(2)).max(0.0);
     let brow_arch = |ax: f32| -2.5 * bump(ax - (d.eye_x + 3.0), 18.0);
-    let brow_bot_y = |ax: f32| grid.rows[r_bb].yf + brow_arch(ax);
+    let brow_bot_y = |ax: f32| grid.rows[ix.bb].yf + brow_arch(ax);
     let on_lid_sphere = |c: Vec3, x: f32, y: f32| -> f32 {
         let (dx, dy) = (x - c.x, y - c.y);
         c.z - (lid_r * lid_r - dx * dx - dy * dy).max(0.25).sqrt()
@@ -240,7 +241,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             }
             // The eye block: lid lines on a sphere just outside the eyeball, lid skin
             // above and below blended into the face.
-            let eye_rows = r_f0..=r_b1;
+            let eye_rows = ix.f0..=ix.b1;
             if eye_rows.contains(&r) && ah <= FRONT {
                 let c = eye_centers[if h < 0 { 0 } else { 1 }];
                 let xe = sgn * x_eye[ah];
@@ -271,8 +272,8 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 v = Vec3::new(x, y, lerp(v.z, z_line, w));
             }
             // The mouth block: lip outlines, stomion, lip protrusion.
-            if (r_ph0..=r_c0).contains(&r) {
-                if (r_ub..=r_lb).contains(&r) {
+            if (ix.ph0..=ix.c0).contains(&r) {
+                if (ix.ub..=ix.lb).contains(&r) {
                     let wm = (1.0 - smoothstep(mh, mh + 12.0, ax)) * front;
                     let bow = d.v_up / 8.0 * bump(v.x, 3.5);
                     let st = d.st_y;
@@ -311,16 +312,16 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     }
     // Nostrils: dark dimples under the nose.
     for s in [-2, 2] {
-        let id = gid(r_nos, col(s));
+        let id = gid(ix.nos, col(s));
         pos[id] += Vec3::new(0.0, -1.5, 5.0);
-        for (r, h) in [(r_nos, s - 1), (r_nos, s + 1), (r_nos - 1, s), (r_sn, s)] {
+        for (r, h) in [(ix.nos, s - 1), (ix.nos, s + 1), (ix.nos - 1, s), (ix.sn, s)] {
             pos[gid(r, col(h))].z += 1.5;
         }
     }
     // Keep every skin vertex outside the eyeballs (the lid edges sit at lid_r).
     for (id, v) in pos.iter_mut().enumerate().skip(1) {
         let r = (id - 1) / NC;
-        let keep = if r == r_lu || r == r_ll {
+        let keep = if r == ix.lu || r == ix.ll {
             lid_r
         } else {
             radius + 1.4
@@ -342,25 +343,19 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
         if hi - lo != 1 {
             return false;
         }
-        let eye = r == r_lu && ((lo >= EYE_IN && hi <= EYE_OUT) || (hi <= -EYE_IN && lo >= -EYE_OUT));
-        let mouth = r == r_mu && lo >= -MOUTH && hi <= MOUTH;
+        let eye = r == ix.lu && ((lo >= EYE_IN && hi <= EYE_OUT) || (hi <= -EYE_IN && lo >= -EYE_OUT));
+        let mouth = r == ix.mu && lo >= -MOUTH && hi <= MOUTH;
         eye || mouth
     };
     let mut canon: Vec<usize> = (0..nv).collect();
     for h in [EYE_IN, EYE_OUT, -EYE_IN, -EYE_OUT] {
-        canon[gid(r_ll, col(h))] = gid(r_lu, col(h));
+        canon[gid(ix.ll, col(h))] = gid(ix.lu, col(h));
     }
     for h in [MOUTH, -MOUTH] {
-        canon[gid(r_ml, col(h))] = gid(r_mu, col(h));
+        canon[gid(ix.ml, col(h))] = gid(ix.mu, col(h));
     }
 
     // Per grid vertex annotations.
-    // Scalp hair along grid lines, so its edges are straight rather than stepped: the
-    // crown down to the hairline row, the temples and above the ears down to ear top,
-    // and behind the ears down to the nape.
-    let is_hair = |r: usize, ah: i32, y: f32| -> bool {
-        r < r_hair || (ah >= 10 && y < d.skull_y + 18.0) || (ah >= 15 && y < d.skull_y + 95.0)
-    };
     let mut vmat = vec![Material::Skin; nv];
     let mut region = vec![Region::Rest; nv];
     let mut lip_half = vec![Half::Upper; nv];
@@ -369,63 +364,8 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     for r in 0..nr {
         for i in 0..NC {
             let id = gid(r, i);
-            let h = half_col(i);
-            let ah = h.abs();
-            let side = if h < 0 { Side::Right } else { Side::Left };
-            let lip_rows = (r_ub..=r_mu).contains(&r) || (r_ml..=r_lb).contains(&r);
-            vmat[id] = if lip_rows && ah <= MOUTH {
-                Material::Lip
-            } else if (r_bt..=r_bb).contains(&r) && (3..=9).contains(&ah) {
-                Material::Brow
-            } else if r == r_nos && ah == 2 {
-                Material::Nostril
-            } else if (r == r_lu || r + 1 == r_lu) && (EYE_IN..=EYE_OUT).contains(&ah) {
-                Material::Lash
-            } else if is_hair(r, ah, uv[id].y) {
-                Material::Hair
-            } else {
-                Material::Skin
-            };
-            lip_half[id] = if r <= r_mu { Half::Upper } else { Half::Lower };
-            lid_half[id] = if r <= r_lu { Half::Upper } else { Half::Lower };
-            region[id] = if (r_f0..=r_b1).contains(&r) && (2..=9).contains(&ah) {
-                let k = if ah <= EYE_IN {
-                    5
-                } else if ah >= EYE_OUT {
-                    0
-                } else if r <= r_lu {
-                    (EYE_OUT - ah) as u8
-                } else {
-                    (ah + 2) as u8
-                };
-                Region::Eye(side, k)
-            } else if (r_ph0..=r_c0).contains(&r) && ah <= MOUTH + 1 {
-                let upper = r <= r_mu;
-                let point = if ah >= 5 {
-                    if h < 0 { 14 } else { 18 }
-                } else if ah <= 1 {
-                    if upper { 16 } else { 20 }
-                } else if upper {
-                    if h < 0 { 15 } else { 17 }
-                } else if h < 0 {
-                    21
-                } else {
-                    19
-                };
-                Region::Lip((point - 14) as u8)
-            } else if ((r_f0..=r_sn).contains(&r) && ah <= 1) || ((r_b2..=r_sn).contains(&r) && ah <= 3) {
-                Region::Nose
-            } else if (r_fh4..=r_bb).contains(&r) && (2..=10).contains(&ah) {
-                Region::Brow(side)
-            } else if (r_b2..=r_lb).contains(&r) && (2..=11).contains(&ah) {
-                Region::Cheek(side)
-            } else if (r_c0..=r_cb).contains(&r) && ah <= 7 {
-                Region::Chin
-            } else if (r_hair..r_bt).contains(&r) && ah <= 10 {
-                Region::Forehead
-            } else {
-                Region::Rest
-            };
+            let a = annotate::grid_vertex(&ix, &d, r, half_col(i), uv[id].y);
+            (vmat[id], region[id], lip_half[id], lid_half[id]) = a;
         }
     }
 
@@ -555,7 +495,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 .abs()
                 .total_cmp(&(grid.rows[b].yf - ear_y).abs())
         })
-        .unwrap_or(r_lu);
+        .unwrap_or(ix.lu);
     let ear_radii = Vec3::new(6.0, 0.5 * (d.sn_y - d.brow_y) + 4.0, 15.0);
     for side in Side::BOTH {
         let (side_pt, _) = base(ear_row, side.sign() * 0.5 * PI);
@@ -579,7 +519,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
         );
     }
     // Mouth cavity, behind the closed lips.
-    let z_st = pos[gid(r_mu, 0)].z;
+    let z_st = pos[gid(ix.mu, 0)].z;
     let radii = Vec3::new(1.1 * mh, 15.0, 22.0);
     let cav_c = Vec3::new(0.0, d.st_y + 3.0, z_st + 3.0 + radii.z);
     let st_y = d.st_y;
@@ -605,38 +545,38 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     // Feature vertices.
     let mut features = [0u32; NUM_POINTS];
     let set = |f: &mut [u32; NUM_POINTS], id: PointId, v: u32| f[id.index()] = v;
-    set(&mut features, PointId::RightBrowOuter, vi(r_bm, -9));
-    set(&mut features, PointId::RightBrowMiddle, vi(r_bm, -6));
-    set(&mut features, PointId::RightBrowInner, vi(r_bm, -3));
-    set(&mut features, PointId::LeftBrowInner, vi(r_bm, 3));
-    set(&mut features, PointId::LeftBrowMiddle, vi(r_bm, 6));
-    set(&mut features, PointId::LeftBrowOuter, vi(r_bm, 9));
-    set(&mut features, PointId::RightEyeOuter, vi(r_lu, -EYE_OUT));
-    set(&mut features, PointId::RightEyeInner, vi(r_lu, -EYE_IN));
-    set(&mut features, PointId::LeftEyeInner, vi(r_lu, EYE_IN));
-    set(&mut features, PointId::LeftEyeOuter, vi(r_lu, EYE_OUT));
+    set(&mut features, PointId::RightBrowOuter, vi(ix.bm, -9));
+    set(&mut features, PointId::RightBrowMiddle, vi(ix.bm, -6));
+    set(&mut features, PointId::RightBrowInner, vi(ix.bm, -3));
+    set(&mut features, PointId::LeftBrowInner, vi(ix.bm, 3));
+    set(&mut features, PointId::LeftBrowMiddle, vi(ix.bm, 6));
+    set(&mut features, PointId::LeftBrowOuter, vi(ix.bm, 9));
+    set(&mut features, PointId::RightEyeOuter, vi(ix.lu, -EYE_OUT));
+    set(&mut features, PointId::RightEyeInner, vi(ix.lu, -EYE_IN));
+    set(&mut features, PointId::LeftEyeInner, vi(ix.lu, EYE_IN));
+    set(&mut features, PointId::LeftEyeOuter, vi(ix.lu, EYE_OUT));
     set(&mut features, PointId::RightPupil, eyeballs[0].pupil_vertex);
     set(&mut features, PointId::LeftPupil, eyeballs[1].pupil_vertex);
-    set(&mut features, PointId::RightNostril, vi(r_nos, -2));
-    set(&mut features, PointId::LeftNostril, vi(r_nos, 2));
-    set(&mut features, PointId::MouthRightCorner, vi(r_mu, -MOUTH));
-    set(&mut features, PointId::UpperLipRight, vi(r_ub, -2));
-    set(&mut features, PointId::UpperLipCenter, vi(r_ub, 0));
-    set(&mut features, PointId::UpperLipLeft, vi(r_ub, 2));
-    set(&mut features, PointId::MouthLeftCorner, vi(r_mu, MOUTH));
-    set(&mut features, PointId::LowerLipLeft, vi(r_lb, 2));
-    set(&mut features, PointId::LowerLipCenter, vi(r_lb, 0));
-    set(&mut features, PointId::LowerLipRight, vi(r_lb, -2));
+    set(&mut features, PointId::RightNostril, vi(ix.nos, -2));
+    set(&mut features, PointId::LeftNostril, vi(ix.nos, 2));
+    set(&mut features, PointId::MouthRightCorner, vi(ix.mu, -MOUTH));
+    set(&mut features, PointId::UpperLipRight, vi(ix.ub, -2));
+    set(&mut features, PointId::UpperLipCenter, vi(ix.ub, 0));
+    set(&mut features, PointId::UpperLipLeft, vi(ix.ub, 2));
+    set(&mut features, PointId::MouthLeftCorner, vi(ix.mu, MOUTH));
+    set(&mut features, PointId::LowerLipLeft, vi(ix.lb, 2));
+    set(&mut features, PointId::LowerLipCenter, vi(ix.lb, 0));
+    set(&mut features, PointId::LowerLipRight, vi(ix.lb, -2));
 
     // Lids (signed half-columns: outer corner at ±EYE_OUT).
     let lids = Side::BOTH.map(|side| {
         let s = if side == Side::Right { -1 } else { 1 };
         EyeLids {
             side,
-            outer_corner: vi(r_lu, s * EYE_OUT),
-            inner_corner: vi(r_lu, s * EYE_IN),
-            upper: [7, 6, 5, 4].map(|h| vi(r_lu, s * h)),
-            lower: [4, 5, 6, 7].map(|h| vi(r_ll, s * h)),
+            outer_corner: vi(ix.lu, s * EYE_OUT),
+            inner_corner: vi(ix.lu, s * EYE_IN),
+            upper: [7, 6, 5, 4].map(|h| vi(ix.lu, s * h)),
+            lower: [4, 5, 6, 7].map(|h| vi(ix.ll, s * h)),
         }
     });
     // Lid skin that follows the lid edges when the eye closes: (vertex, column's upper
@@ -645,15 +585,15 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     for (e, side) in Side::BOTH.into_iter().enumerate() {
         let s = if side == Side::Right { -1 } else { 1 };
         for h in EYE_IN + 1..EYE_OUT {
-            let (u, l) = (vi(r_lu, s * h), vi(r_ll, s * h));
+            let (u, l) = (vi(ix.lu, s * h), vi(ix.ll, s * h));
             let f0 = grid.row(Tag::Fold(0));
             for (r, share, upper) in [
                 (f0, 0.1, true),
                 (f0 + 1, 0.3, true),
                 (f0 + 2, 0.6, true),
-                (r_lu, 1.0, true),
-                (r_ll, 1.0, false),
-                (r_ll + 1, 0.5, false),
+                (ix.lu, 1.0, true),
+                (ix.ll, 1.0, false),
+                (ix.ll + 1, 0.5, false),
             ] {
                 lid_entries.push(LidEntry {
                     eye: e,
@@ -694,8 +634,8 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
         eyeballs,
         lids: Some(lids),
         lip_lines: Some(LipLines {
-            upper: (-MOUTH..=MOUTH).map(|h| vi(r_mu, h)).collect(),
-            lower: (-MOUTH..=MOUTH).map(|h| vi(r_ml, h)).collect(),
+            upper: (-MOUTH..=MOUTH).map(|h| vi(ix.mu, h)).collect(),
+            lower: (-MOUTH..=MOUTH).map(|h| vi(ix.ml, h)).collect(),
         }),
         surfaces,
         reflectance: p.reflectance,
