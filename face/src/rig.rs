@@ -196,6 +196,13 @@ impl Rig {
                         * (1.0 - smoothstep(chin_y + 10.0 * s, chin_y + 40.0 * s, p.y))
                 };
                 dense[0][v] = (jaw_rot * (p - pivot) + pivot - p) * w;
+            } else if region != Region::MouthInside {
+                // The mouth corners (upper side by convention) go down a third of the way.
+                let w = [c_r, c_l]
+                    .map(|c| 0.3 * g(p - c, 0.35 * mh))
+                    .iter()
+                    .fold(0.0f32, |a, &b| a.max(b));
+                dense[0][v] = (jaw_rot * (p - pivot) + pivot - p) * w;
             }
             let front = 1.0 - smoothstep(m.z + 25.0 * s, m.z + 55.0 * s, p.z);
             // Smile and stretch about the mouth corners; smile also lifts the cheeks.

@@ -50,6 +50,8 @@ fn jaw_open_drops_the_lower_lip_not_the_brows() {
     let lower = fp(&h, &d, PointId::LowerLipCenter);
     assert!(lower.y > 5.0, "lower lip moved {lower}");
     assert!(fp(&h, &d, PointId::UpperLipCenter).length() < 1.0);
+    let corner = fp(&h, &d, PointId::MouthLeftCorner);
+    assert!(corner.y > 1.0 && corner.y < 0.6 * lower.y, "corner {corner}");
     for b in BROWS {
         assert!(fp(&h, &d, b).length() < 1e-3, "{b:?} moved");
     }
