@@ -182,26 +182,31 @@ impl Rig {
             }
             let lower_lip = head.lip_halves[v] == Half::Lower;
             let upper_lid = head.lid_halves[v] == Half::Upper;
-            // Jaw: the lower face turns about the jaw joints.
-            if lower_lip {
-                let ax = (p.x - m.x).abs();
-                let w = if region == Region::MouthInside {
-                    smoothstep(st_y - 2.0 * s, st_y + 10.0 * s, p.y)
-                } else {
-                    let vy = smoothstep(st_y + 0.15 * mh, st_y + 1.3 * mh, p.y);
-                    let taper = (1.0 - (ax / (1.05 * mh)).powi(2)).max(0.0).sqrt();
-                    let w = taper + (1.0 - taper) * vy;
-                    w * (1.0 - smoothstep(2.0 * mh, 2.6 * mh, ax))
-                        * (1.0 - smoothstep(pivot.z - 45.0 * s, pivot.z - 5.0 * s, p.z))
-                        * (1.0 - smoothstep(chin_y + 10.0 * s, chin_y + 40.0 * s, p.y))
-                };
-                dense[0][v] = (jaw_rot * (p - pivot) + pivot - p) * w;
-            } else if region != Region::MouthInside {
-                // The mouth corners (upper side by convention) go down a third of the way.
-                let w = [c_r, c_l]
+            // Jaw: the lower face turns about the jaw joints; the mouth corners (upper side
+            // by convention) and the skin round them go a third of the way.
+            let corner_w = if region == Region::MouthInside {
+                0.0
+            } else {
+                [c_r, c_l]
                     .map(|c| 0.3 * g(p - c, 0.35 * mh))
-                    .iter()
-                    .fold(0.0f32, |a, &b| a.max(b));
+                    .into_iter()
+                    .fold(0.0f32, f32::max)
+            };
+            let w = if !lower_lip {
+                corner_w
+            } else if region == Region::MouthInside {
+                smoothstep(st_y - 2.0 * s, st_y + 10.0 * s, p.y)
+            } else {
+                let ax = (p.x - m.x).abs();
+                let vy = smoothstep(st_y + 0.15 * mh, st_y + 1.3 * mh, p.y);
+                let taper = (1.0 - (ax / (1.05 * mh)).powi(2)).max(0.0).sqrt();
+                let w = (taper + (1.0 - taper) * vy)
+                    * (1.0 - smoothstep(2.0 * mh, 2.6 * mh, ax))
+                    * (1.0 - smoothstep(pivot.z - 45.0 * s, pivot.z - 5.0 * s, p.z))
+                    * (1.0 - smoothstep(chin_y + 10.0 * s, chin_y + 40.0 * s, p.y));
+                w.max(corner_w)
+            };
+            if w > 0.0 {
                 dense[0][v] = (jaw_rot * (p - pivot) + pivot - p) * w;
             }
             let front = 1.0 - smoothstep(m.z + 25.0 * s, m.z + 55.0 * s, p.z);
