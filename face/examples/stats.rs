@@ -19,7 +19,7 @@ fn main() -> anyhow::Result<()> {
         .surfaces()
         .iter()
         .find(|s| s.kind == SurfaceKind::Skin)
-        .map(|s| s.clone());
+        .cloned();
     let skin = skin.ok_or_else(|| anyhow::anyhow!("no skin"))?;
     let width = skin
         .vertices
