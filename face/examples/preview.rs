@@ -2,6 +2,9 @@
 //! shading times material albedo), to check by eye that it looks like a head.
 //!
 //! `cargo run --release -p facecast-face --example preview -- male /tmp/male.png [jaw smile blink ...]`
+//!
+//! Expressions: jaw smile stretch pucker raise frown blink halfblink wink right up.
+//! Environment: `VIEW=1` renders back and top views instead, `ZOOM=1` doubles the scale.
 
 use std::io::Write;
 

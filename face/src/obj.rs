@@ -307,6 +307,11 @@ impl Head {
             .iter()
             .map(|p| if marks.y_up { Vec3::new(p.x, -p.y, -p.z) } else { *p } * k)
             .collect();
+        if positions.iter().any(|p| !p.is_finite()) {
+            return Err(FaceError::Mesh(format!(
+                "coordinates overflow when scaled by mm_per_unit {k}; check the scale"
+            )));
+        }
         let origin = [6, 7, 8, 9]
             .iter()
             .map(|&i| positions[features[i] as usize])

@@ -131,6 +131,8 @@ fn bad_landmarks_are_clear_errors() {
         "999999",
     );
     check("{ not json", "line 1");
+    let huge = good.replace("\"mm_per_unit\": 1.0", "\"mm_per_unit\": 1e38");
+    assert!(matches!(Head::from_obj(&obj, &huge), Err(FaceError::Mesh(m)) if m.contains("overflow")));
     assert!(matches!(
         Head::from_obj("v 0 0 0\n", &good),
         Err(FaceError::Mesh(_))
