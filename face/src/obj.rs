@@ -219,7 +219,17 @@ impl Landmarks {
     /// syntax errors), an unknown or missing feature name, or a bad scale.
     pub fn parse(text: &str) -> Result<Landmarks, FaceError> {
         let l: Landmarks = serde_json::from_str(text).map_err(|e| FaceError::Landmarks(e.to_string()))?;
-        for name in l.points.keys() {
+        l.validate()?;
+        Ok(l)
+    }
+
+    /// Check that every feature name is known, all 22 are present and the scale is a
+    /// positive number.
+    ///
+    /// # Errors
+    /// [`FaceError::Landmarks`] naming the problem.
+    pub fn validate(&self) -> Result<(), FaceError> {
+        for name in self.points.keys() {
             if PointId::from_name(name).is_none() {
                 return Err(FaceError::Landmarks(format!("unknown feature name `{name}`")));
             }
@@ -227,7 +237,7 @@ impl Landmarks {
         let missing: Vec<&str> = FEATURE_POINTS
             .iter()
             .map(|p| p.name)
-            .filter(|n| !l.points.contains_key(*n))
+            .filter(|n| !self.points.contains_key(*n))
             .collect();
         if !missing.is_empty() {
             return Err(FaceError::Landmarks(format!(
@@ -235,13 +245,13 @@ impl Landmarks {
                 missing.join(", ")
             )));
         }
-        if !(l.mm_per_unit.is_finite() && l.mm_per_unit > 0.0) {
+        if !(self.mm_per_unit.is_finite() && self.mm_per_unit > 0.0) {
             return Err(FaceError::Landmarks(format!(
                 "mm_per_unit must be a positive number, got {}",
-                l.mm_per_unit
+                self.mm_per_unit
             )));
         }
-        Ok(l)
+        Ok(())
     }
 
     /// The vertex of each feature point in protocol order.
@@ -288,8 +298,24 @@ impl Head {
     /// # Errors
     /// As [`Head::from_obj`].
     pub fn from_obj_mesh(mesh: ObjMesh, marks: &Landmarks) -> Result<Head, FaceError> {
+        marks.validate()?;
         if mesh.triangles.is_empty() {
             return Err(FaceError::Mesh("it has no faces".into()));
+        }
+        let n = mesh.positions.len();
+        if mesh.uv.len() != n || mesh.materials.len() != mesh.triangles.len() {
+            return Err(FaceError::Mesh(format!(
+                "{} positions with {} texture coordinates, {} triangles with {} materials: lengths must match",
+                n,
+                mesh.uv.len(),
+                mesh.triangles.len(),
+                mesh.materials.len()
+            )));
+        }
+        if let Some(t) = mesh.triangles.iter().find(|t| t.iter().any(|&i| i as usize >= n)) {
+            return Err(FaceError::Mesh(format!(
+                "triangle {t:?} indexes past the {n} vertices"
+            )));
         }
         let features = marks.indices();
         for (p, &v) in FEATURE_POINTS.iter().zip(&features) {

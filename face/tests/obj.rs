@@ -190,3 +190,23 @@ fn files_load_with_io_errors_named() {
     assert!(matches!(e, FaceError::Io { .. }) && e.to_string().contains("missing.obj"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn inconsistent_parsed_meshes_are_rejected() {
+    let head = Head::male();
+    let marks = facecast_face::obj::Landmarks::parse(&head.landmarks_json()).unwrap();
+    let mut mesh = ObjMesh::parse(&written(&head)).unwrap();
+    mesh.triangles.push([0, 1, 1_000_000]);
+    mesh.materials.push(facecast_face::Material::Skin);
+    assert!(
+        matches!(Head::from_obj_mesh(mesh.clone(), &marks), Err(FaceError::Mesh(m)) if m.contains("indexes past"))
+    );
+    mesh.materials.pop();
+    assert!(matches!(Head::from_obj_mesh(mesh, &marks), Err(FaceError::Mesh(m)) if m.contains("lengths")));
+    let mut bad = marks.clone();
+    bad.points.remove("left_pupil");
+    let mesh = ObjMesh::parse(&written(&head)).unwrap();
+    assert!(
+        matches!(Head::from_obj_mesh(mesh, &bad), Err(FaceError::Landmarks(m)) if m.contains("left_pupil"))
+    );
+}
