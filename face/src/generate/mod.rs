@@ -210,7 +210,6 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     let nv = 1 + nr * NC;
     let mut pos = vec![Vec3::ZERO; nv];
     let mut uv = vec![Vec2::ZERO; nv];
-    let mut theta_of = vec![0.0f32; nv];
     pos[0] = Vec3::new(0.0, d.top_y, d.skull_z + 0.5 * (d.skull_rzb - d.skull_rzf));
     uv[0] = Vec2::new(0.0, d.top_y);
     let gid = |r: usize, i: usize| 1 + r * NC + (i % NC);
@@ -223,7 +222,6 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             let theta = if h >= 0 { th[ah] } else { -th[ah] };
             let (mut v, front) = base(r, theta);
             let id = gid(r, i);
-            theta_of[id] = theta;
             uv[id] = Vec2::new(theta * 75.0, v.y);
             v.z -= front * relief(p, &d, v.x, v.y);
             let sgn = if h < 0 { -1.0 } else { 1.0 };
