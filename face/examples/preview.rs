@@ -2,6 +2,9 @@
 //! shading times material albedo), to check by eye that it looks like a head.
 //!
 //! `cargo run --release -p facecast-face --example preview -- male /tmp/male.png [jaw smile blink ...]`
+//!
+//! Expressions: jaw smile stretch pucker raise frown blink halfblink wink right up.
+//! Environment: `VIEW=1` renders back and top views instead, `ZOOM=1` doubles the scale.
 
 use std::io::Write;
 
@@ -52,9 +55,10 @@ fn main() -> anyhow::Result<()> {
     };
     for (k, r) in views.iter().enumerate() {
         let mut depth = vec![f32::INFINITY; w / 2 * h];
-        let scale = 2.0;
+        let zoom = std::env::var("ZOOM").is_ok();
+        let scale = if zoom { 4.0 } else { 2.0 };
         let cx = (w / 4) as f32;
-        let cy = 260.0;
+        let cy = if zoom { 200.0 } else { 260.0 };
         let proj = |p: Vec3| {
             let q = *r * p;
             Vec3::new(cx + q.x * scale, cy + q.y * scale, q.z)

@@ -367,8 +367,22 @@ fn presets_are_different_people_with_realistic_proportions() {
         let ipd = h.ipd();
         assert!((58.0..=70.0).contains(&ipd), "ipd {ipd}");
         assert!((ipd - h.params().unwrap().ipd).abs() < 0.01);
-        let width = h.positions().iter().map(|p| p.x).fold(0.0f32, f32::max) * 2.0;
-        assert!((125.0..=165.0).contains(&width), "head width {width}");
+        // Face width across the cheekbones: the skin's extent at cheek height, in front
+        // of the ears.
+        let skin = h
+            .surfaces()
+            .iter()
+            .find(|s| s.kind == SurfaceKind::Skin)
+            .unwrap()
+            .vertices
+            .clone();
+        let width = skin
+            .map(|v| h.positions()[v as usize])
+            .filter(|p| (0.0..30.0).contains(&p.y) && p.z < 40.0)
+            .map(|p| p.x.abs())
+            .fold(0.0f32, f32::max)
+            * 2.0;
+        assert!((125.0..=155.0).contains(&width), "face width {width}");
     }
     let mean_diff: f32 = m
         .positions()
@@ -411,5 +425,164 @@ fn random_subjects_are_deterministic_and_varied() {
     for seed in 0..40 {
         let ipd = facecast_face::ShapeParams::random(seed).ipd;
         assert!((58.0..=70.0).contains(&ipd), "seed {seed}: ipd {ipd}");
+    }
+}
+
+#[test]
+fn many_random_subjects_are_sound() {
+    for seed in 100..130 {
+        let h = Head::random(seed);
+        let skin = h.surfaces().iter().find(|s| s.kind == SurfaceKind::Skin).unwrap();
+        for t in &h.triangles()[skin.triangles.start as usize..skin.triangles.end as usize] {
+            let [a, b, c] = t.map(|i| h.positions()[i as usize]);
+            assert!(
+                0.5 * (b - a).cross(c - a).length() > 0.01,
+                "seed {seed}: degenerate triangle at {a}"
+            );
+            // No skin in front of an eyeball cuts into it.
+            for s in [(a + b + c) / 3.0, (a + b) / 2.0, (b + c) / 2.0, (a + c) / 2.0] {
+                for e in h.eyeballs() {
+                    assert!(
+                        (s - e.center).length() > e.radius,
+                        "seed {seed}: skin inside an eyeball at {s}"
+                    );
+                }
+            }
+        }
+        assert!((58.0..=70.0).contains(&h.ipd()));
+        assert!((2500..=3500).contains(&h.vertex_count()));
+    }
+}
+
+#[test]
+fn presets_by_name() {
+    assert_eq!(
+        Head::preset("male").unwrap().positions(),
+        Head::male().positions()
+    );
+    assert_eq!(
+        Head::preset("female").unwrap().positions(),
+        Head::female().positions()
+    );
+    assert_eq!(
+        Head::preset("random:9").unwrap().positions(),
+        Head::random(9).positions()
+    );
+    for bad in ["", "Male", "random:", "random:x", "robot"] {
+        assert!(Head::preset(bad).is_none(), "{bad}");
+    }
+}
+
+#[test]
+fn skin_coordinates_chart_the_surface() {
+    let h = Head::female();
+    let skin = h.surfaces().iter().find(|s| s.kind == SurfaceKind::Skin).unwrap();
+    let uv = h.skin_uv();
+    for t in &h.triangles()[skin.triangles.start as usize..skin.triangles.end as usize] {
+        let [a, b, c] = t.map(|i| uv[i as usize]);
+        assert!(
+            (b - a).perp_dot(c - a).abs() > 1e-3,
+            "flat skin-coordinate triangle {t:?}"
+        );
+    }
+    // Millimetre-like scale: across the face from eye corner to eye corner.
+    let f = |id: PointId| uv[h.feature_vertex(id) as usize];
+    let span = (f(PointId::LeftEyeOuter) - f(PointId::RightEyeOuter)).length();
+    assert!((70.0..130.0).contains(&span), "{span}");
+}
+
+#[test]
+fn bad_shape_parameters_are_reported_and_clamped() {
+    use facecast_face::ShapeParams;
+    assert!(ShapeParams::default().validate().is_ok());
+    assert!(ShapeParams::male().validate().is_ok());
+    assert!(ShapeParams::female().validate().is_ok());
+    for seed in 0..20 {
+        assert!(ShapeParams::random(seed).validate().is_ok(), "seed {seed}");
+    }
+    let bad = ShapeParams {
+        ipd: f32::NAN,
+        nose_width: -3.0,
+        ..ShapeParams::default()
+    };
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("ipd") && e.contains("NaN"), "{e}");
+    let e = ShapeParams {
+        pupil_radius: 3.9,
+        iris_radius: 4.6,
+        ..ShapeParams::default()
+    }
+    .validate();
+    assert!(e.is_ok());
+    let e = ShapeParams {
+        pupil_radius: 3.9,
+        iris_radius: 5.0,
+        eye_height: 100.0,
+        ..ShapeParams::default()
+    }
+    .validate();
+    assert!(e.unwrap_err().to_string().contains("eye_height"));
+    // Wild values still make a sound head.
+    let wild = ShapeParams {
+        face_width: 1e9,
+        face_height: -5.0,
+        ipd: f32::INFINITY,
+        nose_projection: f32::NAN,
+        lip_fullness: 100.0,
+        pupil_radius: 9.0,
+        ..ShapeParams::default()
+    };
+    let h = Head::generate(&wild);
+    assert_eq!(h.vertex_count(), Head::male().vertex_count());
+    assert!(h.positions().iter().all(|p| p.is_finite()));
+    assert!(h.params().unwrap().validate().is_ok());
+    assert_eq!(h.params().unwrap().ipd, ShapeParams::default().ipd);
+}
+
+#[test]
+fn extreme_subjects_are_sound() {
+    use facecast_face::ShapeParams;
+    // Every dimension at the bottom of its range, then at the top.
+    let at = |v: f32| {
+        ShapeParams {
+            face_width: v,
+            face_height: v,
+            skull_width: v,
+            head_depth: v,
+            jaw_width: v,
+            chin_projection: v,
+            ipd: v,
+            eye_width: v,
+            eye_height: v,
+            iris_radius: v,
+            pupil_radius: v,
+            nose_length: v,
+            nose_width: v,
+            nose_projection: v,
+            brow_height: v,
+            brow_thickness: v,
+            lip_fullness: v,
+            mouth_width: v,
+            forehead_height: v,
+            ..ShapeParams::default()
+        }
+        .clamped()
+    };
+    for p in [at(-1e6), at(1e6)] {
+        assert!(p.validate().is_ok(), "{p:?}");
+        let h = Head::generate(&p);
+        for (k, t) in h.triangles().iter().enumerate() {
+            let [a, b, c] = t.map(|i| h.positions()[i as usize]);
+            assert!(
+                0.5 * (b - a).cross(c - a).length() > 0.01,
+                "{p:?}: triangle {k} degenerate at {a}"
+            );
+        }
+        let shut = h.deformed(&facecast_face::Expression {
+            blink: [1.0; 2],
+            ..Default::default()
+        });
+        assert_eq!(h.eye_open(&shut), Some([0.0, 0.0]));
+        assert_eq!(h.eye_open(h.positions()), Some([1.0, 1.0]));
     }
 }
