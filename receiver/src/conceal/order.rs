@@ -27,6 +27,10 @@ pub const MAX_HELD: usize = 90;
 /// recognised as stale rather than held.
 const MAX_CALIBRATIONS: usize = 8;
 
+/// A frame this many sequence numbers behind the last one delivered (17 s at 30 fps)
+/// means the sender restarted rather than that the frame is late.
+pub const RESTART_BEHIND: u64 = 512;
+
 /// How far back (in sequence numbers) gaps are remembered, to tell a late frame from a
 /// duplicate.
 const MISSING_WINDOW: u64 = 256;
@@ -113,7 +117,10 @@ impl Orderer {
     }
 
     /// A new calibration epoch from the control stream. It becomes current; held
-    /// datagrams of its epoch are delivered in sequence order.
+    /// datagrams of its epoch are delivered in sequence order. A calibration always
+    /// starts the stream over (the next frame is the first of an epoch, whatever its
+    /// sequence number), since a sender that recalibrates or restarts may reuse an
+    /// epoch number.
     ///
     /// # Errors
     /// The calibration's own validation message when it is unusable; it is then
@@ -122,6 +129,7 @@ impl Orderer {
         calib.validate()?;
         self.calibrations.retain(|c| c.epoch != calib.epoch);
         self.calibrations.push_back(calib);
+        self.last_epoch = None;
         while self.calibrations.len() > MAX_CALIBRATIONS {
             self.calibrations.pop_front();
         }
@@ -187,7 +195,12 @@ impl Orderer {
     }
 
     fn accept(&mut self, p: FrameParams) {
-        let new_epoch = self.last_epoch != Some(p.epoch);
+        // A frame far behind the last one is not late: the sender restarted (its
+        // frame counter began again). The stream starts over, as for a new epoch.
+        let restarted = self
+            .last
+            .is_some_and(|l| p.sequence + RESTART_BEHIND < l.sequence);
+        let new_epoch = self.last_epoch != Some(p.epoch) || restarted;
         let lost_before = match self.last {
             Some(last) if !new_epoch && p.sequence <= last.sequence => {
                 if let Some(k) = self.missing.iter().position(|&s| s == p.sequence) {
@@ -332,5 +345,29 @@ mod tests {
         let seqs = drain(&mut o);
         assert_eq!(seqs.len(), MAX_HELD);
         assert_eq!(seqs[0], 10);
+    }
+
+    #[test]
+    fn a_restarted_sender_is_followed_not_dropped_as_late() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        for s in 5000..5010 {
+            o.push_datagram(&packet(&c, s));
+        }
+        for s in 0..3 {
+            o.push_datagram(&packet(&c, s));
+        }
+        let d: Vec<_> = std::iter::from_fn(|| o.poll_frame()).collect();
+        assert_eq!(d.len(), 13);
+        assert!(
+            d[10].new_epoch && d[10].params.sequence == 0,
+            "{:?}",
+            d[10].params.sequence
+        );
+        // A recalibration with the same epoch number starts over too.
+        o.push_calibration(calib(0)).unwrap();
+        o.push_datagram(&packet(&c, 1));
+        let d = o.poll_frame().unwrap();
+        assert!(d.new_epoch && d.params.sequence == 1);
     }
 }
