@@ -59,6 +59,26 @@ impl Expression {
         gaze_deg: [[0.0; 2]; 2],
     };
 
+    /// Linear interpolation between two expressions, every channel and gaze angle
+    /// (`t = 0` gives `self`, `t = 1` gives `other`), for keyframed performances.
+    pub fn lerp(&self, other: &Expression, t: f32) -> Expression {
+        let l = |a: f32, b: f32| a + (b - a) * t;
+        let l2 = |a: [f32; 2], b: [f32; 2]| [l(a[0], b[0]), l(a[1], b[1])];
+        Expression {
+            jaw_open: l(self.jaw_open, other.jaw_open),
+            smile: l(self.smile, other.smile),
+            lip_stretch: l(self.lip_stretch, other.lip_stretch),
+            pucker: l(self.pucker, other.pucker),
+            brow_raise: l(self.brow_raise, other.brow_raise),
+            brow_frown: l(self.brow_frown, other.brow_frown),
+            blink: l2(self.blink, other.blink),
+            gaze_deg: [
+                l2(self.gaze_deg[0], other.gaze_deg[0]),
+                l2(self.gaze_deg[1], other.gaze_deg[1]),
+            ],
+        }
+    }
+
     fn weights(&self) -> [f32; 6] {
         [
             self.jaw_open,
@@ -101,6 +121,9 @@ struct Channel {
 struct LidMove {
     vertex: u32,
     pitch_full_deg: f32,
+    /// Share of the gaze pitch this vertex follows (upper lid 0.6, lower 0.25, times
+    /// its share of the edge's motion).
+    follow: f32,
 }
 
 /// The precomputed rig of one head.
@@ -159,19 +182,31 @@ impl Rig {
             }
             let lower_lip = head.lip_halves[v] == Half::Lower;
             let upper_lid = head.lid_halves[v] == Half::Upper;
-            // Jaw: the lower face turns about the jaw joints.
-            if lower_lip {
+            // Jaw: the lower face turns about the jaw joints; the mouth corners (upper side
+            // by convention) and the skin round them go a third of the way.
+            let corner_w = if region == Region::MouthInside {
+                0.0
+            } else {
+                [c_r, c_l]
+                    .map(|c| 0.3 * g(p - c, 0.35 * mh))
+                    .into_iter()
+                    .fold(0.0f32, f32::max)
+            };
+            let w = if !lower_lip {
+                corner_w
+            } else if region == Region::MouthInside {
+                smoothstep(st_y - 2.0 * s, st_y + 10.0 * s, p.y)
+            } else {
                 let ax = (p.x - m.x).abs();
-                let w = if region == Region::MouthInside {
-                    smoothstep(st_y - 2.0 * s, st_y + 10.0 * s, p.y)
-                } else {
-                    let vy = smoothstep(st_y + 0.15 * mh, st_y + 1.3 * mh, p.y);
-                    let taper = (1.0 - (ax / (1.05 * mh)).powi(2)).max(0.0).sqrt();
-                    let w = taper + (1.0 - taper) * vy;
-                    w * (1.0 - smoothstep(2.0 * mh, 2.6 * mh, ax))
-                        * (1.0 - smoothstep(pivot.z - 45.0 * s, pivot.z - 5.0 * s, p.z))
-                        * (1.0 - smoothstep(chin_y + 10.0 * s, chin_y + 40.0 * s, p.y))
-                };
+                let vy = smoothstep(st_y + 0.15 * mh, st_y + 1.3 * mh, p.y);
+                let taper = (1.0 - (ax / (1.05 * mh)).powi(2)).max(0.0).sqrt();
+                let w = (taper + (1.0 - taper) * vy)
+                    * (1.0 - smoothstep(2.0 * mh, 2.6 * mh, ax))
+                    * (1.0 - smoothstep(pivot.z - 45.0 * s, pivot.z - 5.0 * s, p.z))
+                    * (1.0 - smoothstep(chin_y + 10.0 * s, chin_y + 40.0 * s, p.y));
+                w.max(corner_w)
+            };
+            if w > 0.0 {
                 dense[0][v] = (jaw_rot * (p - pivot) + pivot - p) * w;
             }
             let front = 1.0 - smoothstep(m.z + 25.0 * s, m.z + 55.0 * s, p.z);
@@ -230,17 +265,16 @@ impl Rig {
             let c = eye_centers[e.eye];
             let (u, l) = (pos[e.upper_edge as usize], pos[e.lower_edge as usize]);
             let meet = u.y + 0.78 * (l.y - u.y);
-            let (edge, target) = if e.upper {
-                (u, meet - 0.05)
-            } else {
-                (l, meet + 0.05)
-            };
+            // Both edges go to the same line, so a shut eye covers the pupil entirely.
+            let edge = if e.upper { u } else { l };
+            let target = meet;
             let rho = ((edge.y - c.y).powi(2) + (edge.z - c.z).powi(2)).sqrt();
             let psi_t = ((target - c.y) / rho).clamp(-1.0, 1.0).asin();
             let delta = psi_t - lid_angle(edge, c);
             lids[e.eye].push(LidMove {
                 vertex: e.vertex,
                 pitch_full_deg: -(delta * e.share).to_degrees(),
+                follow: if e.upper { 0.6 } else { 0.25 } * e.share,
             });
         }
         let eyes = head
@@ -257,14 +291,18 @@ impl Rig {
     }
 }
 
+/// Openings narrower than this (floating-point residue of lids that meet) count as shut.
+const OPEN_TOLERANCE_MM: f32 = 1e-4;
+
 impl Head {
     /// Deform the neutral head by an expression into `out` (one position per vertex),
     /// without allocating.
     ///
     /// Blend channels add their weighted displacements; then each lid turns about its
     /// eyeball's centre by its blink (the upper lid comes down about 80% of the way, the
-    /// lower lid up the rest, so the edges meet over the pupil); then each eyeball turns
-    /// about its centre by its gaze. Channels at exactly zero are skipped, so the
+    /// lower lid up the rest, so the edges meet over the pupil) and follows the eye's
+    /// vertical gaze (upper lid 60%, lower 25% of the pitch, fading as the lid shuts), as
+    /// real lids do; then each eyeball turns about its centre by its gaze. Channels at exactly zero are skipped, so the
     /// neutral expression writes the neutral positions bit for bit. A loaded OBJ head has
     /// the blend channels only (no lids or eyeballs to turn).
     ///
@@ -288,13 +326,15 @@ impl Head {
         }
         for eye in 0..2 {
             let b = unit(expression.blink[eye]);
-            if b == 0.0 {
+            let gaze_pitch = angle(expression.gaze_deg[eye][1]);
+            if b == 0.0 && gaze_pitch == 0.0 {
                 continue;
             }
             let c = rig.eye_centers[eye];
             for m in &rig.lids[eye] {
+                // The lids follow the eye's vertical gaze, less so as they close.
                 let r = rotation(Pose {
-                    pitch_deg: m.pitch_full_deg * b,
+                    pitch_deg: m.pitch_full_deg * b + m.follow * gaze_pitch * (1.0 - b),
                     ..Pose::FRONTAL
                 });
                 let p = &mut out[m.vertex as usize];
@@ -358,7 +398,7 @@ impl Head {
             let l = &lids[k];
             out[k] = match (at(l.upper_line()), at(l.lower_line())) {
                 (Some(top), Some(bottom)) if hi > lo => {
-                    ((bottom.min(hi) - top.max(lo)).max(0.0) / (hi - lo)).min(1.0)
+                    ((bottom.min(hi) - top.max(lo) - OPEN_TOLERANCE_MM).max(0.0) / (hi - lo)).min(1.0)
                 }
                 _ => 0.0,
             };

@@ -50,6 +50,8 @@ fn jaw_open_drops_the_lower_lip_not_the_brows() {
     let lower = fp(&h, &d, PointId::LowerLipCenter);
     assert!(lower.y > 5.0, "lower lip moved {lower}");
     assert!(fp(&h, &d, PointId::UpperLipCenter).length() < 1.0);
+    let corner = fp(&h, &d, PointId::MouthLeftCorner);
+    assert!(corner.y > 1.0 && corner.y < 0.6 * lower.y, "corner {corner}");
     for b in BROWS {
         assert!(fp(&h, &d, b).length() < 1e-3, "{b:?} moved");
     }
@@ -244,4 +246,71 @@ fn out_of_range_and_nan_inputs_are_clamped() {
     // smile 7 = smile 1, infinite blink = 0 (not finite), 1e9° yaw = 45°.
     let corner = h.feature_vertex(PointId::MouthLeftCorner) as usize;
     assert_eq!(p[corner], one[corner]);
+}
+
+#[test]
+fn expressions_interpolate_and_deserialize_with_defaults() {
+    let a = Expression {
+        jaw_open: 1.0,
+        blink: [0.0, 1.0],
+        gaze_deg: [[10.0, -4.0], [0.0, 0.0]],
+        ..Expression::NEUTRAL
+    };
+    let mid = Expression::NEUTRAL.lerp(&a, 0.5);
+    assert_eq!(mid.jaw_open, 0.5);
+    assert_eq!(mid.blink, [0.0, 0.5]);
+    assert_eq!(mid.gaze_deg[0], [5.0, -2.0]);
+    assert_eq!(Expression::NEUTRAL.lerp(&a, 1.0), a);
+    let e: Expression = serde_json::from_str(r#"{"smile": 0.5, "blink": [1.0, 0.0]}"#).unwrap();
+    assert_eq!(
+        e,
+        Expression {
+            smile: 0.5,
+            blink: [1.0, 0.0],
+            ..Expression::NEUTRAL
+        }
+    );
+    let p: facecast_face::ShapeParams =
+        serde_json::from_str(r#"{"ipd": 61.5, "reflectance": {"skin": 0.5}}"#).unwrap();
+    assert_eq!(p.ipd, 61.5);
+    assert_eq!(p.reflectance.skin, 0.5);
+    assert_eq!(p.reflectance.brow, facecast_face::Reflectance::default().brow);
+}
+
+#[test]
+fn lid_shape_follows_the_parabolic_model() {
+    let h = Head::male();
+    let params = h.params().unwrap().clone();
+    for lids in h.lids().unwrap() {
+        let s = lids.measure(h.positions());
+        assert!((2.0 * s.half_width - params.eye_width).abs() < 0.5, "{s:?}");
+        assert!(
+            (s.upper_height + s.lower_height - params.eye_height).abs() < 1.5,
+            "{s:?}"
+        );
+        assert!(s.upper_height > s.lower_height);
+        let shut = lids.measure(&h.deformed(&Expression {
+            blink: [1.0; 2],
+            ..Expression::NEUTRAL
+        }));
+        assert!(shut.upper_height < 0.5 * s.upper_height, "{shut:?}");
+        assert!((shut.half_width - s.half_width).abs() < 1e-4, "corners stay put");
+    }
+}
+
+#[test]
+fn surface_graph_does_not_cross_the_mouth() {
+    let h = Head::male();
+    let n = h.neighbors();
+    let lines = h.lip_lines().unwrap();
+    let inner_upper = &lines.upper[1..lines.upper.len() - 1];
+    let inner_lower = &lines.lower[1..lines.lower.len() - 1];
+    for &u in inner_upper {
+        assert!(
+            n[u as usize].iter().all(|v| !inner_lower.contains(v)),
+            "an edge crosses the mouth"
+        );
+        assert!(n[u as usize].len() >= 3);
+    }
+    assert_eq!(h.regions()[h.nose_tip() as usize], facecast_face::Region::Nose);
 }
