@@ -7,7 +7,7 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::head::EyeModel;
+use crate::head::{EyeModel, HeadModel};
 
 /// A rigid triangle mesh with a uniform albedo.
 #[derive(Clone, Debug, Default)]
@@ -23,14 +23,24 @@ pub struct PropMesh {
 }
 
 impl PropMesh {
-    fn push_ellipsoid(&mut self, centre: Vec3, radii: Vec3, rings: usize, segs: usize, uv_off: [f32; 2]) {
+    /// An ellipsoid of `radii` whose local `y` axis points along `axis`.
+    fn push_ellipsoid(
+        &mut self,
+        centre: Vec3,
+        radii: Vec3,
+        axis: Vec3,
+        rings: usize,
+        segs: usize,
+        uv_off: [f32; 2],
+    ) {
         let base = self.positions.len() as u32;
+        let turn = glam::Quat::from_rotation_arc(Vec3::NEG_Y, -axis.normalize_or(Vec3::Y));
         for i in 0..=rings {
             let th = std::f32::consts::PI * i as f32 / rings as f32;
             for j in 0..=segs {
                 let ph = std::f32::consts::TAU * j as f32 / segs as f32;
                 let d = Vec3::new(th.sin() * ph.cos(), -th.cos(), th.sin() * ph.sin());
-                self.positions.push(centre + d * radii);
+                self.positions.push(centre + turn * (d * radii));
                 self.uv.push([
                     uv_off[0] + 0.25 * j as f32 / segs as f32,
                     uv_off[1] + 0.25 * i as f32 / rings as f32,
@@ -92,24 +102,79 @@ pub fn hand(albedo: f32) -> PropMesh {
         albedo,
         ..Default::default()
     };
-    m.push_ellipsoid(Vec3::ZERO, Vec3::new(42.0, 50.0, 16.0), 10, 16, [0.0, 0.0]);
-    for (k, x) in [-27.0f32, -9.0, 9.0, 27.0].into_iter().enumerate() {
-        let len = [34.0, 41.0, 43.0, 38.0][k];
+    // Palm, and the forearm running down out of the frame.
+    m.push_ellipsoid(
+        Vec3::ZERO,
+        Vec3::new(44.0, 52.0, 17.0),
+        Vec3::Y,
+        10,
+        16,
+        [0.0, 0.0],
+    );
+    m.push_ellipsoid(
+        Vec3::new(4.0, 150.0, 12.0),
+        Vec3::new(34.0, 120.0, 28.0),
+        Vec3::Y,
+        8,
+        14,
+        [0.25, 0.0],
+    );
+    // Four fingers rooted in the palm's top, slightly spread.
+    for (k, x) in [-29.0f32, -10.0, 9.0, 27.0].into_iter().enumerate() {
+        let len = [34.0, 41.0, 43.0, 37.0][k];
+        let dir = Vec3::new(x * 0.006, -1.0, 0.0).normalize();
+        let root = Vec3::new(x, -30.0, 2.0);
         m.push_ellipsoid(
-            Vec3::new(x, -50.0 - len * 0.8, 2.0),
-            Vec3::new(8.5, len, 8.5),
+            root + dir * (len * 0.85),
+            Vec3::new(10.0, len, 9.0),
+            dir,
             8,
             10,
             [0.25 * k as f32, 0.5],
         );
     }
+    // The thumb, up and out from the palm's side.
+    let dir = Vec3::new(-0.75, -0.66, -0.1).normalize();
     m.push_ellipsoid(
-        Vec3::new(-52.0, 8.0, -4.0),
-        Vec3::new(30.0, 11.0, 11.0),
+        Vec3::new(-38.0, 10.0, -4.0) + dir * 26.0,
+        Vec3::new(10.5, 34.0, 10.5),
+        dir,
         8,
         10,
         [0.0, 0.75],
     );
+    m
+}
+
+/// Two ears on the sides of the head, rigid with it: flattened ellipsoids at the
+/// widest point of the head between eye and nose level, a little behind the eyes,
+/// with the skin's albedo. (The face model has no ears of its own.)
+pub fn ears(head: &HeadModel) -> PropMesh {
+    let mid = head.eye_midpoint();
+    let mut m = PropMesh::default();
+    let mut albedo = 0.0;
+    for side in [-1.0f32, 1.0] {
+        // The outermost neutral vertex at ear height, behind the eyes.
+        let side_pt = head
+            .neutral
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| (p.y - mid.y - 12.0).abs() < 12.0 && p.z > mid.z + 30.0 && p.x * side > 0.0)
+            .max_by(|a, b| (a.1.x * side).total_cmp(&(b.1.x * side)));
+        let Some((i, &p)) = side_pt else { continue };
+        albedo = head.albedo[i];
+        let centre = Vec3::new(p.x + side * 4.0, mid.y + 14.0, p.z + 4.0);
+        let tilt = Vec3::new(0.0, -1.0, 0.25).normalize();
+        m.push_ellipsoid(
+            centre,
+            Vec3::new(7.0, 30.0, 17.0),
+            -tilt,
+            8,
+            14,
+            [0.5 + 0.25 * side, 0.25],
+        );
+    }
+    m.albedo = albedo;
     m
 }
 

@@ -24,10 +24,39 @@ use crate::sensor::{GAIN, expose_field};
 use crate::texture::Texture;
 use crate::truth;
 
-/// First triangle id of the glasses frame in the field targets.
-const GLASSES_ID: u32 = 1 << 28;
-/// First triangle id of the hand.
-const HAND_ID: u32 = 2 << 28;
+/// Triangle ids at and above this are props': prop `k`'s triangle `t` has id
+/// `(k + 1) << 24 | t`.
+const PROP_ID: u32 = 1 << 24;
+/// Prop indices: glasses, hand, then the ears.
+const PROP_GLASSES: usize = 0;
+const PROP_HAND: usize = 1;
+
+fn prop_id(k: usize, t: u32) -> u32 {
+    ((k as u32 + 1) << 24) | t
+}
+
+/// A prop and its per-field scratch.
+#[derive(Clone, Debug, Default)]
+struct Prop {
+    mesh: PropMesh,
+    textured: bool,
+    cull: bool,
+    active: bool,
+    cam: Vec<Vec3>,
+    screen: Vec<ScreenVertex>,
+    shade: Vec<f32>,
+}
+
+impl Prop {
+    fn new(mesh: PropMesh, textured: bool, cull: bool) -> Prop {
+        Prop {
+            mesh,
+            textured,
+            cull,
+            ..Default::default()
+        }
+    }
+}
 
 /// Radius of the cornea's front surface, mm.
 const CORNEA_RADIUS_MM: f32 = 7.8;
@@ -91,20 +120,14 @@ pub struct Simulator {
     texture: Texture,
     background: Background,
     gauss: GaussTable,
-    glasses: (PropMesh, [Lens; 2]),
-    hand: PropMesh,
+    lenses: [Lens; 2],
     neutral_open: [f32; 2],
     // Scratch, reused every field.
     geom: FieldGeometry,
     normals: Vec<Vec3>,
     screen: Vec<ScreenVertex>,
     shade: Vec<f32>,
-    prop_cam: Vec<Vec3>,
-    prop_screen: Vec<ScreenVertex>,
-    prop_shade: Vec<f32>,
-    hand_cam: Vec<Vec3>,
-    hand_screen: Vec<ScreenVertex>,
-    hand_shade: Vec<f32>,
+    props: Vec<Prop>,
     radiance: Vec<f32>,
     tmp: Vec<f32>,
     target: FieldTarget,
@@ -154,7 +177,6 @@ impl Simulator {
         let camera = Camera::with_size(script.width, script.height);
         let background = Background::new(&camera, script.seed);
         let glasses = props::glasses(&head.eyes, 0.09);
-        let hand = props::hand(0.55);
         let target = FieldTarget::new(camera.width, camera.height, 0);
         let mut sim = Simulator {
             texture: Texture::skin(texture_seed, 1.0),
@@ -162,19 +184,17 @@ impl Simulator {
             camera,
             background,
             gauss: GaussTable::new(),
-            glasses,
-            hand,
+            lenses: glasses.1,
             neutral_open: [1.0; 2],
             geom: FieldGeometry::default(),
             normals: Vec::new(),
             screen: Vec::new(),
             shade: Vec::new(),
-            prop_cam: Vec::new(),
-            prop_screen: Vec::new(),
-            prop_shade: Vec::new(),
-            hand_cam: Vec::new(),
-            hand_screen: Vec::new(),
-            hand_shade: Vec::new(),
+            props: vec![
+                Prop::new(glasses.0.clone(), false, false),
+                Prop::new(props::hand(0.55), true, false),
+                Prop::new(props::ears(&head), true, false),
+            ],
             radiance: Vec::new(),
             tmp: Vec::new(),
             target,
@@ -348,39 +368,37 @@ impl Simulator {
         self.target.clear();
         self.target.draw(&self.screen, &self.head.triangles, 0, true);
 
-        // Glasses ride on the head.
-        let glasses = state.glasses;
-        if glasses.is_some() {
-            let mesh = &self.glasses.0;
-            self.prop_cam.clear();
-            self.prop_cam
-                .extend(mesh.positions.iter().map(|&p| place.apply(p)));
-            vertex_normals(&self.prop_cam, &mesh.triangles, &mut self.normals);
-            self.prop_screen.clear();
-            self.prop_shade.clear();
-            for (i, &p) in self.prop_cam.iter().enumerate() {
-                self.prop_screen.push(to_screen(cam, p));
-                self.prop_shade
-                    .push(lambert(p, self.normals[i], mesh.albedo, outer) * light);
+        // Props: each placed by its own rule, drawn into the same z-buffer.
+        let eyes_cam = place.apply(self.head.eye_midpoint());
+        let hand_at = state.hand.map(|off| eyes_cam + Vec3::from(off));
+        for (k, prop) in self.props.iter_mut().enumerate() {
+            let to_cam = |p: Vec3| -> Vec3 {
+                match k {
+                    PROP_HAND => p + hand_at.unwrap_or_default(),
+                    // Glasses and ears ride on the head.
+                    _ => place.apply(p),
+                }
+            };
+            prop.active = match k {
+                PROP_GLASSES => state.glasses.is_some(),
+                PROP_HAND => hand_at.is_some(),
+                _ => true,
+            };
+            if !prop.active {
+                continue;
+            }
+            prop.cam.clear();
+            prop.cam.extend(prop.mesh.positions.iter().map(|&p| to_cam(p)));
+            vertex_normals(&prop.cam, &prop.mesh.triangles, &mut self.normals);
+            prop.screen.clear();
+            prop.shade.clear();
+            for (i, &p) in prop.cam.iter().enumerate() {
+                prop.screen.push(to_screen(cam, p));
+                prop.shade
+                    .push(lambert(p, self.normals[i], prop.mesh.albedo, outer) * light);
             }
             self.target
-                .draw(&self.prop_screen, &mesh.triangles, GLASSES_ID, false);
-        }
-        // A hand in the camera frame, in front of the eyes.
-        if let Some(off) = state.hand {
-            let at = place.apply(self.head.eye_midpoint()) + Vec3::from(off);
-            self.hand_cam.clear();
-            self.hand_cam.extend(self.hand.positions.iter().map(|&p| p + at));
-            vertex_normals(&self.hand_cam, &self.hand.triangles, &mut self.normals);
-            self.hand_screen.clear();
-            self.hand_shade.clear();
-            for (i, &p) in self.hand_cam.iter().enumerate() {
-                self.hand_screen.push(to_screen(cam, p));
-                self.hand_shade
-                    .push(lambert(p, self.normals[i], self.hand.albedo, outer) * light);
-            }
-            self.target
-                .draw(&self.hand_screen, &self.hand.triangles, HAND_ID, false);
+                .draw(&prop.screen, &prop.mesh.triangles, prop_id(k, 0), prop.cull);
         }
 
         // Eyes as seen in this field.
@@ -408,7 +426,7 @@ impl Simulator {
                 } else {
                     let [b1, b2] = self.target.bary[i];
                     let b0 = 1.0 - b1 - b2;
-                    if id < GLASSES_ID {
+                    if id < PROP_ID {
                         let tri = self.head.triangles[id as usize];
                         let [a, b, c] = tri.map(|k| k as usize);
                         let s = b0 * self.shade[a] + b1 * self.shade[b] + b2 * self.shade[c];
@@ -427,18 +445,18 @@ impl Simulator {
                                 eyes::shade(view, p, ea.sclera, ea.iris, ea.pupil, outer) * light
                             }
                         }
-                    } else if id < HAND_ID {
-                        let k = (id - GLASSES_ID) as usize;
-                        let [a, b, c] = self.glasses.0.triangles[k].map(|k| k as usize);
-                        b0 * self.prop_shade[a] + b1 * self.prop_shade[b] + b2 * self.prop_shade[c]
                     } else {
-                        let k = (id - HAND_ID) as usize;
-                        let [a, b, c] = self.hand.triangles[k].map(|k| k as usize);
-                        let s = b0 * self.hand_shade[a] + b1 * self.hand_shade[b] + b2 * self.hand_shade[c];
-                        let (ua, ub, uc) = (self.hand.uv[a], self.hand.uv[b], self.hand.uv[c]);
-                        let u = b0 * ua[0] + b1 * ub[0] + b2 * uc[0];
-                        let vv = b0 * ua[1] + b1 * ub[1] + b2 * uc[1];
-                        s * self.texture.at(u, vv)
+                        let prop = &self.props[((id >> 24) - 1) as usize];
+                        let [a, b, c] = prop.mesh.triangles[(id & 0xFF_FFFF) as usize].map(|k| k as usize);
+                        let s = b0 * prop.shade[a] + b1 * prop.shade[b] + b2 * prop.shade[c];
+                        if prop.textured {
+                            let (ua, ub, uc) = (prop.mesh.uv[a], prop.mesh.uv[b], prop.mesh.uv[c]);
+                            let u = b0 * ua[0] + b1 * ub[0] + b2 * uc[0];
+                            let vv = b0 * ua[1] + b1 * ub[1] + b2 * uc[1];
+                            s * self.texture.at(u, vv)
+                        } else {
+                            s
+                        }
                     }
                 };
                 self.radiance[i] = v;
@@ -470,8 +488,8 @@ impl Simulator {
             }
         }
         self.geom.glare.clear();
-        if let Some(glare_mm) = glasses {
-            for lens in &self.glasses.1 {
+        if let Some(glare_mm) = state.glasses {
+            for lens in &self.lenses {
                 let lc = place.apply(lens.sphere_centre);
                 for &led in leds {
                     let g = specular_point(lc, lens.sphere_radius, led);
@@ -479,7 +497,8 @@ impl Simulator {
                         continue;
                     }
                     if let Some(at) = cam.project(g) {
-                        let r = glare_mm * cam.scale_at(g.z) * if outer { 0.6 } else { 1.0 };
+                        // The outer ring's LEDs are single, dimmer points: smaller spots.
+                        let r = glare_mm * cam.scale_at(g.z) * if outer { 0.4 } else { 1.0 };
                         let spot = Spot {
                             at,
                             radius: r,
@@ -520,7 +539,7 @@ impl Simulator {
     /// Darken what is seen through the lenses (two passes through the glass).
     fn dim_lenses(&mut self, place: &Placement, parity: usize) {
         let cam = self.camera;
-        for lens in &self.glasses.1 {
+        for lens in &self.lenses {
             let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| {
                 cam.project(
                     place.apply(lens.centre + Vec3::new(sx * lens.half_size.x, sy * lens.half_size.y, 0.0)),
