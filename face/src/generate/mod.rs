@@ -13,7 +13,7 @@ mod spheres;
 use std::f32::consts::PI;
 
 use facecast_protocol::points::{NUM_POINTS, PointId};
-use glam::{Vec2, Vec3};
+use glam::{Mat3, Vec2, Vec3};
 
 use crate::head::{EyeLids, Eyeball, Head, LipLines, Surface, SurfaceKind};
 use crate::material::Material;
@@ -93,7 +93,9 @@ fn nose(p: &ShapeParams, d: &Dims, x: f32, y: f32) -> f32 {
         (3.0 * bump(y - s, 3.0), 0.25 * nw)
     };
     let ala = 7.0 * bump(x.abs() - 0.34 * nw, 0.11 * nw) * bump(y - (s - 5.5), 5.0);
-    prof * bump(x, sig) + ala
+    // A rounded, flat-topped cross-section rather than a ridge.
+    let u = (x / (1.15 * sig)).abs();
+    prof * (-u.powf(2.6)).exp() + ala
 }
 
 /// Everything the rig builder needs to know about the generated lids.
@@ -173,9 +175,10 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
     let base = |r: usize, theta: f32| -> (Vec3, f32) {
         let row = &grid.rows[r];
         let (s, c) = theta.sin_cos();
-        let x = row.a * s.signum() * s.abs().powf(E);
         let cz = c.signum() * c.abs().powf(E);
         let t = 0.5 * (1.0 - cz);
+        let a = lerp(row.a, row.ab, smoothstep(0.25, 0.9, t));
+        let x = a * s.signum() * s.abs().powf(E);
         let y = lerp(row.yf, row.yb, t);
         let z = 0.5 * (row.zf + row.zb) - 0.5 * (row.zb - row.zf) * cz;
         (Vec3::new(x, y, z), smoothstep(0.25, 0.7, c))
@@ -226,6 +229,14 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             let ax = v.x.abs();
             if matches!(tag, Tag::BrowTop | Tag::BrowMid | Tag::BrowBottom) {
                 v.y += brow_arch(ax) * front;
+                // Brows thin toward both ends.
+                let u = ((ax - x_eye[6]) / (0.5 * (x_eye[9] - x_eye[3]))).clamp(-1.3, 1.3);
+                let taper = p.brow_thickness * u * u * front;
+                match tag {
+                    Tag::BrowTop => v.y += 0.3 * taper,
+                    Tag::BrowBottom => v.y -= 0.12 * taper,
+                    _ => v.y += 0.09 * taper,
+                }
             }
             // The eye block: lid lines on a sphere just outside the eyeball, lid skin
             // above and below blended into the face.
@@ -261,10 +272,8 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             }
             // The mouth block: lip outlines, stomion, lip protrusion.
             if (r_ph0..=r_c0).contains(&r) {
-                let lips = r_ub..=r_lb;
-                if lips.contains(&r) {
-                    let k = r - r_ub;
-                    let wm = 1.0 - smoothstep(mh, mh + 12.0, ax);
+                if (r_ub..=r_lb).contains(&r) {
+                    let wm = (1.0 - smoothstep(mh, mh + 12.0, ax)) * front;
                     let bow = d.v_up / 8.0 * bump(v.x, 3.5);
                     let st = d.st_y;
                     let my = match tag {
@@ -277,8 +286,7 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                         Tag::LowerLip(_) => st + 0.65 * d.v_lo * q(ax),
                         _ => st + d.v_lo * q(ax),
                     };
-                    let spread = lerp(d.ub_y, d.lb_y, k as f32 / (r_lb - r_ub) as f32);
-                    v.y = lerp(spread, my, wm);
+                    v.y = lerp(v.y, my, wm);
                     if ah as i32 <= MOUTH {
                         v.x = sgn * mh * ah as f32 / MOUTH as f32;
                     }
@@ -435,16 +443,17 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
                 continue;
             }
             let q4 = [gid(r, i), gid(r + 1, i), gid(r + 1, i + 1), gid(r, i + 1)].map(|g| canon[g]);
-            let mats = q4.map(|g| vmat[g]);
-            let m = if mats.contains(&Material::Nostril) {
-                Material::Nostril
-            } else if mats.iter().all(|&m| m == mats[0]) {
-                mats[0]
-            } else {
-                Material::Skin
-            };
             for t in [[q4[0], q4[1], q4[2]], [q4[0], q4[2], q4[3]]] {
                 if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                    let mats = t.map(|g| vmat[g]);
+                    // The nostril is the fan of triangles round its dimple vertex.
+                    let m = if mats.contains(&Material::Nostril) {
+                        Material::Nostril
+                    } else if mats.iter().all(|&m| m == mats[0]) {
+                        mats[0]
+                    } else {
+                        Material::Skin
+                    };
                     gtris.push((t, m));
                 }
             }
@@ -533,6 +542,38 @@ pub(crate) fn generate(p: &ShapeParams) -> Head {
             iris_radius: p.iris_radius,
             vertices: off..off + n,
         });
+    }
+    // Ears: flattened ellipsoids half set into the sides of the head, from brow level
+    // to the nose base, tilted back.
+    let ear_y = 0.5 * (d.brow_y + d.sn_y);
+    let ear_row = (0..nr)
+        .min_by(|&a, &b| {
+            (grid.rows[a].yf - ear_y)
+                .abs()
+                .total_cmp(&(grid.rows[b].yf - ear_y).abs())
+        })
+        .unwrap_or(r_lu);
+    let ear_radii = Vec3::new(6.0, 0.5 * (d.sn_y - d.brow_y) + 4.0, 15.0);
+    for side in Side::BOTH {
+        let (side_pt, _) = base(ear_row, side.sign() * 0.5 * PI);
+        let c = Vec3::new(side_pt.x + side.sign() * 2.5, side_pt.y, side_pt.z + 12.0);
+        let mut part = spheres::cavity(c, ear_radii);
+        let tilt = Mat3::from_rotation_x(-12f32.to_radians())
+            * Mat3::from_rotation_y(side.sign() * 15f32.to_radians());
+        for v in &mut part.positions {
+            *v = c + tilt * (*v - c);
+        }
+        part.vertex_materials.fill(Material::Skin);
+        part.triangle_materials.fill(Material::Skin);
+        append(
+            part,
+            SurfaceKind::Ear(side),
+            Region::Rest,
+            Half::Upper,
+            &|v: Vec3| if v.y < 0.0 { Half::Upper } else { Half::Lower },
+            &mut head_pos,
+            &mut surfaces,
+        );
     }
     // Mouth cavity, behind the closed lips.
     let z_st = pos[gid(r_mu, 0)].z;
