@@ -95,8 +95,12 @@ fn depth_in(a: Vec3, b: Vec3, c: Vec3, p: Vec2) -> Option<f32> {
     (wa >= 0.0 && wb >= 0.0 && wc >= 0.0).then(|| wa * a.z + wb * b.z + wc * c.z)
 }
 
-/// Whether camera point `p` at image point `s` is visible in the odd field `target`.
-fn visible(target: &FieldTarget, cam: &Camera, p: Vec3, s: Vec2) -> bool {
+/// Whether camera point `p` at image point `s` is visible in the odd field `target`:
+/// a surface no nearer than the point (less the slack) shows at its pixel — or, with
+/// `cavity`, the dark interior of the head (a nostril: its centre lies at the bottom of
+/// a cavity that a frontal camera sees into only partly, so the point counts as seen
+/// where its cavity's dark inside is seen).
+fn visible(target: &FieldTarget, cam: &Camera, head: &HeadModel, p: Vec3, s: Vec2, cavity: bool) -> bool {
     if !(s.x >= 0.0 && s.y >= 0.0 && s.x <= (cam.width - 1) as f32 && s.y <= (cam.height - 1) as f32) {
         return false;
     }
@@ -106,9 +110,11 @@ fn visible(target: &FieldTarget, cam: &Camera, p: Vec3, s: Vec2) -> bool {
     let r = (s.y - parity) / 2.0;
     [r.floor(), r.ceil()].iter().any(|&rr| {
         let y = 2.0 * rr + parity;
-        target
-            .nearest(s.x, y)
-            .is_some_and(|i| target.depth[i] >= p.z - VISIBILITY_SLACK_MM)
+        target.nearest(s.x, y).is_some_and(|i| {
+            let id = target.id[i] as usize;
+            target.depth[i] >= p.z - VISIBILITY_SLACK_MM
+                || (cavity && id < head.triangles.len() && head.tri_kind[id] == TriKind::Plain)
+        })
     })
 }
 
@@ -137,7 +143,8 @@ pub fn record(
             inside += 1;
         }
         let under_glare = glare.iter().any(|g| g.at.distance(s) <= g.radius + 0.5);
-        valid[k] = visible(target, cam, p, s) && !under_glare;
+        let cavity = k == PointId::RightNostril.index() || k == PointId::LeftNostril.index();
+        valid[k] = visible(target, cam, head, p, s, cavity) && !under_glare;
     }
     // A pupil also needs its centre free of the lids (the z-buffer's slack would let a
     // thin lid through).
