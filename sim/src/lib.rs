@@ -26,10 +26,12 @@
 //! - [`subject`]: the face crate's head made renderable;
 //! - [`script`]: performances;
 //! - [`simulator`]: the camera that runs a performance;
-//! - [`truth`]: the ground truth of each frame.
+//! - [`truth`]: the ground truth of each frame;
+//! - [`bench`]: a plain timing for `facecast bench`.
 #![warn(missing_docs)]
 
 pub mod background;
+pub mod bench;
 pub mod camera;
 pub mod eyes;
 pub mod head;

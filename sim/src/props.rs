@@ -7,7 +7,7 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::head::{EyeModel, HeadModel};
+use crate::head::EyeModel;
 
 /// A rigid triangle mesh with a uniform albedo.
 #[derive(Clone, Debug, Default)]
@@ -143,38 +143,6 @@ pub fn hand(albedo: f32) -> PropMesh {
         10,
         [0.0, 0.75],
     );
-    m
-}
-
-/// Two ears on the sides of the head, rigid with it: flattened ellipsoids at the
-/// widest point of the head between eye and nose level, a little behind the eyes,
-/// with the skin's albedo. (The face model has no ears of its own.)
-pub fn ears(head: &HeadModel) -> PropMesh {
-    let mid = head.eye_midpoint();
-    let mut m = PropMesh::default();
-    let mut albedo = 0.0;
-    for side in [-1.0f32, 1.0] {
-        // The outermost neutral vertex at ear height, behind the eyes.
-        let side_pt = head
-            .neutral
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| (p.y - mid.y - 12.0).abs() < 12.0 && p.z > mid.z + 30.0 && p.x * side > 0.0)
-            .max_by(|a, b| (a.1.x * side).total_cmp(&(b.1.x * side)));
-        let Some((i, &p)) = side_pt else { continue };
-        albedo = head.albedo[i];
-        let centre = Vec3::new(p.x + side * 4.0, mid.y + 14.0, p.z + 4.0);
-        let tilt = Vec3::new(0.0, -1.0, 0.25).normalize();
-        m.push_ellipsoid(
-            centre,
-            Vec3::new(7.0, 30.0, 17.0),
-            -tilt,
-            8,
-            14,
-            [0.5 + 0.25 * side, 0.25],
-        );
-    }
-    m.albedo = albedo;
     m
 }
 

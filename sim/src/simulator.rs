@@ -27,7 +27,7 @@ use crate::truth;
 /// Triangle ids at and above this are props': prop `k`'s triangle `t` has id
 /// `(k + 1) << 24 | t`.
 const PROP_ID: u32 = 1 << 24;
-/// Prop indices: glasses, hand, then the ears.
+/// Prop indices.
 const PROP_GLASSES: usize = 0;
 const PROP_HAND: usize = 1;
 
@@ -193,7 +193,6 @@ impl Simulator {
             props: vec![
                 Prop::new(glasses.0.clone(), false, false),
                 Prop::new(props::hand(0.55), true, false),
-                Prop::new(props::ears(&head), true, false),
             ],
             radiance: Vec::new(),
             tmp: Vec::new(),
@@ -375,14 +374,13 @@ impl Simulator {
             let to_cam = |p: Vec3| -> Vec3 {
                 match k {
                     PROP_HAND => p + hand_at.unwrap_or_default(),
-                    // Glasses and ears ride on the head.
+                    // Glasses ride on the head.
                     _ => place.apply(p),
                 }
             };
             prop.active = match k {
                 PROP_GLASSES => state.glasses.is_some(),
-                PROP_HAND => hand_at.is_some(),
-                _ => true,
+                _ => hand_at.is_some(),
             };
             if !prop.active {
                 continue;

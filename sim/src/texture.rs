@@ -12,10 +12,13 @@ use crate::noise::Rng;
 /// Side of the square map in texels.
 pub const SIZE: usize = 512;
 
-/// A multiplicative albedo map (values around 1.0).
+/// Texel value of 1.0: texels are bytes, so the whole map (256 KiB) stays in cache.
+const ONE: f32 = 160.0;
+
+/// A multiplicative albedo map (values around 1.0, stored in steps of 1/160).
 #[derive(Clone, Debug)]
 pub struct Texture {
-    texels: Vec<f32>,
+    texels: Vec<u8>,
 }
 
 /// Value noise on a `cells × cells` lattice, smoothly interpolated, wrapping.
@@ -85,9 +88,10 @@ impl Texture {
                 }
             }
         }
-        for t in &mut texels {
-            *t = (1.0 + contrast * *t).max(0.3);
-        }
+        let texels = texels
+            .iter()
+            .map(|t| ((1.0 + contrast * t).max(0.3) * ONE).round().min(255.0) as u8)
+            .collect();
         Texture { texels }
     }
 
@@ -96,7 +100,7 @@ impl Texture {
     pub fn at(&self, u: f32, v: f32) -> f32 {
         let i = ((u * SIZE as f32) as isize).rem_euclid(SIZE as isize) as usize;
         let j = ((v * SIZE as f32) as isize).rem_euclid(SIZE as isize) as usize;
-        self.texels[j * SIZE + i]
+        self.texels[j * SIZE + i] as f32 * (1.0 / ONE)
     }
 }
 
@@ -111,9 +115,12 @@ mod tests {
         let c = Texture::skin(2, 1.0);
         assert_eq!(a.texels, b.texels);
         assert_ne!(a.texels, c.texels);
-        let mean = a.texels.iter().sum::<f32>() / a.texels.len() as f32;
+        let values: Vec<f32> = (0..SIZE * SIZE)
+            .map(|k| a.at((k % SIZE) as f32 / SIZE as f32, (k / SIZE) as f32 / SIZE as f32))
+            .collect();
+        let mean = values.iter().sum::<f32>() / values.len() as f32;
         assert!((mean - 1.0).abs() < 0.03, "{mean}");
-        let spread = a.texels.iter().fold(0.0f32, |m, &t| m.max((t - mean).abs()));
+        let spread = values.iter().fold(0.0f32, |m, &t| m.max((t - mean).abs()));
         assert!(spread > 0.05 && spread < 0.7, "{spread}");
         assert_eq!(a.at(0.25, 0.5), a.at(1.25, -0.5));
     }
