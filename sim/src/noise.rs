@@ -3,7 +3,7 @@
 //!
 //! Every frame seeds its own generator from the performance seed and the frame index,
 //! so a frame renders the same whatever order frames are asked in, and the same seed
-//! gives byte-identical video. The Gaussian comes from a 65 536-entry inverse-CDF table
+//! gives byte-identical video. The Gaussian comes from a 4096-entry inverse-CDF table
 //! (four samples per 64-bit draw), cheap enough for 300 000 pixels a frame.
 
 /// SplitMix64 (Steele, Lea, Flood 2014): tiny, fast, and good enough for sensor noise.
@@ -44,7 +44,10 @@ impl Rng {
     }
 }
 
-/// Standard normal quantiles at `(i + 0.5) / 65536`, so a 16-bit draw indexes a sample.
+const GAUSS_SIZE: usize = 4096;
+
+/// Standard normal quantiles at `(i + 0.5) / 4096`, so the low 12 bits of a draw index
+/// a sample (±3.5σ at the ends; 16 KiB, so the table stays in the L1 cache).
 #[derive(Clone, Debug)]
 pub struct GaussTable(Vec<f32>);
 
@@ -58,8 +61,8 @@ impl GaussTable {
     /// Build the table.
     pub fn new() -> GaussTable {
         GaussTable(
-            (0..65536)
-                .map(|i| inverse_normal_cdf((i as f64 + 0.5) / 65536.0) as f32)
+            (0..GAUSS_SIZE)
+                .map(|i| inverse_normal_cdf((i as f64 + 0.5) / GAUSS_SIZE as f64) as f32)
                 .collect(),
         )
     }
@@ -67,7 +70,7 @@ impl GaussTable {
     /// The sample for a 16-bit draw.
     #[inline]
     pub fn sample(&self, bits: u16) -> f32 {
-        self.0[bits as usize]
+        self.0[bits as usize & (GAUSS_SIZE - 1)]
     }
 }
 

@@ -113,10 +113,17 @@ impl FieldTarget {
         // original vertices.
         let (b, c, swapped) = if area < 0.0 { (c, b, true) } else { (b, c, false) };
         let area = area.abs();
-        let xmin = a[0].min(b[0]).min(c[0]).ceil().max(0.0);
-        let xmax = a[0].max(b[0]).max(c[0]).floor().min(self.width as f32 - 1.0);
-        let ymin = a[1].min(b[1]).min(c[1]).ceil().max(0.0);
-        let ymax = a[1].max(b[1]).max(c[1]).floor().min(self.rows as f32 - 1.0);
+        // Clamp first, then round: the values are then small and non-negative, and
+        // truncation is a cheap floor (no libm call without SSE4.1).
+        let (wmax, rmax) = (self.width as f32 - 1.0, self.rows as f32 - 1.0);
+        let xmin = ceil_pos(a[0].min(b[0]).min(c[0]).clamp(0.0, wmax + 1.0));
+        let xmax = a[0].max(b[0]).max(c[0]).min(wmax);
+        let ymin = ceil_pos(a[1].min(b[1]).min(c[1]).clamp(0.0, rmax + 1.0));
+        let ymax = a[1].max(b[1]).max(c[1]).min(rmax);
+        if xmax < 0.0 || ymax < 0.0 {
+            return;
+        }
+        let (xmax, ymax) = ((xmax as usize) as f32, (ymax as usize) as f32);
         if xmin > xmax || ymin > ymax {
             return;
         }
@@ -160,6 +167,13 @@ impl FieldTarget {
             }
         }
     }
+}
+
+/// `ceil` of a non-negative value below 2³¹.
+#[inline]
+fn ceil_pos(x: f32) -> f32 {
+    let t = (x as u32) as f32;
+    if t < x { t + 1.0 } else { t }
 }
 
 #[cfg(test)]

@@ -50,20 +50,29 @@ pub fn expose_field(
         }
     }
     let g = gain * 0.25;
+    let mut row = vec![0.0f32; width];
     for r in 0..rows {
         let src = &tmp[r * width..(r + 1) * width];
-        let out = &mut frame[(2 * r + parity) * width..(2 * r + parity + 1) * width];
-        let mut bits = 0u64;
+        // Horizontal blur, edges replicated; `row` holds the signal in grey levels.
         for x in 0..width {
-            if x % 4 == 0 {
-                bits = rng.next_u64();
-            }
             let l = src[x.saturating_sub(1)];
             let rr = src[(x + 1).min(width - 1)];
-            let v = BLACK_LEVEL + g * (l + 2.0 * src[x] + rr) + sigma * gauss.sample(bits as u16);
-            bits >>= 16;
-            // `as u8` saturates: below 0 gives 0, above 255 gives 255.
-            out[x] = (v + 0.5) as u8;
+            row[x] = BLACK_LEVEL + g * (l + 2.0 * src[x] + rr);
+        }
+        let out = &mut frame[(2 * r + parity) * width..(2 * r + parity + 1) * width];
+        // Noise, four samples per 64-bit draw. `as u8` saturates: below 0 gives 0,
+        // above 255 gives 255.
+        let mut outs = out.chunks_exact_mut(4);
+        let mut ins = row.chunks_exact(4);
+        for (o, i) in (&mut outs).zip(&mut ins) {
+            let bits = rng.next_u64();
+            for k in 0..4 {
+                o[k] = (i[k] + sigma * gauss.sample((bits >> (16 * k)) as u16) + 0.5) as u8;
+            }
+        }
+        let bits = rng.next_u64();
+        for (k, (o, i)) in outs.into_remainder().iter_mut().zip(ins.remainder()).enumerate() {
+            *o = (i + sigma * gauss.sample((bits >> (16 * k)) as u16) + 0.5) as u8;
         }
     }
 }

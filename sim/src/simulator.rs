@@ -416,12 +416,17 @@ impl Simulator {
         for r in 0..rows {
             let fy = self.target.frame_row(r);
             let bg = &self.background.radiance[fy * w..(fy + 1) * w];
+            // The room first, then the pixels something covers.
+            for (o, &b) in self.radiance[r * w..(r + 1) * w].iter_mut().zip(bg) {
+                *o = b * light;
+            }
             for x in 0..w {
                 let i = r * w + x;
                 let id = self.target.id[i];
-                let v = if id == NO_TRIANGLE {
-                    bg[x] * light
-                } else {
+                if id == NO_TRIANGLE {
+                    continue;
+                }
+                let v = {
                     let [b1, b2] = self.target.bary[i];
                     let b0 = 1.0 - b1 - b2;
                     if id < PROP_ID {
