@@ -13,21 +13,21 @@
 //! covers.
 //!
 //! Modules, one job each:
-//! - [`camera`]: the pinhole camera and the pixel convention;
-//! - [`raster`]: z-buffered triangle rasterization into one field;
-//! - [`light`]: the two LED rings, falloff and Lambert;
-//! - [`eyes`]: the eyeball shader and the bright pupil;
-//! - [`texture`]: the skin texture fixed to the surface;
-//! - [`background`]: the room behind the subject;
-//! - [`props`]: glasses and a hand;
-//! - [`sensor`]: blur, gain, noise, quantisation;
-//! - [`noise`]: deterministic random numbers;
-//! - [`head`]: the head as the renderer sees it;
-//! - [`subject`]: the face crate's head made renderable;
-//! - [`script`]: performances;
-//! - [`simulator`]: the camera that runs a performance;
-//! - [`truth`]: the ground truth of each frame;
-//! - [`bench`]: a plain timing for `facecast bench`.
+//! - [`camera`] — the pinhole camera and the pixel convention;
+//! - [`raster`] — z-buffered triangle rasterization into one field;
+//! - [`light`] — the two LED rings, falloff and Lambert;
+//! - [`eyes`] — the eyeball shader and the bright pupil;
+//! - [`texture`] — the skin texture fixed to the surface;
+//! - [`background`] — the room behind the subject;
+//! - [`props`] — glasses and a hand;
+//! - [`sensor`] — blur, gain, noise, quantisation;
+//! - [`noise`] — deterministic random numbers;
+//! - [`head`] — the head as the renderer sees it;
+//! - [`subject`] — the face crate's head made renderable;
+//! - [`script`] — performances;
+//! - [`simulator`] — the camera that runs a performance;
+//! - [`truth`] — the ground truth of each frame;
+//! - [`bench`] — a plain timing for `facecast bench`.
 #![warn(missing_docs)]
 
 pub mod background;

@@ -75,7 +75,8 @@ impl GaussTable {
 }
 
 /// The standard normal quantile function (Acklam's rational approximation, relative
-/// error below 1.2e-9).
+/// error below 1.2e-9; the coefficients are quoted as published).
+#[allow(clippy::excessive_precision)]
 pub fn inverse_normal_cdf(p: f64) -> f64 {
     const A: [f64; 6] = [
         -3.969683028665376e1,

@@ -240,7 +240,7 @@ mod tests {
         assert!(n.z < 0.0);
         let mut t = FieldTarget::new(16, 16, 0);
         t.draw(&front, &[[0, 1, 2]], 0, true);
-        assert!(t.id.iter().any(|&i| i == 0));
+        assert!(t.id.contains(&0));
         t.clear();
         t.draw(&front, &[[0, 2, 1]], 0, true);
         assert!(t.id.iter().all(|&i| i == NO_TRIANGLE));

@@ -129,7 +129,7 @@ mod tests {
         );
         assert_eq!(frame[5 * w + 4], 255);
         assert!(frame[5 * w + 5] > 200 && frame[5 * w + 6] == BLACK_LEVEL as u8);
-        assert!(frame[3 * w + 4] > 100 && frame[1 * w + 4] == BLACK_LEVEL as u8);
+        assert!(frame[3 * w + 4] > 100 && frame[w + 4] == BLACK_LEVEL as u8);
         // The other field's rows are untouched.
         assert!(frame.chunks(w).step_by(2).all(|r| r.iter().all(|&v| v == 0)));
     }

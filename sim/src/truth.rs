@@ -58,7 +58,7 @@ pub fn eye_uncovered(head: &HeadModel, pos: &[Vec3]) -> [f32; 2] {
             .fold((Vec2::INFINITY, Vec2::NEG_INFINITY), |(lo, hi), s| {
                 (lo.min(s.truncate()), hi.max(s.truncate()))
             });
-        let mut covered = vec![false; OPEN_SAMPLES];
+        let mut covered = [false; OPEN_SAMPLES];
         for (t, kind) in head.triangles.iter().zip(&head.tri_kind) {
             if matches!(kind, TriKind::Eye(_)) {
                 continue;
@@ -92,7 +92,7 @@ fn depth_in(a: Vec3, b: Vec3, c: Vec3, p: Vec2) -> Option<f32> {
     let wa = (c2 - b2).perp_dot(p - b2) / area;
     let wb = (a2 - c2).perp_dot(p - c2) / area;
     let wc = 1.0 - wa - wb;
-    (wa >= 0.0 && wb >= 0.0 && wc >= 0.0).then(|| wa * a.z + wb * b.z + wc * c.z)
+    (wa >= 0.0 && wb >= 0.0 && wc >= 0.0).then_some(wa * a.z + wb * b.z + wc * c.z)
 }
 
 /// Whether camera point `p` at image point `s` is visible in the odd field `target`:
