@@ -70,7 +70,6 @@ fn class_of(region: Region) -> VertexClass {
 /// # Errors
 /// [`AvatarError`] when the head's annotations are inconsistent (see [`Avatar::new`]).
 pub fn from_head(head: &Head, name: &str) -> Result<Avatar, AvatarError> {
-    let n = head.vertex_count();
     let mut classes: Vec<VertexClass> = head.regions().iter().map(|&r| class_of(r)).collect();
     for (i, c) in classes.iter_mut().enumerate() {
         if c.role == Role::Excluded {
@@ -131,7 +130,6 @@ pub fn from_head(head: &Head, name: &str) -> Result<Avatar, AvatarError> {
         (Some(r), Some(l)) => Some([r, l]),
         _ => None,
     };
-    debug_assert_eq!(classes.len(), n);
     Avatar::new(AvatarParts {
         name: name.to_string(),
         positions: head.positions().to_vec(),

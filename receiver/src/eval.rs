@@ -188,9 +188,12 @@ pub fn params_from_truth(truth: &[FrameRecord], calib: &Calibration) -> Result<V
                 0.0
             };
             rec.to_params(calib.epoch, scale)
-                .map_err(|_| EvalError::MissingTruth {
+                .map_err(|e| EvalError::MissingTruth {
                     frame: rec.frame,
-                    field: "points",
+                    field: match e {
+                        facecast_protocol::record::RecordError::MissingField { field, .. } => field,
+                        _ => "points",
+                    },
                 })
         })
         .collect()
