@@ -12,9 +12,10 @@
 
 use std::collections::BTreeMap;
 
+use facecast_protocol::codec::Reference;
 use facecast_protocol::points::{FEATURE_POINTS, Region};
 use facecast_protocol::record::FrameRecord;
-use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS};
+use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS, decode, encode};
 use glam::Vec3;
 
 use crate::animate::mp_to_ap::{Pinhole, frame_aps_with};
@@ -197,6 +198,51 @@ pub fn params_from_truth(truth: &[FrameRecord], calib: &Calibration) -> Result<V
                 })
         })
         .collect()
+}
+
+/// The AP error a perfect tracker would give: the truth's own 2D points sent through
+/// the 64-byte codec and scored against its 3D points.
+///
+/// With `cfg.camera` unset the receiver inverts weak perspective (the paper) and the
+/// sender's calibration is the one measured on the first frontal, neutral frame's image
+/// ([`calibration_from_frontal_truth`], the 3D layout when there is none); with the
+/// camera known it inverts the pinhole with the metric layout
+/// ([`calibration_from_truth`]).
+///
+/// # Errors
+/// [`EvalError::NoFace`] when no record has a face, [`EvalError::MissingTruth`] when a
+/// record lacks a field the scoring needs.
+pub fn ap_error_true_points(truth: &[FrameRecord], cfg: &EvalConfig) -> Result<ApErrorReport, EvalError> {
+    let first = truth.iter().find(|r| r.face).ok_or(EvalError::NoFace)?;
+    const EPOCH: Epoch = 1;
+    let calib = match cfg.camera {
+        Some(_) => calibration_from_truth(first, EPOCH)?,
+        None => {
+            let mut frontal = None;
+            for r in truth {
+                if let Some(c) = calibration_from_frontal_truth(r, EPOCH)? {
+                    frontal = Some(c);
+                    break;
+                }
+            }
+            match frontal {
+                Some(c) => c,
+                None => calibration_from_truth(first, EPOCH)?,
+            }
+        }
+    };
+    let mut reference = Reference::default();
+    let frames: Vec<FrameParams> = params_from_truth(truth, &calib)?
+        .iter()
+        .filter_map(|p| {
+            // The codec refuses nothing it encoded itself; a frame it could not carry
+            // would be lost on the wire too.
+            let q = decode(&encode(p, &calib), &calib, reference).ok()?;
+            reference = Reference::of(&q);
+            Some(q)
+        })
+        .collect();
+    ap_error(&frames, &calib, truth, cfg)
 }
 
 /// The front-view AP error of `frames` (decoded or tracked, relative to `calib`, in

@@ -2,19 +2,16 @@
 //! (issue 5, "Measured and asserted"), with the simulator's true 2D points sent
 //! through the 64-byte codec, so the receiver sees what a perfect tracker would send.
 //!
-//! The simulator projects through a perspective camera; the receiver inverts the
-//! protocol's weak-perspective model, so the figure includes that approximation too.
+//! The simulator projects through a pinhole camera. The paper's inversion is weak
+//! perspective, so its figure includes that approximation; the pinhole inversion is
+//! scored beside it.
 
 use std::path::PathBuf;
 
-use facecast_protocol::codec::Reference;
+use facecast_protocol::GrayFrame;
 use facecast_protocol::record::FrameRecord;
-use facecast_protocol::{FrameParams, GrayFrame, decode, encode};
 use facecast_receiver::animate::Pinhole;
-use facecast_receiver::eval::{
-    ApErrorReport, EvalConfig, ap_error, calibration_from_frontal_truth, calibration_from_truth,
-    params_from_truth,
-};
+use facecast_receiver::eval::{ApErrorReport, EvalConfig, ap_error_true_points};
 use facecast_sim::camera::Camera;
 use facecast_sim::script::Script;
 use facecast_sim::simulator::Simulator;
@@ -46,19 +43,6 @@ fn truth(path: &PathBuf, stride: u64) -> (Vec<FrameRecord>, Camera) {
     )
 }
 
-/// The truth's own points through encode and decode.
-fn coded(frames: &[FrameParams], calib: &facecast_protocol::Calibration) -> Vec<FrameParams> {
-    let mut reference = Reference::default();
-    frames
-        .iter()
-        .map(|p| {
-            let q = decode(&encode(p, calib), calib, reference).unwrap();
-            reference = Reference::of(&q);
-            q
-        })
-        .collect()
-}
-
 /// How the receiver inverts the camera.
 #[derive(Clone, Copy, PartialEq)]
 enum Inversion {
@@ -75,33 +59,23 @@ struct Scored {
 }
 
 fn score(scripts: &[(String, Vec<FrameRecord>, Camera)], how: Inversion) -> Vec<Scored> {
-    let mut out = Vec::new();
-    for (name, truth, cam) in scripts {
-        let Some(first) = truth.iter().find(|r| r.face) else {
-            continue;
-        };
-        let mut cfg = EvalConfig::default();
-        let calib = match how {
-            Inversion::Paper => truth
-                .iter()
-                .find_map(|r| calibration_from_frontal_truth(r, 1).unwrap())
-                .unwrap_or_else(|| calibration_from_truth(first, 1).unwrap()),
-            Inversion::Pinhole => {
-                cfg.camera = Some(Pinhole {
+    scripts
+        .iter()
+        .filter(|(_, truth, _)| truth.iter().any(|r| r.face))
+        .map(|(name, truth, cam)| {
+            let cfg = EvalConfig {
+                camera: (how == Inversion::Pinhole).then(|| Pinhole {
                     focal_px: cam.focal_px,
                     principal: cam.centre.to_array(),
-                });
-                calibration_from_truth(first, 1).unwrap()
+                }),
+                ..EvalConfig::default()
+            };
+            Scored {
+                name: name.clone(),
+                report: ap_error_true_points(truth, &cfg).unwrap(),
             }
-        };
-        let frames = coded(&params_from_truth(truth, &calib).unwrap(), &calib);
-        let report = ap_error(&frames, &calib, truth, &cfg).unwrap();
-        out.push(Scored {
-            name: name.clone(),
-            report,
-        });
-    }
-    out
+        })
+        .collect()
 }
 
 /// Point-weighted mean over scripts, and the expressive-frame means (ours, neutral).
