@@ -293,3 +293,35 @@ fn an_obj_with_its_landmarks_is_an_avatar_and_bad_files_are_errors() {
     assert!(err.to_string().contains("missing"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn another_subjects_jaw_is_scaled_to_the_avatars_mouth() {
+    let (male, female) = (Head::male(), Head::female());
+    let mut anim = Animator::new(from_head(&female, "female").unwrap(), &source(&male));
+    let e = Expression {
+        jaw_open: 0.8,
+        ..Expression::NEUTRAL
+    };
+    let mut s = neutral_state();
+    s.deltas = aps_of(&male, &e);
+    let f = anim.animate(&s);
+    let lip = PointId::LowerLipCenter;
+    let v = female.feature_vertex(lip) as usize;
+    let moved = f.front[v] - female.positions()[v];
+    let scale = anim.adaptation().scales[lip.index()];
+    let expected = s.deltas[lip.index()] * scale;
+    assert!(moved.abs_diff_eq(expected, 1e-4), "{moved} vs {expected}");
+    // The factor is the ratio of the two mouths' heights (nostrils to lower lip).
+    let height = |h: &Head| {
+        let p = |id: PointId| h.positions()[h.feature_vertex(id) as usize];
+        p(PointId::LowerLipCenter).y - (p(PointId::RightNostril).y + p(PointId::LeftNostril).y) / 2.0
+    };
+    assert!(
+        (scale.y - height(&female) / height(&male)).abs() < 1e-4,
+        "{scale}"
+    );
+    assert!(
+        (scale.y - 1.0).abs() > 0.01,
+        "the presets differ in mouth height: {scale}"
+    );
+}
