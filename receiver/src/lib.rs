@@ -49,6 +49,7 @@
 
 pub mod animate;
 pub mod avatar;
+pub mod bench;
 pub mod builtin;
 pub mod conceal;
 pub mod eval;
