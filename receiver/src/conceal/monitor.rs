@@ -242,8 +242,14 @@ fn clamp_step(from: Vec3, to: Vec3, max: f32) -> Vec3 {
     if len <= max { to } else { from + d * (max / len) }
 }
 
+/// One rate-limited step from `from` toward `to`; a non-finite `to` (a caller's
+/// garbage, never the codec's) is held at `from`.
 fn clamp_scalar(from: f32, to: f32, max: f32) -> f32 {
-    from + (to - from).clamp(-max, max)
+    if to.is_finite() {
+        from + (to - from).clamp(-max, max)
+    } else {
+        from
+    }
 }
 
 impl Concealer {
@@ -772,5 +778,27 @@ mod tests {
         c.new_epoch(px.ipd / mm.ipd);
         let shown = c.state_at(t0 + Duration::from_millis(700)).deltas[PointId::LowerLipCenter.index()].y;
         assert!((shown - 17.5).abs() < 1e-3, "{shown}");
+    }
+
+    #[test]
+    fn non_finite_eyes_from_a_caller_are_held() {
+        let calib = Calibration::generic();
+        let mut c = Concealer::new(ConcealConfig::default());
+        let t0 = Instant::now();
+        let mut p = frame(0, Pose::FRONTAL, &[Vec3::ZERO; NUM_POINTS]);
+        p.eye_open = [0.5, 0.5];
+        c.push(&p, &calib, at(t0, &p));
+        let mut q = frame(1, Pose::FRONTAL, &[Vec3::ZERO; NUM_POINTS]);
+        q.eye_open = [f32::NAN, f32::INFINITY];
+        q.gaze_deg = [[f32::NAN, 1.0], [0.0, f32::NEG_INFINITY]];
+        c.push(&q, &calib, at(t0, &q));
+        let s = c.state_at(at(t0, &q));
+        assert!(
+            s.eye_open
+                .iter()
+                .chain(s.gaze_deg.iter().flatten())
+                .all(|v| v.is_finite()),
+            "{s:?}"
+        );
     }
 }
