@@ -9,6 +9,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use anyhow::Context;
 use facecast_protocol::codec::{Reference, sample_frame};
 use facecast_protocol::{Calibration, decode, encode};
 use serde::Serialize;
@@ -74,7 +75,10 @@ fn machine() -> Machine {
 }
 
 /// Run every stage this build has.
-pub fn run() -> BenchReport {
+///
+/// # Errors
+/// When a stage's fixture (the built-in performance or avatar) cannot be built.
+pub fn run() -> anyhow::Result<BenchReport> {
     let calib = Calibration::generic();
     let p = sample_frame(&calib);
     let bytes = encode(&p, &calib);
@@ -84,15 +88,19 @@ pub fn run() -> BenchReport {
     let decode_s = time_per_call(20_000, 7, || {
         black_box(decode(black_box(&bytes), &calib, Reference::default()).ok());
     });
-    BenchReport {
-        simulate_frame_s: None,
+    let simulate_frame_s =
+        facecast_sim::bench::simulate_frame_s(60).context("simulating the built-in performance")?;
+    let animate_frame_s =
+        facecast_receiver::bench::animate_frame_s(3000).context("animating the built-in avatar")?;
+    Ok(BenchReport {
+        simulate_frame_s: Some(simulate_frame_s),
         track_frame_s: None,
         encode_s,
         decode_s,
-        animate_frame_s: None,
+        animate_frame_s: Some(animate_frame_s),
         render_frame_s: None,
         machine: machine(),
-    }
+    })
 }
 
 impl std::fmt::Display for BenchReport {

@@ -28,7 +28,7 @@ enum Command {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Bench { json } => {
-            let report = facecast::bench::run();
+            let report = facecast::bench::run()?;
             let text = if json {
                 serde_json::to_string_pretty(&report).context("serializing the report")? + "\n"
             } else {

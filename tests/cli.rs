@@ -21,8 +21,11 @@ fn bench_json_has_the_brief_keys() {
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
-    let encode = v["encode_s"].as_f64().unwrap();
-    assert!(encode > 0.0 && encode < 1e-3, "encode_s = {encode}");
+    // Stages built so far give a time; the rest are null until they exist.
+    for key in ["simulate_frame_s", "encode_s", "decode_s", "animate_frame_s"] {
+        let s = v[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number"));
+        assert!(s > 0.0 && s < 1.0, "{key} = {s}");
+    }
     assert!(v["machine"]["cores"].as_u64().unwrap() >= 1);
 }
 
