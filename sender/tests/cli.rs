@@ -50,10 +50,13 @@ fn simulate_writes_y4m_and_truth_that_read_back() {
     assert_eq!(src.size(), (640, 480));
     assert_eq!(src.fps(), 30.0);
     let mut sim = source::open(&SourceSpec::Sim(None)).unwrap();
-    for _ in 0..12 {
+    for n in 0..12u64 {
         let a = src.next_frame().unwrap().unwrap();
         let b = sim.next_frame().unwrap().unwrap();
         assert_eq!(a.data, b.data);
+        // The sim source stamps each frame with its odd field's instant.
+        assert_eq!(b.capture_time_us, ((n as f64 + 0.5) / 30.0 * 1e6).round() as u64);
+        assert_eq!(a.capture_time_us, (n as f64 / 30.0 * 1e6).round() as u64);
     }
     assert!(src.next_frame().unwrap().is_none());
 

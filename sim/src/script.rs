@@ -218,7 +218,8 @@ pub enum ConditionKind {
         ramp_s: f64,
     },
     /// The illuminator dimmed to `level` of its power (a weak supply, a far subject):
-    /// the image darkens and the sensor's gain raises its noise.
+    /// the camera's automatic gain makes up half the loss in log terms (the image
+    /// reaches `√level` of its brightness) and raises the noise by `1/√level`.
     LowLight {
         /// Fraction of the normal illumination.
         #[serde(default = "default_level")]

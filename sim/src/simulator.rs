@@ -522,8 +522,11 @@ impl Simulator {
             self.draw_spot(s);
         }
 
-        let sigma = state.noise_sigma;
-        let gain = GAIN * self.exposure(t);
+        // In low light the camera's automatic gain makes up half the loss (in log
+        // terms), raising the noise by the same factor.
+        let agc = 1.0 / light.max(1e-3).sqrt();
+        let sigma = state.noise_sigma * agc;
+        let gain = GAIN * self.exposure(t) * agc;
         expose_field(
             &self.radiance,
             &mut self.tmp,

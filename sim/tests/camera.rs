@@ -319,3 +319,29 @@ fn fields_are_exposed_at_their_own_instants() {
     let still = posed("yaw = 0.0").render(6).frame;
     assert!(comb(&f) > 2.0 * comb(&still), "{} vs {}", comb(&f), comb(&still));
 }
+
+/// The sensor noise a script asks for is what the frames show: the difference of two
+/// frames of a still scene over a patch of wall is √2 σ.
+#[test]
+fn sensor_noise_has_the_scripted_sigma() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scripts/noise_low_light.toml"
+    ))
+    .unwrap();
+    let mut sim = Simulator::new(Script::parse(&text).unwrap()).unwrap();
+    let sigma = |sim: &mut Simulator, a: u64, b: u64| {
+        let (fa, fb) = (sim.render(a).frame, sim.render(b).frame);
+        let d: Vec<f32> = (20..80)
+            .flat_map(|y| (560..620).map(move |x| y * 640 + x))
+            .map(|i| fa.data[i] as f32 - fb.data[i] as f32)
+            .collect();
+        let mean = d.iter().sum::<f32>() / d.len() as f32;
+        (d.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / d.len() as f32).sqrt() / 2f32.sqrt()
+    };
+    // σ = 4 at full light (t < 3 s); under a third of the light the gain raises it.
+    let bright = sigma(&mut sim, 10, 11);
+    assert!((bright - 4.0).abs() < 0.4, "{bright}");
+    let dim = sigma(&mut sim, 150, 151);
+    assert!(dim > 1.5 * bright, "{dim} vs {bright}");
+}
