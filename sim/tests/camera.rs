@@ -351,3 +351,10 @@ fn sensor_noise_has_the_scripted_sigma() {
     let dim = sigma(&mut sim, 150, 151);
     assert!(dim > 1.5 * bright, "{dim} vs {bright}");
 }
+
+/// The simulator can move to the thread that runs a source.
+#[test]
+fn simulator_is_send() {
+    fn send<T: Send>(_: &T) {}
+    send(&posed("yaw = 0.0"));
+}
