@@ -12,7 +12,7 @@ fn main() {
     let mut f = facecast_protocol::GrayFrame::new(640, 480);
     let t = std::time::Instant::now();
     for n in 0..frames {
-        sim.render_into(n % count, &mut f);
+        sim.render_into((n * 7) % count, &mut f);
     }
     let s = t.elapsed().as_secs_f64();
     println!(
