@@ -169,11 +169,27 @@ impl Simulator {
             (_, Some(seed)) => seed,
             _ => 303,
         };
-        Ok(Simulator::with_head(script, head, texture_seed))
+        Simulator::with_head(script, head, texture_seed)
     }
 
-    /// A simulator of `script` rendering `head`.
-    pub fn with_head(script: Script, head: HeadModel, texture_seed: u64) -> Simulator {
+    /// A simulator of `script` rendering `head`, with the skin texture of
+    /// `texture_seed`.
+    ///
+    /// # Errors
+    /// [`SimError::Subject`] when the head's arrays disagree in length or name
+    /// vertices it does not have.
+    pub fn with_head(script: Script, head: HeadModel, texture_seed: u64) -> Result<Simulator, SimError> {
+        let n = head.neutral.len();
+        let bad = |m: &str| Err(SimError::Subject(format!("head model: {m}")));
+        if head.albedo.len() != n || head.uv.len() != n || head.tri_kind.len() != head.triangles.len() {
+            return bad("per-vertex or per-triangle arrays of the wrong length");
+        }
+        if head.triangles.iter().flatten().any(|&v| v as usize >= n)
+            || head.features.iter().any(|&v| v as usize >= n)
+            || head.eyes.iter().any(|e| e.pupil_vertex as usize >= n)
+        {
+            return bad("a triangle, feature or pupil names a vertex it does not have");
+        }
         let camera = Camera::with_size(script.width, script.height);
         let background = Background::new(&camera, script.seed);
         let glasses = props::glasses(&head.eyes, 0.09);
@@ -203,7 +219,7 @@ impl Simulator {
         };
         let neutral = sim.head.neutral.clone();
         sim.neutral_open = truth::eye_uncovered(&sim.head, &neutral);
-        sim
+        Ok(sim)
     }
 
     /// The performance.

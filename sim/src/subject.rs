@@ -59,7 +59,21 @@ pub fn shape_params(spec: &SubjectSpec) -> Result<ShapeParams, String> {
 }
 
 /// The renderer's model of a face-crate head.
-pub fn head_model(head: Head) -> HeadModel {
+///
+/// # Errors
+/// A message when the head lacks what the camera needs: two eyeballs (a loaded OBJ
+/// head without them cannot show pupils).
+pub fn head_model(head: Head) -> Result<HeadModel, String> {
+    if head.eyeballs().len() != 2 {
+        return Err(format!(
+            "the head has {} eyeballs; the IR camera needs two (with pupils) to render",
+            head.eyeballs().len()
+        ));
+    }
+    let n = head.vertex_count() as u32;
+    if head.eyeballs().iter().any(|e| e.pupil_vertex >= n) || head.features().iter().any(|&v| v >= n) {
+        return Err("the head's pupil or feature vertices are out of range".into());
+    }
     let refl = *head.reflectance();
     let eye_of = |m: Material| matches!(m, Material::Sclera | Material::Iris | Material::Pupil);
     let eyeballs = head.eyeballs();
@@ -92,7 +106,7 @@ pub fn head_model(head: Head) -> HeadModel {
         .map(|uv| [uv.x / TEXTURE_PERIOD_MM, uv.y / TEXTURE_PERIOD_MM])
         .collect();
     let eye = |k: usize| {
-        let e = &eyeballs[k.min(eyeballs.len().saturating_sub(1))];
+        let e = &eyeballs[k];
         EyeModel {
             centre: e.center,
             radius: e.radius,
@@ -107,7 +121,7 @@ pub fn head_model(head: Head) -> HeadModel {
     let triangles = head.triangles().to_vec();
     let head = Arc::new(head);
     let rig_head = Arc::clone(&head);
-    HeadModel {
+    Ok(HeadModel {
         neutral,
         triangles,
         tri_kind,
@@ -134,14 +148,57 @@ pub fn head_model(head: Head) -> HeadModel {
             rig_head.deform(&fe, out);
         }),
         eye_open: Some(Box::new(move |pos: &[Vec3]| head.eye_open(pos))),
-    }
+    })
 }
 
 /// The subject of a spec as a renderable head.
 ///
 /// # Errors
-/// As [`shape_params`].
+/// As [`shape_params`] and [`head_model`].
 pub fn subject(spec: &SubjectSpec) -> Result<HeadModel, String> {
     let params = shape_params(spec)?;
-    Ok(head_model(Head::generate(&params)))
+    head_model(Head::generate(&params))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn subjects_and_overrides() {
+        let spec = |preset: Option<&str>, seed: Option<u64>, shape: &[(&str, f32)]| SubjectSpec {
+            preset: preset.map(String::from),
+            seed,
+            shape: shape.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        };
+        assert_eq!(
+            shape_params(&spec(Some("male"), None, &[])).unwrap(),
+            ShapeParams::male()
+        );
+        assert_eq!(
+            shape_params(&spec(None, Some(7), &[])).unwrap(),
+            ShapeParams::random(7)
+        );
+        let p = shape_params(&spec(
+            Some("female"),
+            None,
+            &[("ipd", 60.0), ("reflectance.skin", 0.5)],
+        ))
+        .unwrap();
+        assert_eq!(p.ipd, 60.0);
+        assert_eq!(p.reflectance.skin, 0.5);
+        assert_eq!(p.face_width, ShapeParams::female().face_width);
+        for bad in [
+            spec(Some("robot"), None, &[]),
+            spec(None, None, &[("nose_size", 1.0)]),
+            spec(None, None, &[("reflectance", 1.0)]),
+            spec(None, None, &[("ipd", -3.0)]),
+        ] {
+            assert!(shape_params(&bad).is_err(), "{bad:?}");
+        }
+        let m = subject(&spec(Some("male"), None, &[])).unwrap();
+        assert_eq!(m.neutral.len(), m.albedo.len());
+        assert_eq!(m.triangles.len(), m.tri_kind.len());
+        assert!(m.tri_kind.iter().any(|k| *k == TriKind::Eye(1)));
+    }
 }

@@ -358,3 +358,28 @@ fn simulator_is_send() {
     fn send<T: Send>(_: &T) {}
     send(&posed("yaw = 0.0"));
 }
+
+/// Gaze has the pose's signs in the image: yaw > 0 moves the bright pupils toward
+/// image right, pitch > 0 up; the eye corners stay.
+#[test]
+fn gaze_signs_match_the_brief_in_the_image() {
+    let blobs = |keys: &str| {
+        let out = posed(keys).render(0);
+        let d = difference(&out.frame);
+        let truth = pupils(&out.truth);
+        let corners = out.truth.points.unwrap()[PointId::RightEyeOuter.index()];
+        (
+            truth.map(|t| blob_centroid(&d, out.frame.width, t, 9.0, 40.0).unwrap()),
+            corners,
+        )
+    };
+    let (front, c0) = blobs("yaw = 0.0");
+    let (right, c1) = blobs("gaze_yaw = 20.0");
+    let (up, c2) = blobs("gaze_pitch = 15.0");
+    for e in 0..2 {
+        assert!(right[e].x > front[e].x + 3.0, "{right:?} vs {front:?}");
+        assert!(up[e].y < front[e].y - 2.0, "{up:?} vs {front:?}");
+    }
+    assert_eq!(c0, c1);
+    assert_eq!(c0, c2);
+}
