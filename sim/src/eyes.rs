@@ -6,7 +6,7 @@
 //! The pupil is where it really is on the ball, so its centroid is the truth point to
 //! within a fraction of a pixel. Under the on-axis ring the pupil returns the light the
 //! retina scatters back along the axis (the bright pupil; paper section 2.1, and Haro
-//! et al. [15]); it weakens as the eye turns away from the camera. Under the off-axis
+//! et al., the paper's reference 15); it weakens as the eye turns away from the camera. Under the off-axis
 //! ring the retro-reflection misses the lens and the pupil is dark.
 
 use glam::Vec3;

@@ -27,7 +27,7 @@
 //! - [`script`] — performances;
 //! - [`simulator`] — the camera that runs a performance;
 //! - [`truth`] — the ground truth of each frame;
-//! - [`bench`] — a plain timing for `facecast bench`.
+//! - [`bench`](mod@bench) — a plain timing for `facecast bench`.
 #![warn(missing_docs)]
 
 pub mod background;
