@@ -11,6 +11,20 @@
 //! states `It` (top field first). Reading takes the luma plane of mono, 4:2:0, 4:2:2 and
 //! 4:4:4 files; anything else (alpha, more than 8 bits per sample) is refused with an
 //! error that names the colour space.
+//!
+//! ```
+//! use facecast_protocol::GrayFrame;
+//! use facecast_protocol::y4m::{Chroma, Y4mHeader, Y4mReader, Y4mWriter};
+//!
+//! let header = Y4mHeader { width: 4, height: 2, fps_num: 30, fps_den: 1, chroma: Chroma::Mono };
+//! let mut w = Y4mWriter::new(Vec::new(), header)?;
+//! w.write_frame(&GrayFrame::from_data(4, 2, vec![7; 8], 0).unwrap())?;
+//! let bytes = w.finish()?;
+//! let mut r = Y4mReader::new(bytes.as_slice())?;
+//! assert_eq!(r.next_frame()?.unwrap().data, vec![7; 8]);
+//! assert!(r.next_frame()?.is_none());
+//! # Ok::<(), facecast_protocol::y4m::Y4mError>(())
+//! ```
 
 use std::io::{Read, Write};
 

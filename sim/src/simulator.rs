@@ -157,6 +157,20 @@ pub struct SimFrame {
 impl Simulator {
     /// A simulator of `script` with the subject the script names.
     ///
+    /// # Example
+    /// ```
+    /// use facecast_sim::script::Script;
+    /// use facecast_sim::simulator::Simulator;
+    ///
+    /// let mut sim = Simulator::new(Script::default_performance())?;
+    /// let first = sim.next_frame().expect("the performance has frames");
+    /// assert_eq!((first.frame.width, first.frame.height), (640, 480));
+    /// // The frame's time is its odd field's: half a frame period in.
+    /// assert_eq!(first.frame.capture_time_us, 16_667);
+    /// assert!(first.truth.face);
+    /// # Ok::<(), facecast_sim::simulator::SimError>(())
+    /// ```
+    ///
     /// # Errors
     /// [`SimError::Subject`] when the subject cannot be built (an unknown preset or
     /// shape parameter).
