@@ -20,6 +20,8 @@ pub enum TriKind {
     Surface,
     /// Surface with the albedo of its vertices and no texture (mouth cavity, nostrils).
     Plain,
+    /// Hair (scalp, brows, lashes): per-vertex albedo and the hair texture.
+    Hair,
     /// Part of eyeball `0` (right) or `1` (left), shaded from the sphere: sclera, iris
     /// and pupil by the angle from the gaze axis.
     Eye(u8),

@@ -118,6 +118,7 @@ pub struct Simulator {
     camera: Camera,
     head: HeadModel,
     texture: Texture,
+    hair: Texture,
     background: Background,
     gauss: GaussTable,
     lenses: [Lens; 2],
@@ -210,6 +211,7 @@ impl Simulator {
         let target = FieldTarget::new(camera.width, camera.height, 0);
         let mut sim = Simulator {
             texture: Texture::skin(texture_seed, 1.0),
+            hair: Texture::hair(texture_seed),
             script,
             camera,
             background,
@@ -471,6 +473,12 @@ impl Simulator {
                                 s * self.texture.at(u, vv)
                             }
                             TriKind::Plain => s,
+                            TriKind::Hair => {
+                                let (ua, ub, uc) = (self.head.uv[a], self.head.uv[b], self.head.uv[c]);
+                                let u = b0 * ua[0] + b1 * ub[0] + b2 * uc[0];
+                                let vv = b0 * ua[1] + b1 * ub[1] + b2 * uc[1];
+                                s * self.hair.at(u, vv)
+                            }
                             TriKind::Eye(e) => {
                                 let view = &eye_views[e as usize];
                                 let dir = cam.ray(Vec2::new(x as f32, fy as f32));

@@ -90,6 +90,8 @@ pub fn head_model(head: Head) -> Result<HeadModel, String> {
                 TriKind::Eye(which_eye(t))
             } else if matches!(m, Material::MouthInside | Material::Nostril) {
                 TriKind::Plain
+            } else if matches!(m, Material::Hair | Material::Brow | Material::Lash) {
+                TriKind::Hair
             } else {
                 TriKind::Surface
             }

@@ -95,6 +95,24 @@ impl Texture {
         Texture { texels }
     }
 
+    /// The map of hair (scalp and brows): fine strands across, long along the surface's
+    /// second coordinate, with clumps; stronger contrast than skin.
+    pub fn hair(seed: u64) -> Texture {
+        let mut rng = Rng::for_stream(seed, 0x4A12);
+        let clumps = value_noise(&mut rng, 24);
+        let strands = value_noise(&mut rng, 256);
+        let mut texels = vec![0u8; SIZE * SIZE];
+        for j in 0..SIZE {
+            for i in 0..SIZE {
+                let (u, v) = (i as f32 / SIZE as f32, j as f32 / SIZE as f32);
+                // Strands: the lattice runs 16× faster across than along.
+                let m = 0.18 * strands(u, v / 16.0) + 0.12 * clumps(u, v);
+                texels[j * SIZE + i] = ((1.0 + m).max(0.3) * ONE).round().min(255.0) as u8;
+            }
+        }
+        Texture { texels }
+    }
+
     /// The map value at surface coordinate `(u, v)` (nearest texel, wrapping).
     #[inline]
     pub fn at(&self, u: f32, v: f32) -> f32 {
