@@ -15,7 +15,8 @@ pub const BLACK_LEVEL: f32 = 4.0;
 pub const GAIN: f32 = 300.0;
 
 /// Expose one field: `radiance` holds `rows × width` values; the result goes to the
-/// frame rows `parity, parity + 2, …` of `frame` (`width` bytes each).
+/// frame rows `parity, parity + 2, …` of `frame` (`width` bytes each). `tmp` is scratch
+/// the caller keeps between calls, so no field allocates.
 ///
 /// # Panics
 /// When the buffers do not match `width`, `rows` and the frame's size.
@@ -33,10 +34,16 @@ pub fn expose_field(
     frame: &mut [u8],
 ) {
     assert_eq!(radiance.len(), width * rows);
-    assert!(frame.len() >= width * (2 * rows + parity - 1));
-    tmp.resize(width * rows, 0.0);
-    // Vertical blur within the field.
+    assert!(frame.len() >= width * (2 * rows + parity).saturating_sub(1));
+    if width == 0 || rows == 0 {
+        return;
+    }
+    // `tmp` holds one row blurred vertically, `row` the signal in grey levels.
+    tmp.resize(2 * width, 0.0);
+    let (vrow, row) = tmp.split_at_mut(width);
+    let g = gain * 0.25;
     for r in 0..rows {
+        // Vertical blur within the field (rows of the same instant).
         let up = r.saturating_sub(1) * width;
         let dn = (r + 1).min(rows - 1) * width;
         let me = r * width;
@@ -45,19 +52,18 @@ pub fn expose_field(
             &radiance[me..me + width],
             &radiance[dn..dn + width],
         );
-        for (((t, &a), &b), &c) in tmp[me..me + width].iter_mut().zip(a).zip(b).zip(c) {
+        for (((t, &a), &b), &c) in vrow.iter_mut().zip(a).zip(b).zip(c) {
             *t = (a + 6.0 * b + c) * 0.125;
         }
-    }
-    let g = gain * 0.25;
-    let mut row = vec![0.0f32; width];
-    for r in 0..rows {
-        let src = &tmp[r * width..(r + 1) * width];
-        // Horizontal blur, edges replicated; `row` holds the signal in grey levels.
-        for x in 0..width {
-            let l = src[x.saturating_sub(1)];
-            let rr = src[(x + 1).min(width - 1)];
-            row[x] = BLACK_LEVEL + g * (l + 2.0 * src[x] + rr);
+        // Horizontal blur, edges replicated.
+        if width == 1 {
+            row[0] = BLACK_LEVEL + gain * vrow[0];
+        } else {
+            row[0] = BLACK_LEVEL + g * (3.0 * vrow[0] + vrow[1]);
+            row[width - 1] = BLACK_LEVEL + g * (3.0 * vrow[width - 1] + vrow[width - 2]);
+            for (o, w3) in row[1..width - 1].iter_mut().zip(vrow.windows(3)) {
+                *o = BLACK_LEVEL + g * (w3[0] + 2.0 * w3[1] + w3[2]);
+            }
         }
         let out = &mut frame[(2 * r + parity) * width..(2 * r + parity + 1) * width];
         // Noise, four samples per 64-bit draw. `as u8` saturates: below 0 gives 0,
