@@ -7,9 +7,9 @@
 
 use glam::{Vec2, Vec3};
 
+use facecast_protocol::GrayFrame;
 use facecast_protocol::pose::{Pose, rotation};
 use facecast_protocol::record::FrameRecord;
-use facecast_protocol::{GrayFrame, NUM_POINTS};
 
 use crate::background::Background;
 use crate::camera::Camera;
@@ -711,6 +711,3 @@ pub fn vertex_normals(pos: &[Vec3], tris: &[[u32; 3]], out: &mut Vec<Vec3>) {
         *n = if u.dot(*p) > 0.0 { -u } else { u };
     }
 }
-
-/// Number of feature points (re-exported for the truth module's arrays).
-pub const POINTS: usize = NUM_POINTS;
