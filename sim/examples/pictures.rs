@@ -19,7 +19,7 @@ const MOMENTS: &[(&str, f64)] = &[
     ("gaze", 2.2),
     ("glasses", 4.0),
     ("occlusion", 3.2),
-    ("leave_frame", 2.4),
+    ("leave_frame", 1.9),
     ("fast_motion", 1.65),
     ("noise_low_light", 5.0),
 ];

@@ -88,7 +88,9 @@ impl Background {
                         albedo *= if d_pic > -15.0 {
                             0.35
                         } else {
-                            0.8 + 0.3 * grain_at(p.x, p.y, 25.0)
+                            // A soft print: broad shapes, no hard-edged blocks.
+                            0.85 + 0.2 * (p.x / 37.0).sin() * (p.y / 23.0).cos()
+                                + 0.1 * ((p.x + p.y) / 61.0).sin()
                         };
                     }
                     let cos_inc = ray.z / ray.length();
