@@ -20,6 +20,7 @@
 //! - [`texture`] — the skin texture fixed to the surface;
 //! - [`background`] — the room behind the subject;
 //! - [`props`] — glasses and a hand;
+//! - [`specular`] — corneal glints, glare and lenses drawn into a field;
 //! - [`sensor`] — blur, gain, noise, quantisation;
 //! - [`noise`] — deterministic random numbers;
 //! - [`head`] — the head as the renderer sees it;
@@ -42,6 +43,7 @@ pub mod raster;
 pub mod script;
 pub mod sensor;
 pub mod simulator;
+pub mod specular;
 pub mod subject;
 pub mod texture;
 pub mod truth;

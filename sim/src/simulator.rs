@@ -21,6 +21,7 @@ use crate::props::{self, Lens, PropMesh, specular_point};
 use crate::raster::{FieldTarget, NO_TRIANGLE, ScreenVertex};
 use crate::script::{Channel, Script, State};
 use crate::sensor::{GAIN, expose_field};
+use crate::specular::{self, Spot, in_lens};
 use crate::texture::Texture;
 use crate::truth;
 
@@ -81,24 +82,6 @@ pub enum SimError {
     /// The subject cannot be built.
     #[error("subject: {0}")]
     Subject(String),
-}
-
-/// A saturated spot: a glint on the cornea or a glare spot on a lens.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Spot {
-    /// Centre in frame pixels.
-    pub at: Vec2,
-    /// Radius in pixels (Gaussian sigma for glints, disc radius for glare).
-    pub radius: f32,
-    /// Peak radiance.
-    pub peak: f32,
-    /// Camera depth of the spot, mm (it is hidden behind anything nearer).
-    pub z: f32,
-    /// Glare disc (true) or small Gaussian glint (false).
-    pub disc: bool,
-    /// For a glint, the eye it is on: it shows only where that eyeball is what the
-    /// camera sees (not on a lid that covers it).
-    pub eye: Option<u8>,
 }
 
 /// The geometry of one rendered field, kept for the truth.
@@ -554,10 +537,10 @@ impl Simulator {
                 }
             }
             // Lenses pass about 92 % of near infrared each way.
-            self.dim_lenses(&place, parity);
+            specular::dim_lenses(&self.target, cam, &self.lenses, &place, &mut self.radiance);
         }
         for s in &spots {
-            self.draw_spot(s);
+            specular::draw_spot(&self.target, &self.head, &mut self.radiance, s);
         }
 
         // In low light the camera's automatic gain makes up half the loss (in log
@@ -579,98 +562,6 @@ impl Simulator {
         );
         state
     }
-
-    /// Darken what is seen through the lenses (two passes through the glass).
-    fn dim_lenses(&mut self, place: &Placement, parity: usize) {
-        let cam = self.camera;
-        for lens in &self.lenses {
-            let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| {
-                cam.project(
-                    place.apply(lens.centre + Vec3::new(sx * lens.half_size.x, sy * lens.half_size.y, 0.0)),
-                )
-            });
-            let Some(bb) = bbox(&corners) else { continue };
-            let normal = place.rotation * Vec3::NEG_Z;
-            let c = place.apply(lens.centre);
-            for (x, r, fy) in self.field_pixels(bb, parity) {
-                let i = r * self.target.width + x;
-                let dir = cam.ray(Vec2::new(x as f32, fy as f32));
-                // Ray–plane intersection with the lens plane.
-                let denom = dir.dot(normal);
-                if denom.abs() < 1e-6 {
-                    continue;
-                }
-                let p = dir * (c.dot(normal) / denom);
-                if p.z < self.target.depth[i] && in_lens(lens, place, p) {
-                    self.radiance[i] *= 0.85;
-                }
-            }
-        }
-    }
-
-    /// The pixels `(column, field row, frame row)` of this field inside a frame bbox.
-    fn field_pixels(
-        &self,
-        bb: [f32; 4],
-        parity: usize,
-    ) -> impl Iterator<Item = (usize, usize, usize)> + use<> {
-        let (w, rows) = (self.target.width, self.target.rows);
-        let x0 = bb[0].floor().max(0.0) as usize;
-        let x1 = (bb[2].ceil().max(0.0) as usize).min(w.saturating_sub(1));
-        let r0 = ((bb[1] - parity as f32) / 2.0).floor().max(0.0) as usize;
-        let r1 = ((((bb[3] - parity as f32) / 2.0).ceil().max(0.0)) as usize).min(rows.saturating_sub(1));
-        (r0..=r1).flat_map(move |r| (x0..=x1).map(move |x| (x, r, 2 * r + parity)))
-    }
-
-    /// Add a spot where nothing nearer hides it.
-    fn draw_spot(&mut self, s: &Spot) {
-        let parity = self.target.parity;
-        let reach = if s.disc {
-            s.radius + 1.5
-        } else {
-            3.0 * s.radius + 1.0
-        };
-        let bb = [s.at.x - reach, s.at.y - reach, s.at.x + reach, s.at.y + reach];
-        for (x, r, fy) in self.field_pixels(bb, parity) {
-            let i = r * self.target.width + x;
-            let shown = match s.eye {
-                Some(e) => {
-                    let id = self.target.id[i];
-                    (id as usize) < self.head.triangles.len()
-                        && self.head.tri_kind[id as usize] == TriKind::Eye(e)
-                }
-                None => self.target.depth[i] >= s.z - 3.0,
-            };
-            if !shown {
-                continue;
-            }
-            let d = Vec2::new(x as f32, fy as f32).distance(s.at);
-            let k = if s.disc {
-                ((s.radius + 0.5 - d).clamp(0.0, 1.0)) * (1.0 - 0.3 * (d / s.radius.max(0.5)).min(1.0))
-            } else {
-                (-(d * d) / (2.0 * s.radius * s.radius)).exp()
-            };
-            self.radiance[i] += s.peak * k;
-        }
-    }
-}
-
-/// Whether camera-frame point `p` (on or near the lens) lies within the lens outline.
-fn in_lens(lens: &Lens, place: &Placement, p: Vec3) -> bool {
-    let local = place.rotation.transpose() * (p - place.translation) - lens.centre;
-    let (x, y) = (local.x / lens.half_size.x, local.y / lens.half_size.y);
-    // The superellipse of the frame's inner outline (exponent 1/0.6).
-    let e = 1.0 / 0.6;
-    x.abs().powf(e) + y.abs().powf(e) <= 1.0
-}
-
-fn bbox(points: &[Option<Vec2>]) -> Option<[f32; 4]> {
-    let mut bb = [f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
-    for p in points {
-        let p = (*p)?;
-        bb = [bb[0].min(p.x), bb[1].min(p.y), bb[2].max(p.x), bb[3].max(p.y)];
-    }
-    Some(bb)
 }
 
 /// A camera-frame point on screen; points behind the near plane become NaN, which

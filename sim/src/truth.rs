@@ -26,7 +26,8 @@ use crate::camera::Camera;
 use crate::head::{HeadModel, TriKind};
 use crate::raster::FieldTarget;
 use crate::script::{Channel, State};
-use crate::simulator::{FieldGeometry, Spot};
+use crate::simulator::FieldGeometry;
+use crate::specular::Spot;
 
 /// Depth slack of the visibility test, mm: a point is hidden when something is this
 /// much nearer than it at its pixel.
