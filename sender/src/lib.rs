@@ -9,5 +9,6 @@
 //! the simulator; the simulator is reached only through [`source::sim`].
 #![warn(missing_docs)]
 
+#[cfg(feature = "sim")]
 pub mod simulate;
 pub mod source;

@@ -13,6 +13,7 @@ use std::str::FromStr;
 use facecast_protocol::GrayFrame;
 
 pub mod file;
+#[cfg(feature = "sim")]
 pub mod sim;
 
 /// A stream of interlaced grey frames with capture times.
@@ -74,6 +75,7 @@ pub enum SourceError {
         source: facecast_protocol::y4m::Y4mError,
     },
     /// A performance script could not be read.
+    #[cfg(feature = "sim")]
     #[error("{path}: {source}")]
     Script {
         /// The script.
@@ -81,6 +83,9 @@ pub enum SourceError {
         /// The error.
         source: facecast_sim::simulator::SimError,
     },
+    /// This build has no simulator.
+    #[error("the simulated camera is not in this build: rebuild with the `sim` feature (on by default)")]
+    SimNotBuilt,
 }
 
 impl FromStr for SourceSpec {
@@ -113,7 +118,10 @@ impl FromStr for SourceSpec {
 /// [`SourceError`] saying what is wrong with the file, script or device.
 pub fn open(spec: &SourceSpec) -> Result<Box<dyn Source>, SourceError> {
     Ok(match spec {
+        #[cfg(feature = "sim")]
         SourceSpec::Sim(script) => Box::new(sim::SimSource::open(script.as_deref(), None)?),
+        #[cfg(not(feature = "sim"))]
+        SourceSpec::Sim(_) => return Err(SourceError::SimNotBuilt),
         SourceSpec::File(path) => Box::new(file::FileSource::open(path)?),
         SourceSpec::V4l(dev) => return Err(SourceError::V4lNotBuilt(dev.clone())),
     })
