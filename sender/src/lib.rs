@@ -2,7 +2,7 @@
 //! daemon.
 //!
 //! - [`source`]: where frames come from — the simulated camera (`sim[:SCRIPT]`), a Y4M
-//!   file (`file:VIDEO.y4m`) or a V4L2 camera (`v4l:/dev/videoN`, not built yet) —
+//!   file (`file:VIDEO.y4m`) or a V4L2 camera (`v4l:/dev/videoN`, with the `v4l` cargo feature) —
 //!   behind one [`source::Source`] trait.
 //!
 //! The tracker will depend only on [`source::Source`] and `facecast-protocol`, never on

@@ -52,10 +52,33 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Layout::Mono)]
         layout: Layout,
     },
+    /// List the V4L2 cameras (/dev/video*) with driver, card name and formats.
+    Devices,
+}
+
+/// `facecast-sender devices`: what the build can see of the machine's cameras.
+fn devices() -> anyhow::Result<()> {
+    #[cfg(feature = "v4l")]
+    {
+        print!(
+            "{}",
+            facecast_sender::source::v4l::render_listing(&facecast_sender::source::v4l::list_devices())
+        );
+        Ok(())
+    }
+    #[cfg(not(feature = "v4l"))]
+    {
+        anyhow::bail!(
+            "this build lacks camera support (the `v4l` cargo feature); build it with `{}` \
+             (needs libclang: `apt-get install libclang-dev`)",
+            facecast_sender::source::v4l::BUILD_HINT
+        )
+    }
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Devices => devices(),
         Command::Simulate {
             script,
             frames,

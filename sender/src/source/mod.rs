@@ -5,15 +5,17 @@
 //! | `sim` | the simulated camera playing the built-in performance |
 //! | `sim:PATH.toml` | the simulated camera playing a performance script |
 //! | `file:PATH.y4m` | a Y4M file (mono, 4:2:0, 4:2:2 or 4:4:4; the luma is taken) |
-//! | `v4l:/dev/videoN` | a V4L2 camera (needs the `v4l` feature, not built yet) |
+//! | `v4l:/dev/videoN` | a V4L2 camera (needs the `v4l` cargo feature; see [`v4l`]) |
 
 use std::path::PathBuf;
 use std::str::FromStr;
+use std::time::Duration;
 
 use facecast_protocol::GrayFrame;
 
 pub mod file;
 pub mod sim;
+pub mod v4l;
 
 /// A stream of interlaced grey frames with capture times.
 pub trait Source {
@@ -52,11 +54,29 @@ pub enum SourceError {
     /// A kind that needs a path got none.
     #[error("source `{0}` needs a path after the colon, e.g. `file:video.y4m`")]
     MissingPath(String),
-    /// Cameras are not built in yet.
+    /// This build has no camera support (the `v4l` cargo feature is off).
     #[error(
-        "camera {0}: V4L2 capture needs the `v4l` feature, which is not built yet; record a Y4M file and use `file:VIDEO.y4m`, or use `sim`"
+        "camera {}: this build has no camera support; build it with `{}` (needs libclang: `apt-get install libclang-dev`), or use `file:VIDEO.y4m` or `sim`",
+        .0.display(),
+        v4l::BUILD_HINT
     )]
     V4lNotBuilt(PathBuf),
+    /// Opening a camera or reading its buffers failed.
+    #[error(transparent)]
+    Camera(#[from] v4l::V4lError),
+    /// No frame came within the stall timeout. The source is still open and the next
+    /// call waits again: a daemon keeps running and reports it.
+    #[error("{}: no frame for {} ms, the camera stalled; still waiting", device.display(), waited.as_millis())]
+    Stalled {
+        /// The device.
+        device: PathBuf,
+        /// How long it waited.
+        waited: Duration,
+    },
+    /// The device went away (`ENODEV`: unplugged, or its driver unloaded). The source is
+    /// dead; a daemon reports it and reopens the device when it is back.
+    #[error("{}: the camera vanished (unplugged?); plug it back in, facecast reopens it", .0.display())]
+    Vanished(PathBuf),
     /// A file could not be opened or read.
     #[error("{path}: {source}")]
     Io {
@@ -115,6 +135,9 @@ pub fn open(spec: &SourceSpec) -> Result<Box<dyn Source>, SourceError> {
     Ok(match spec {
         SourceSpec::Sim(script) => Box::new(sim::SimSource::open(script.as_deref(), None)?),
         SourceSpec::File(path) => Box::new(file::FileSource::open(path)?),
+        #[cfg(feature = "v4l")]
+        SourceSpec::V4l(dev) => Box::new(v4l::V4lSource::open(dev)?),
+        #[cfg(not(feature = "v4l"))]
         SourceSpec::V4l(dev) => return Err(SourceError::V4lNotBuilt(dev.clone())),
     })
 }
@@ -150,10 +173,19 @@ mod tests {
             "rtsp://cam".parse::<SourceSpec>(),
             Err(SourceError::Unknown(_))
         ));
-        let e = open(&"v4l:/dev/video0".parse().unwrap())
+        // Without the feature the camera is a clear error naming the build; with it,
+        // this machine's missing /dev/video0 is (tests/v4l.rs covers both for real).
+        let e = open(&"v4l:/dev/nonexistent-video7".parse().unwrap())
             .err()
             .unwrap()
             .to_string();
-        assert!(e.contains("`v4l` feature"), "{e}");
+        if cfg!(feature = "v4l") {
+            assert!(e.starts_with("no such device: /dev/nonexistent-video7"), "{e}");
+        } else {
+            assert!(
+                e.contains("cargo build --release --features facecast-sender/v4l"),
+                "{e}"
+            );
+        }
     }
 }

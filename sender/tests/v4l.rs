@@ -1,0 +1,85 @@
+//! The camera source's device paths that run for real on a machine without a camera:
+//! `facecast-sender devices`, a missing device, and nodes that are not cameras. With the
+//! `v4l` feature off, the same calls must say how to build camera support.
+
+use std::path::Path;
+use std::process::Command;
+
+use facecast_sender::source::{self, SourceError, SourceSpec};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_facecast-sender"))
+}
+
+fn open_err(spec: &str) -> SourceError {
+    source::open(&spec.parse::<SourceSpec>().unwrap()).err().unwrap()
+}
+
+#[test]
+fn devices_lists_what_the_machine_has() {
+    let out = bin().arg("devices").output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    if cfg!(feature = "v4l") {
+        assert!(out.status.success(), "{stderr}");
+        let nodes = facecast_sender::source::v4l::video_nodes(Path::new("/dev")).unwrap();
+        if nodes.is_empty() {
+            assert!(
+                stdout.starts_with("no cameras found: no /dev/video* device exists."),
+                "{stdout}"
+            );
+        } else {
+            for n in nodes {
+                assert!(stdout.contains(&format!("{}: ", n.display())), "{stdout}");
+            }
+        }
+    } else {
+        assert!(!out.status.success());
+        assert!(stdout.is_empty());
+        assert!(stderr.contains("this build lacks camera support"), "{stderr}");
+        assert!(
+            stderr.contains("cargo build --release --features facecast-sender/v4l"),
+            "{stderr}"
+        );
+    }
+}
+
+#[test]
+fn a_missing_device_names_the_listing_command() {
+    let e = open_err("v4l:/dev/video-facecast-missing");
+    if cfg!(feature = "v4l") {
+        assert!(matches!(e, SourceError::Camera(_)), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "no such device: /dev/video-facecast-missing; list cameras with `facecast-sender devices`"
+        );
+    } else {
+        assert!(matches!(e, SourceError::V4lNotBuilt(_)), "{e:?}");
+        assert!(e.to_string().contains("this build has no camera support"), "{e}");
+    }
+}
+
+#[test]
+fn nodes_that_are_not_cameras_are_refused() {
+    let file = std::env::temp_dir().join(format!("facecast-not-a-camera-{}", std::process::id()));
+    std::fs::write(&file, [0u8; 64]).unwrap();
+    for path in [Path::new("/dev/null"), file.as_path()] {
+        let e = open_err(&format!("v4l:{}", path.display()));
+        let text = e.to_string();
+        if cfg!(feature = "v4l") {
+            assert!(
+                text.starts_with(&format!("{}: not a V4L2 camera (", path.display())),
+                "{text}"
+            );
+            assert!(
+                text.ends_with("list cameras with `facecast-sender devices`"),
+                "{text}"
+            );
+        } else {
+            assert!(matches!(e, SourceError::V4lNotBuilt(_)), "{e:?}");
+        }
+    }
+    std::fs::remove_file(&file).unwrap();
+}
