@@ -83,3 +83,29 @@ fn nodes_that_are_not_cameras_are_refused() {
     }
     std::fs::remove_file(&file).unwrap();
 }
+
+/// The listing opens each node for real: nodes that are not cameras are listed with why.
+#[cfg(feature = "v4l")]
+#[test]
+fn the_listing_says_why_a_node_cannot_be_used() {
+    use facecast_sender::source::v4l::{V4lError, list_devices_in, render_listing};
+    let dir = std::env::temp_dir().join(format!("facecast-fake-dev-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("video3"), b"not a camera").unwrap();
+    std::os::unix::fs::symlink("/dev/null", dir.join("video1")).unwrap();
+    std::fs::write(dir.join("vbi0"), b"").unwrap();
+    let entries = list_devices_in(&dir);
+    assert_eq!(entries.len(), 2);
+    assert_eq!(entries[0].0, dir.join("video1"));
+    assert_eq!(entries[1].0, dir.join("video3"));
+    for (_, e) in &entries {
+        assert!(matches!(e, Err(V4lError::NotACamera { .. })), "{e:?}");
+    }
+    let text = render_listing(&entries);
+    assert!(
+        text.starts_with(&format!("{}: cannot be used: ", dir.join("video1").display())),
+        "{text}"
+    );
+    assert!(text.ends_with("no usable camera: none of these captures GREY (Y8), Y16 or YUYV video\n"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -144,7 +144,12 @@ fn describe(path: &Path) -> Result<DeviceInfo, V4lError> {
 /// Every `/dev/videoN` with what it is or why it cannot be used, sorted by N; empty
 /// when there are none (or `/dev` cannot be read).
 pub fn list_devices() -> Vec<(PathBuf, Result<DeviceInfo, V4lError>)> {
-    video_nodes(Path::new("/dev"))
+    list_devices_in(Path::new("/dev"))
+}
+
+/// As [`list_devices`], for the `videoN` nodes of another directory.
+pub fn list_devices_in(dir: &Path) -> Vec<(PathBuf, Result<DeviceInfo, V4lError>)> {
+    video_nodes(dir)
         .unwrap_or_default()
         .into_iter()
         .map(|p| {
@@ -368,6 +373,8 @@ impl Source for V4lSource {
                 n => n.min(bytes.len()),
             };
             let data = &bytes[..used];
+            // time_t is i32 on some targets; the conversion is a no-op on 64-bit Linux.
+            #[allow(clippy::useless_conversion)]
             let stamp = convert::timeval_us(i64::from(meta.timestamp.sec), i64::from(meta.timestamp.usec));
             let source = TimestampSource::from_flags(flags);
             let result = match &mut self.pairer {

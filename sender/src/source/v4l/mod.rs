@@ -23,7 +23,7 @@ pub mod convert;
 mod device;
 
 #[cfg(feature = "v4l")]
-pub use device::{V4lSource, list_devices};
+pub use device::{V4lSource, list_devices, list_devices_in};
 
 use convert::{ConvertError, PixelFormat, fourcc_name};
 
