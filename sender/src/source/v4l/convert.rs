@@ -594,5 +594,130 @@ impl FieldPairer {
     }
 }
 
+/// `V4L2_BUF_FLAG_ERROR`: the driver says the buffer's data may be corrupt.
+pub const BUF_FLAG_ERROR: u32 = 0x0000_0040;
+
+/// The fields of a dequeued `struct v4l2_buffer` that make a frame of it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct BufferMeta {
+    /// Bytes of data in the buffer (0: the whole buffer, as some drivers report).
+    pub bytesused: u32,
+    /// `V4L2_BUF_FLAG_*`.
+    pub flags: u32,
+    /// The buffer's field (`TOP` or `BOTTOM` for alternate fields).
+    pub field: u32,
+    /// The driver's count of frames (of fields, for alternate fields).
+    pub sequence: u32,
+    /// The buffer's timestamp in microseconds.
+    pub timestamp_us: u64,
+}
+
+/// Turns the buffers of a negotiated stream into frames: whole-frame buffers one by one,
+/// alternate fields in pairs, each frame stamped with its second field's instant.
+#[derive(Clone, Debug)]
+pub struct FrameAssembler {
+    layout: BufferLayout,
+    arrangement: Arrangement,
+    pairer: Option<FieldPairer>,
+    interval_us: u64,
+    dropped: u64,
+}
+
+impl FrameAssembler {
+    /// An assembler for buffers of `layout` laid out as `arrangement`, `interval_us`
+    /// apart (the driver's `timeperframe`).
+    ///
+    /// # Errors
+    /// [`ConvertError::OddHeight`] when two fields would make a frame of odd height.
+    pub fn new(
+        layout: BufferLayout,
+        arrangement: Arrangement,
+        interval_us: u64,
+    ) -> Result<FrameAssembler, ConvertError> {
+        let h = arrangement.frame_height(layout.height);
+        if arrangement != Arrangement::Progressive && h % 2 != 0 {
+            return Err(ConvertError::OddHeight(h));
+        }
+        let pairer = match arrangement {
+            Arrangement::Alternate { first } => Some(FieldPairer::new(layout, first)),
+            _ => None,
+        };
+        Ok(FrameAssembler {
+            layout,
+            arrangement,
+            pairer,
+            interval_us,
+            dropped: 0,
+        })
+    }
+
+    /// Frame `(width, height)`.
+    pub fn frame_size(&self) -> (usize, usize) {
+        (
+            self.layout.width,
+            self.arrangement.frame_height(self.layout.height),
+        )
+    }
+
+    /// Offer one dequeued buffer (the whole mapping; `meta.bytesused` says how much of it
+    /// holds data); returns a frame when the buffer completes one. Buffers the driver
+    /// flags as corrupt are dropped and counted.
+    ///
+    /// # Errors
+    /// [`ConvertError::WrongSize`] for a buffer that does not fit the layout and
+    /// [`ConvertError::UnsupportedField`] for an alternate field that is neither top nor
+    /// bottom; both are counted as dropped and the stream can go on.
+    pub fn push(&mut self, buf: &[u8], meta: &BufferMeta) -> Result<Option<GrayFrame>, ConvertError> {
+        if meta.flags & BUF_FLAG_ERROR != 0 {
+            self.dropped += 1;
+            return Ok(None);
+        }
+        let used = match meta.bytesused as usize {
+            0 => buf.len(),
+            n => n.min(buf.len()),
+        };
+        let data = &buf[..used];
+        let source = TimestampSource::from_flags(meta.flags);
+        let result = match &mut self.pairer {
+            Some(pairer) => {
+                let parity = match meta.field {
+                    field::TOP => Ok(Parity::Top),
+                    field::BOTTOM => Ok(Parity::Bottom),
+                    other => Err(ConvertError::UnsupportedField(format!(
+                        "{} on a buffer of an ALTERNATE stream",
+                        field_name(other)
+                    ))),
+                };
+                parity.and_then(|parity| {
+                    let instant = field_instant_us(meta.timestamp_us, source, self.interval_us);
+                    pairer.push(data, parity, meta.sequence, instant)
+                })
+            }
+            None => {
+                let (w, h) = (self.layout.width, self.layout.height);
+                let mut frame = vec![0; w * h];
+                convert_frame(data, &self.layout, self.arrangement, &mut frame).map(|()| {
+                    Some(GrayFrame {
+                        width: w,
+                        height: h,
+                        data: frame,
+                        capture_time_us: frame_instant_us(meta.timestamp_us, source, self.interval_us),
+                    })
+                })
+            }
+        };
+        if result.is_err() {
+            self.dropped += 1;
+        }
+        result
+    }
+
+    /// Buffers and fields dropped so far: flagged corrupt, of the wrong size, or alternate
+    /// fields without a partner.
+    pub fn dropped(&self) -> u64 {
+        self.dropped + self.pairer.as_ref().map_or(0, FieldPairer::dropped_fields)
+    }
+}
+
 #[cfg(test)]
 mod tests;

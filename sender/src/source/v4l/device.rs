@@ -19,9 +19,7 @@ use v4l::io::traits::{CaptureStream, Stream as _};
 use v4l::video::Capture;
 use v4l::{Device, Format, FourCC};
 
-use super::convert::{
-    self, Arrangement, BufferLayout, FieldPairer, Parity, PixelFormat, TimestampSource, fourcc_name,
-};
+use super::convert::{self, Arrangement, BufferLayout, BufferMeta, FrameAssembler, PixelFormat, fourcc_name};
 use super::{
     DEFAULT_STALL_TIMEOUT, DeviceInfo, FormatInfo, ReadFailure, V4lError, choose_format, classify, is_einval,
     read_failure, video_nodes,
@@ -34,8 +32,6 @@ const POLLIN: i16 = 0x0001;
 const CAP_VIDEO_CAPTURE: u32 = 0x0000_0001;
 const CAP_STREAMING: u32 = 0x0400_0000;
 const CAP_DEVICE_CAPS: u32 = 0x8000_0000;
-/// `V4L2_BUF_FLAG_ERROR`: the driver says the buffer's data may be corrupt.
-const BUF_FLAG_ERROR: u32 = 0x0000_0040;
 /// Buffers asked of the driver: one being read, the others filling.
 const BUFFERS: u32 = 4;
 /// Buffers in a row that may fail conversion before a read reports it.
@@ -171,14 +167,11 @@ pub struct V4lSource {
     stream: MmapStream<'static>,
     device: Device,
     format: PixelFormat,
-    layout: BufferLayout,
     arrangement: Arrangement,
-    pairer: Option<FieldPairer>,
+    assembler: FrameAssembler,
     interval_us: u64,
-    size: (usize, usize),
     stall_timeout: Duration,
     vanished: bool,
-    dropped_buffers: u64,
 }
 
 impl std::fmt::Debug for V4lSource {
@@ -186,7 +179,6 @@ impl std::fmt::Debug for V4lSource {
         f.debug_struct("V4lSource")
             .field("path", &self.path)
             .field("format", &self.format)
-            .field("layout", &self.layout)
             .field("arrangement", &self.arrangement)
             .field("interval_us", &self.interval_us)
             .finish_non_exhaustive()
@@ -260,10 +252,6 @@ impl V4lSource {
             got.stride as usize,
         )
         .map_err(bad)?;
-        let frame_height = arrangement.frame_height(layout.height);
-        if arrangement != Arrangement::Progressive && frame_height % 2 != 0 {
-            return Err(bad(convert::ConvertError::OddHeight(frame_height)));
-        }
         // timeperframe; drivers that do not say are taken to run at 30 fps.
         let interval_us = guarded(path, "VIDIOC_G_PARM", || device.params())
             .ok()
@@ -272,6 +260,7 @@ impl V4lSource {
             .map_or(33_333, |f| {
                 u64::from(f.numerator) * 1_000_000 / u64::from(f.denominator)
             });
+        let assembler = FrameAssembler::new(layout, arrangement, interval_us).map_err(bad)?;
         let mut stream = guarded(path, "VIDIOC_REQBUFS", || {
             MmapStream::with_buffers(&device, Type::VideoCapture, BUFFERS)
         })?;
@@ -287,23 +276,16 @@ impl V4lSource {
             }
         }
         stream.start().map_err(|e| classify(path, "VIDIOC_STREAMON", e))?;
-        let pairer = match arrangement {
-            Arrangement::Alternate { first } => Some(FieldPairer::new(layout, first)),
-            _ => None,
-        };
         Ok(V4lSource {
             path: path.to_path_buf(),
             stream,
             device,
             format,
-            layout,
             arrangement,
-            pairer,
+            assembler,
             interval_us,
-            size: (layout.width, frame_height),
             stall_timeout: DEFAULT_STALL_TIMEOUT,
             vanished: false,
-            dropped_buffers: 0,
         })
     }
 
@@ -325,7 +307,7 @@ impl V4lSource {
     /// Buffers and fields dropped so far: flagged corrupt by the driver, of the wrong size,
     /// or alternate fields without a partner.
     pub fn dropped(&self) -> u64 {
-        self.dropped_buffers + self.pairer.as_ref().map_or(0, FieldPairer::dropped_fields)
+        self.assembler.dropped()
     }
 
     fn stalled(&self) -> SourceError {
@@ -363,55 +345,23 @@ impl Source for V4lSource {
                 Ok((b, m)) => (b, *m),
                 Err(e) => return Err(self.failed("VIDIOC_DQBUF", e)),
             };
-            let flags = u32::from(meta.flags);
-            if flags & BUF_FLAG_ERROR != 0 {
-                self.dropped_buffers += 1;
-                continue;
-            }
-            let used = match meta.bytesused as usize {
-                0 => bytes.len(),
-                n => n.min(bytes.len()),
-            };
-            let data = &bytes[..used];
             // time_t is i32 on some targets; the conversion is a no-op on 64-bit Linux.
             #[allow(clippy::useless_conversion)]
-            let stamp = convert::timeval_us(i64::from(meta.timestamp.sec), i64::from(meta.timestamp.usec));
-            let source = TimestampSource::from_flags(flags);
-            let result = match &mut self.pairer {
-                Some(pairer) => {
-                    let parity = match meta.field {
-                        convert::field::TOP => Parity::Top,
-                        convert::field::BOTTOM => Parity::Bottom,
-                        other => {
-                            return Err(SourceError::Camera(V4lError::Format {
-                                path: self.path.clone(),
-                                source: convert::ConvertError::UnsupportedField(format!(
-                                    "{} on a buffer of an ALTERNATE stream",
-                                    convert::field_name(other)
-                                )),
-                            }));
-                        }
-                    };
-                    let instant = convert::field_instant_us(stamp, source, self.interval_us);
-                    pairer.push(data, parity, meta.sequence, instant)
-                }
-                None => {
-                    let mut frame = vec![0; self.size.0 * self.size.1];
-                    convert::convert_frame(data, &self.layout, self.arrangement, &mut frame).map(|()| {
-                        Some(GrayFrame {
-                            width: self.size.0,
-                            height: self.size.1,
-                            data: frame,
-                            capture_time_us: convert::frame_instant_us(stamp, source, self.interval_us),
-                        })
-                    })
-                }
+            let meta = BufferMeta {
+                bytesused: meta.bytesused,
+                flags: u32::from(meta.flags),
+                field: meta.field,
+                sequence: meta.sequence,
+                timestamp_us: convert::timeval_us(
+                    i64::from(meta.timestamp.sec),
+                    i64::from(meta.timestamp.usec),
+                ),
             };
+            let result = self.assembler.push(bytes, &meta);
             match result {
                 Ok(Some(frame)) => return Ok(Some(frame)),
                 Ok(None) => bad_in_a_row = 0,
                 Err(e) => {
-                    self.dropped_buffers += 1;
                     bad_in_a_row += 1;
                     if bad_in_a_row >= BAD_BUFFERS_IN_A_ROW {
                         return Err(SourceError::Camera(V4lError::Format {
@@ -431,6 +381,6 @@ impl Source for V4lSource {
     }
 
     fn size(&self) -> (usize, usize) {
-        self.size
+        self.assembler.frame_size()
     }
 }

@@ -362,3 +362,103 @@ fn instants_are_the_second_fields_start() {
     assert_eq!(timeval_us(3, 250), 3_000_250);
     assert_eq!(timeval_us(-1, 5), 5);
 }
+
+#[test]
+fn the_assembler_makes_frames_of_dequeued_buffers() {
+    // Y16, woven bottom first, padded lines, in a mapping larger than its data.
+    let format = PixelFormat::Y16;
+    let stride = W * 2 + 4;
+    let mut mapping = buffer(
+        format,
+        stride,
+        &camera_lines(Arrangement::Woven {
+            first: Parity::Bottom,
+        }),
+    );
+    let used = mapping.len() as u32;
+    mapping.extend_from_slice(&[0xAB; 100]);
+    let layout = BufferLayout::new(format, W, H, stride).unwrap();
+    let mut a = FrameAssembler::new(
+        layout,
+        Arrangement::Woven {
+            first: Parity::Bottom,
+        },
+        40_000,
+    )
+    .unwrap();
+    assert_eq!(a.frame_size(), (W, H));
+    let soe = BufferMeta {
+        bytesused: used,
+        flags: 0x0001_2000,
+        field: field::INTERLACED_BT,
+        sequence: 0,
+        timestamp_us: 5_000_000,
+    };
+    let f = a.push(&mapping, &soe).unwrap().unwrap();
+    assert_eq!(f.data, truth());
+    assert_eq!(f.capture_time_us, 5_020_000);
+    // A buffer the driver flags as corrupt is dropped.
+    let corrupt = BufferMeta {
+        flags: soe.flags | BUF_FLAG_ERROR,
+        ..soe
+    };
+    assert_eq!(a.push(&mapping, &corrupt).unwrap(), None);
+    assert_eq!(a.dropped(), 1);
+    // bytesused that does not fit the layout is an error, counted.
+    let short = BufferMeta { bytesused: 10, ..soe };
+    assert!(matches!(
+        a.push(&mapping, &short),
+        Err(ConvertError::WrongSize { got: 10, .. })
+    ));
+    assert_eq!(a.dropped(), 2);
+    // bytesused 0 means the whole buffer.
+    let whole = BufferMeta { bytesused: 0, ..soe };
+    assert!(a.push(&mapping[..used as usize], &whole).unwrap().is_some());
+
+    // Alternate GREY fields: parity from the buffer's field, end-of-frame stamps.
+    let layout = BufferLayout::new(PixelFormat::Grey, W, H / 2, 0).unwrap();
+    let mut a = FrameAssembler::new(layout, Arrangement::Alternate { first: Parity::Top }, 40_000).unwrap();
+    assert_eq!(a.frame_size(), (W, H));
+    let even: Vec<usize> = (0..H).step_by(2).collect();
+    let odd: Vec<usize> = (1..H).step_by(2).collect();
+    let top = BufferMeta {
+        bytesused: (W * H / 2) as u32,
+        flags: 0x0000_2000,
+        field: field::TOP,
+        sequence: 41,
+        timestamp_us: 1_000_000,
+    };
+    let bottom = BufferMeta {
+        field: field::BOTTOM,
+        sequence: 42,
+        timestamp_us: 1_020_000,
+        ..top
+    };
+    assert_eq!(a.push(&buffer(PixelFormat::Grey, W, &even), &top).unwrap(), None);
+    let f = a
+        .push(&buffer(PixelFormat::Grey, W, &odd), &bottom)
+        .unwrap()
+        .unwrap();
+    assert_eq!(f.data, truth());
+    // Its instant: the bottom field's stamp less one field period (40 ms / 2).
+    assert_eq!(f.capture_time_us, 1_000_000);
+    // An alternate buffer without a field parity is refused.
+    let none = BufferMeta {
+        field: field::NONE,
+        ..top
+    };
+    assert!(matches!(
+        a.push(&buffer(PixelFormat::Grey, W, &even), &none),
+        Err(ConvertError::UnsupportedField(_))
+    ));
+    assert_eq!(a.dropped(), 1);
+
+    // Two fields of odd total height cannot exist; progressive frames may be odd.
+    let odd_layout = BufferLayout::new(PixelFormat::Grey, 2, 3, 0).unwrap();
+    assert_eq!(
+        FrameAssembler::new(odd_layout, Arrangement::Sequential, 1).err(),
+        Some(ConvertError::OddHeight(3))
+    );
+    assert!(FrameAssembler::new(odd_layout, Arrangement::Progressive, 1).is_ok());
+    assert!(FrameAssembler::new(odd_layout, Arrangement::Alternate { first: Parity::Top }, 1).is_ok());
+}
