@@ -7,6 +7,7 @@
 //! call of it here runs under [`guarded`], which turns such a panic into an error.
 
 use std::io;
+use std::os::fd::BorrowedFd;
 use std::os::raw::c_void;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
@@ -20,14 +21,13 @@ use v4l::video::Capture;
 use v4l::{Device, Format, FourCC};
 
 use super::convert::{self, Arrangement, BufferLayout, BufferMeta, FrameAssembler, PixelFormat, fourcc_name};
+use super::wait::{Wait, wait_readable};
 use super::{
     DEFAULT_STALL_TIMEOUT, DeviceInfo, FormatInfo, ReadFailure, V4lError, choose_format, classify, is_einval,
     read_failure, video_nodes,
 };
 use crate::source::{Source, SourceError};
 
-/// `POLLIN` (Linux `poll.h`).
-const POLLIN: i16 = 0x0001;
 /// `V4L2_CAP_VIDEO_CAPTURE`, `V4L2_CAP_STREAMING`, `V4L2_CAP_DEVICE_CAPS` (`videodev2.h`).
 const CAP_VIDEO_CAPTURE: u32 = 0x0000_0001;
 const CAP_STREAMING: u32 = 0x0400_0000;
@@ -335,10 +335,12 @@ impl Source for V4lSource {
             if self.vanished {
                 return Err(SourceError::Vanished(self.path.clone()));
             }
-            let timeout_ms = i32::try_from(self.stall_timeout.as_millis()).unwrap_or(i32::MAX);
-            match self.device.handle().poll(POLLIN, timeout_ms) {
-                Ok(0) => return Err(self.stalled()),
-                Ok(_) => {}
+            let handle = self.device.handle();
+            // SAFETY: `handle` owns the fd and outlives the borrow.
+            let fd = unsafe { BorrowedFd::borrow_raw(handle.fd()) };
+            match wait_readable(fd, self.stall_timeout) {
+                Ok(Wait::TimedOut) => return Err(self.stalled()),
+                Ok(Wait::Ready) => {}
                 Err(e) => return Err(self.failed("poll", e)),
             }
             let (bytes, meta) = match self.stream.next() {

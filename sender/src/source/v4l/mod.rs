@@ -21,6 +21,8 @@ use std::time::Duration;
 pub mod convert;
 #[cfg(feature = "v4l")]
 mod device;
+#[cfg(feature = "v4l")]
+pub mod wait;
 
 #[cfg(feature = "v4l")]
 pub use device::{V4lSource, list_devices, list_devices_in};
