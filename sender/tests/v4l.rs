@@ -109,3 +109,21 @@ fn the_listing_says_why_a_node_cannot_be_used() {
     assert!(text.ends_with("no usable camera: none of these captures GREY (Y8), Y16 or YUYV video\n"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The two read failures a daemon acts on (keep running and report; reopen) say so.
+#[test]
+fn stall_and_vanish_are_distinct_and_say_what_happens() {
+    let stall = SourceError::Stalled {
+        device: "/dev/video0".into(),
+        waited: facecast_sender::source::v4l::DEFAULT_STALL_TIMEOUT,
+    };
+    assert_eq!(
+        stall.to_string(),
+        "/dev/video0: no frame for 1000 ms, the camera stalled; still waiting"
+    );
+    let gone = SourceError::Vanished("/dev/video0".into());
+    assert_eq!(
+        gone.to_string(),
+        "/dev/video0: the camera vanished (unplugged?); plug it back in and open it again"
+    );
+}

@@ -75,7 +75,7 @@ pub enum SourceError {
     },
     /// The device went away (`ENODEV`: unplugged, or its driver unloaded). The source is
     /// dead; a daemon reports it and reopens the device when it is back.
-    #[error("{}: the camera vanished (unplugged?); plug it back in, facecast reopens it", .0.display())]
+    #[error("{}: the camera vanished (unplugged?); plug it back in and open it again", .0.display())]
     Vanished(PathBuf),
     /// A file could not be opened or read.
     #[error("{path}: {source}")]
