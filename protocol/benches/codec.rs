@@ -8,7 +8,11 @@ use std::hint::black_box;
 fn frame(calib: &Calibration) -> FrameParams {
     let mut p = FrameParams::no_face(1, 33_333, calib.epoch);
     p.face = true;
-    p.pose = Pose { roll_deg: 4.0, pitch_deg: -7.0, yaw_deg: 12.0 };
+    p.pose = Pose {
+        roll_deg: 4.0,
+        pitch_deg: -7.0,
+        yaw_deg: 12.0,
+    };
     p.translation = [320.0, 220.0];
     p.scale = 110.0 / calib.ipd;
     p.points = calib.project(p.pose, p.translation, p.scale);

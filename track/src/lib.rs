@@ -1,0 +1,16 @@
+//! facecast's active-IR face tracker: one interlaced frame and its capture time in,
+//! one [`facecast_protocol::FrameParams`] out (paper section 2).
+//!
+//! It is a library of plain stages over plain data and does no I/O: it never opens a
+//! camera, reads the clock or sees ground truth (it does not depend on the simulated
+//! camera). Frame sources and record files belong to the sender.
+#![warn(missing_docs)]
+
+pub mod ellipse;
+pub mod error;
+pub mod fields;
+pub mod kalman;
+pub mod pattern;
+pub mod pupil;
+
+pub use error::TrackError;

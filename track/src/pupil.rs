@@ -1,0 +1,397 @@
+//! Pupils from the bright-minus-dark difference (paper section 2.1, after [13] and
+//! [15]): an adaptive threshold, connected components, candidates kept by size, shape
+//! and contrast, the best pair by pairing geometry; then, frame to frame, mean shift on
+//! the difference image from the Kalman prediction, and the pupil's ellipse by moments.
+//!
+//! Positions are frame pixels. The difference lives on field rows: field row `r` is
+//! frame row `2r` (the bright field), so a pupil's frame `y` is twice its row centroid.
+
+use glam::Vec2;
+
+use crate::ellipse::{Ellipse, Moments};
+use crate::fields::Fields;
+
+/// How pupils are told apart from everything else in the difference image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PupilConfig {
+    /// The lowest grey-level difference that can be a pupil.
+    pub min_contrast: f32,
+    /// The adaptive threshold is `mean + k_sigma · std` of the difference (but at least
+    /// `min_contrast`).
+    pub k_sigma: f32,
+    /// Smallest pupil area in frame pixels.
+    pub min_area: f32,
+    /// Largest pupil area in frame pixels.
+    pub max_area: f32,
+    /// Smallest semi-minor axis of a detection candidate, pixels: a blob one field row
+    /// tall is an edge, not a pupil.
+    pub min_minor: f32,
+    /// Smallest minor/major axis ratio of a detection candidate.
+    pub min_axis_ratio: f32,
+    /// Plausible pupil distance in frame pixels, `[min, max]`.
+    pub ipd_range: [f32; 2],
+    /// Largest tilt of the pupil line, degrees.
+    pub max_tilt_deg: f32,
+    /// Largest area ratio of the two pupils of a pair.
+    pub max_area_ratio: f32,
+}
+
+impl Default for PupilConfig {
+    fn default() -> Self {
+        PupilConfig {
+            min_contrast: 25.0,
+            k_sigma: 6.0,
+            min_area: 12.0,
+            min_minor: 1.8,
+            max_area: 600.0,
+            min_axis_ratio: 0.35,
+            ipd_range: [30.0, 300.0],
+            max_tilt_deg: 40.0,
+            max_area_ratio: 4.0,
+        }
+    }
+}
+
+/// A bright blob of the difference image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Blob {
+    /// Ellipse of the blob, frame pixels.
+    pub ellipse: Ellipse,
+    /// Area in frame pixels.
+    pub area: f32,
+    /// Mean difference inside the blob.
+    pub contrast: f32,
+    /// Peak difference inside the blob.
+    pub peak: f32,
+}
+
+/// A measured pupil: the blob that mean shift converged on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pupil {
+    /// Centre at the bright field's instant, frame pixels.
+    pub center: Vec2,
+    /// The fitted ellipse.
+    pub ellipse: Ellipse,
+    /// Visible pupil area in frame pixels (soft coverage).
+    pub area: f32,
+    /// Peak difference.
+    pub peak: f32,
+    /// Visible height measure: area over the widest row, frame pixels. A disc of
+    /// radius `R` gives `πR/2` and a disc cut through its centre by the lid exactly
+    /// half of that, so its ratio to the calibrated value reads the eye opening.
+    pub height: f32,
+}
+
+/// The adaptive threshold of a difference image.
+pub fn threshold(fields: &Fields, cfg: &PupilConfig) -> f32 {
+    let s = fields.stats();
+    (s.diff_mean + cfg.k_sigma * s.diff_std).max(cfg.min_contrast)
+}
+
+/// Every connected component above `thr` (8-connectivity), as blobs; components larger
+/// than `max_pixels` field pixels are skipped (a lit wall, not a pupil).
+pub fn blobs(fields: &Fields, thr: f32, max_pixels: usize) -> Vec<Blob> {
+    let (w, h) = (fields.width, fields.rows);
+    let t = thr.clamp(0.0, 255.0) as u8;
+    let mut seen = vec![false; w * h];
+    let mut stack = Vec::new();
+    let mut out = Vec::new();
+    for start in 0..w * h {
+        if seen[start] || fields.diff[start] <= t {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut m = Moments::default();
+        let (mut n, mut sum, mut peak) = (0usize, 0f32, 0u8);
+        while let Some(i) = stack.pop() {
+            let (x, r) = (i % w, i / w);
+            let d = fields.diff[i];
+            n += 1;
+            sum += d as f32;
+            peak = peak.max(d);
+            if n <= max_pixels {
+                m.add(x as f64, 2.0 * r as f64, 1.0);
+            }
+            for dr in -1isize..=1 {
+                for dx in -1isize..=1 {
+                    let (nx, nr) = (x as isize + dx, r as isize + dr);
+                    if nx < 0 || nr < 0 || nx >= w as isize || nr >= h as isize {
+                        continue;
+                    }
+                    let j = nr as usize * w + nx as usize;
+                    if !seen[j] && fields.diff[j] > t {
+                        seen[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        if n > max_pixels {
+            continue;
+        }
+        if let Some(ellipse) = m.ellipse((1.0, 2.0)) {
+            out.push(Blob {
+                ellipse,
+                area: 2.0 * n as f32,
+                contrast: sum / n as f32,
+                peak: peak as f32,
+            });
+        }
+    }
+    out
+}
+
+/// Blobs that could be pupils by size, shape and contrast.
+pub fn candidates(fields: &Fields, cfg: &PupilConfig) -> Vec<Blob> {
+    let thr = threshold(fields, cfg);
+    let max_pixels = (cfg.max_area as usize / 2).max(1) * 2;
+    blobs(fields, thr, max_pixels)
+        .into_iter()
+        .filter(|b| {
+            b.area >= cfg.min_area
+                && b.area <= cfg.max_area
+                && b.ellipse.axis_ratio() >= cfg.min_axis_ratio
+                && b.ellipse.minor >= cfg.min_minor
+                && b.peak >= cfg.min_contrast
+                // A filled blob: its area is near that of its ellipse.
+                && b.area >= 0.5 * std::f32::consts::PI * b.ellipse.major * b.ellipse.minor
+        })
+        .collect()
+}
+
+/// The best pair of candidates as `[right, left]` pupils (the subject's right eye is at
+/// image left), by pairing geometry: plausible distance and tilt, similar size, then
+/// the strongest contrast. `expect` (a predicted pair) wins ties by proximity.
+pub fn best_pair(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -> Option<[Blob; 2]> {
+    let mut best: Option<(f32, [Blob; 2])> = None;
+    for (i, a) in cands.iter().enumerate() {
+        for b in &cands[i + 1..] {
+            let (r, l) = if a.ellipse.center.x <= b.ellipse.center.x {
+                (a, b)
+            } else {
+                (b, a)
+            };
+            let d = l.ellipse.center - r.ellipse.center;
+            let dist = d.length();
+            if dist < cfg.ipd_range[0] || dist > cfg.ipd_range[1] {
+                continue;
+            }
+            if d.y.atan2(d.x).to_degrees().abs() > cfg.max_tilt_deg {
+                continue;
+            }
+            let ratio = r.area.max(l.area) / r.area.min(l.area);
+            if ratio > cfg.max_area_ratio {
+                continue;
+            }
+            // Pupils of one face are of one size; the contrast decides among the rest.
+            let mut score = (r.contrast * l.contrast).sqrt() / ratio;
+            if let Some([er, el]) = expect {
+                let off = r.ellipse.center.distance(er) + l.ellipse.center.distance(el);
+                score /= 1.0 + off / 10.0;
+            }
+            if best.as_ref().is_none_or(|(s, _)| score > *s) {
+                best = Some((score, [*r, *l]));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// Mean shift on the difference image (after [13]): from `start`, move to the
+/// difference-weighted centroid of a window of half-width `radius` frame pixels until
+/// it settles; then fit the pupil by moments of its soft coverage. `None` when the
+/// window holds no difference above `min_peak` (the eye is shut or covered); the tracker
+/// sets it from the pupil's calibrated brightness.
+pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32) -> Option<Pupil> {
+    let rx = radius.max(3.0);
+    let rr = (rx / 2.0).max(2.0);
+    let mut c = start;
+    for _ in 0..12 {
+        let (x0, x1) = ((c.x - rx).floor() as isize, (c.x + rx).ceil() as isize);
+        let (r0, r1) = (
+            ((c.y / 2.0) - rr).floor() as isize,
+            ((c.y / 2.0) + rr).ceil() as isize,
+        );
+        let mut peak = 0u8;
+        for r in r0..=r1 {
+            for x in x0..=x1 {
+                peak = peak.max(fields.diff_at(x, r));
+            }
+        }
+        if (peak as f32) < min_peak {
+            return None;
+        }
+        let floor = 0.25 * peak as f32;
+        let (mut sw, mut sx, mut sy) = (0f32, 0f32, 0f32);
+        for r in r0..=r1 {
+            for x in x0..=x1 {
+                let wgt = fields.diff_at(x, r) as f32 - floor;
+                if wgt > 0.0 {
+                    sw += wgt;
+                    sx += wgt * x as f32;
+                    sy += wgt * 2.0 * r as f32;
+                }
+            }
+        }
+        let next = Vec2::new(sx / sw, sy / sw);
+        let moved = next.distance(c);
+        c = next;
+        if moved < 0.05 {
+            break;
+        }
+    }
+    fit(fields, c, rx, min_peak)
+}
+
+/// The pupil's ellipse by moments of its soft coverage around `c`: a pixel at or above
+/// 3/4 of the local peak counts fully, one at or below 1/4 not at all, linearly between,
+/// which recovers sub-pixel edges of a blurred disc.
+pub fn fit(fields: &Fields, c: Vec2, radius: f32, min_peak: f32) -> Option<Pupil> {
+    let rx = radius.max(3.0);
+    let rr = (rx / 2.0).max(2.0);
+    let (x0, x1) = ((c.x - rx).floor() as isize, (c.x + rx).ceil() as isize);
+    let (r0, r1) = (
+        ((c.y / 2.0) - rr).floor() as isize,
+        ((c.y / 2.0) + rr).ceil() as isize,
+    );
+    let mut peak = 0u8;
+    for r in r0..=r1 {
+        for x in x0..=x1 {
+            peak = peak.max(fields.diff_at(x, r));
+        }
+    }
+    if (peak as f32) < min_peak {
+        return None;
+    }
+    let lo = 0.25 * peak as f32;
+    let hi = 0.75 * peak as f32;
+    let mut m = Moments::default();
+    let mut widest = 0f32;
+    for r in r0..=r1 {
+        let mut row = 0f32;
+        for x in x0..=x1 {
+            let cov = ((fields.diff_at(x, r) as f32 - lo) / (hi - lo)).clamp(0.0, 1.0);
+            if cov > 0.0 {
+                m.add(x as f64, 2.0 * r as f64, cov as f64);
+                row += cov;
+            }
+        }
+        widest = widest.max(row);
+    }
+    let ellipse = m.ellipse((1.0, 2.0))?;
+    let area = 2.0 * m.w as f32;
+    // A pupil is one filled blob; scattered edge residue spreads thin over the window.
+    if area < 3.0 || area < 0.4 * std::f32::consts::PI * ellipse.major * ellipse.minor {
+        return None;
+    }
+    Some(Pupil {
+        center: ellipse.center,
+        ellipse,
+        area,
+        peak: peak as f32,
+        height: if widest > 0.0 {
+            2.0 * m.w as f32 / widest
+        } else {
+            0.0
+        },
+    })
+}
+
+/// Whether a pupil position is covered by glare: the dark field there is near white, so
+/// the pupil's bright-dark difference cannot show (glasses reflecting the LEDs).
+pub fn glare_at(fields: &Fields, c: Vec2, radius: f32) -> bool {
+    let rx = radius.max(3.0) as isize;
+    let (cx, cr) = (c.x.round() as isize, (c.y / 2.0).round() as isize);
+    let mut bright = 0usize;
+    let mut n = 0usize;
+    for r in cr - rx / 2..=cr + rx / 2 {
+        for x in cx - rx..=cx + rx {
+            n += 1;
+            if fields.dark_at(x, r) >= 235 {
+                bright += 1;
+            }
+        }
+    }
+    bright * 4 >= n
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::pattern::{Pattern, render};
+
+    fn fields_of(p: &Pattern, seed: u64) -> Fields {
+        let f = render(p, seed);
+        let mut fields = Fields::default();
+        fields.split(&f).unwrap();
+        fields
+    }
+
+    #[test]
+    fn the_pair_is_found_over_texture_and_noise() {
+        let p = Pattern::frontal(320.0, 240.0, 110.0);
+        let fields = fields_of(&p, 1);
+        let c = candidates(&fields, &PupilConfig::default());
+        let [r, l] = best_pair(&c, &PupilConfig::default(), None).expect("a pair");
+        assert!(
+            r.ellipse.center.distance(p.pupils[0]) < 1.0,
+            "{:?} vs {}",
+            r.ellipse.center,
+            p.pupils[0]
+        );
+        assert!(l.ellipse.center.distance(p.pupils[1]) < 1.0);
+    }
+
+    #[test]
+    fn mean_shift_converges_with_subpixel_accuracy() {
+        let mut p = Pattern::frontal(300.0, 250.0, 104.0);
+        p.pupils[0] += Vec2::new(0.3, 0.6);
+        let fields = fields_of(&p, 2);
+        let got = mean_shift(&fields, p.pupils[0] + Vec2::new(4.0, -3.0), 10.0, 25.0).unwrap();
+        assert!(
+            got.center.distance(p.pupils[0]) < 0.4,
+            "{} vs {}",
+            got.center,
+            p.pupils[0]
+        );
+        assert!(
+            (got.ellipse.major - p.pupil_radius).abs() < 0.8,
+            "{:?}",
+            got.ellipse
+        );
+        assert!(got.ellipse.axis_ratio() > 0.8);
+    }
+
+    #[test]
+    fn closing_lids_shrink_the_pupil_and_shut_ones_hide_it() {
+        let mut p = Pattern::frontal(320.0, 240.0, 110.0);
+        let open = mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, 25.0).unwrap();
+        let min_peak = 0.5 * open.peak;
+        p.eye_open = [1.0, 0.5];
+        let half = mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, min_peak).unwrap();
+        let ratio = half.height / open.height;
+        assert!((ratio - 0.5).abs() < 0.08, "height ratio {ratio}");
+        assert!(half.ellipse.axis_ratio() < open.ellipse.axis_ratio());
+        p.eye_open = [1.0, 0.0];
+        assert!(mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, min_peak).is_none());
+    }
+
+    #[test]
+    fn no_pair_without_pupils_and_an_ordinary_camera_shows_none() {
+        let mut p = Pattern::frontal(320.0, 240.0, 110.0);
+        p.pupil_gain = 0.0;
+        let fields = fields_of(&p, 4);
+        let c = candidates(&fields, &PupilConfig::default());
+        assert!(best_pair(&c, &PupilConfig::default(), None).is_none(), "{c:?}");
+    }
+
+    #[test]
+    fn glare_is_recognised() {
+        let mut p = Pattern::frontal(320.0, 240.0, 110.0);
+        p.glare = Some((p.pupils[0], 9.0));
+        let fields = fields_of(&p, 5);
+        assert!(glare_at(&fields, p.pupils[0], 6.0));
+        assert!(!glare_at(&fields, p.pupils[1], 6.0));
+    }
+}
