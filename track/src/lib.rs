@@ -9,6 +9,8 @@
 pub mod ellipse;
 pub mod error;
 pub mod fields;
+pub mod gabor;
+pub mod jet;
 pub mod kalman;
 pub mod pattern;
 pub mod pupil;
