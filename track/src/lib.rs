@@ -8,6 +8,7 @@
 
 pub mod ellipse;
 pub mod error;
+pub mod features;
 pub mod fields;
 pub mod gabor;
 pub mod jet;

@@ -1,0 +1,393 @@
+//! The 20 Gabor-tracked feature points (all but the pupils): the face located from the
+//! pupils and anthropometric ratios, the initial detection by jet similarity against a
+//! bunch of model jets (section 2.2), and per-frame tracking by a Kalman filter per
+//! point, predicted from the head motion the pupils show, measured by coarse-to-fine
+//! phase displacement (section 2.3).
+
+use facecast_protocol::{Calibration, GrayFrame, NUM_POINTS, PointId};
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use crate::error::TrackError;
+use crate::fields::{Fields, Pyramid};
+use crate::gabor::{Bank, NORM_IPD};
+use crate::jet::{self, Jet};
+use crate::kalman::{Kalman, KalmanConfig};
+
+/// Whether point `i` is tracked by its jet (every point except the two pupils, which the
+/// bright-pupil tracker measures).
+pub fn is_jet_point(i: usize) -> bool {
+    i != PointId::RightPupil.index() && i != PointId::LeftPupil.index()
+}
+
+/// A 2D similarity transform `p ↦ to + scale · R(angle) · (p − from)`: how the face moved
+/// between two frames as its two pupils show it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Similarity {
+    /// Origin in the source frame.
+    pub from: Vec2,
+    /// Where it goes.
+    pub to: Vec2,
+    /// Scale factor.
+    pub scale: f32,
+    /// Rotation, radians (clockwise on screen, y being down).
+    pub angle: f32,
+}
+
+impl Similarity {
+    /// The identity.
+    pub const IDENTITY: Similarity = Similarity {
+        from: Vec2::ZERO,
+        to: Vec2::ZERO,
+        scale: 1.0,
+        angle: 0.0,
+    };
+
+    /// The transform taking segment `a0 → a1` onto `b0 → b1`.
+    pub fn between(a: [Vec2; 2], b: [Vec2; 2]) -> Similarity {
+        let (da, db) = (a[1] - a[0], b[1] - b[0]);
+        let la = da.length().max(1e-3);
+        Similarity {
+            from: (a[0] + a[1]) / 2.0,
+            to: (b[0] + b[1]) / 2.0,
+            scale: db.length() / la,
+            angle: db.y.atan2(db.x) - da.y.atan2(da.x),
+        }
+    }
+
+    /// Apply to a point.
+    pub fn apply(&self, p: Vec2) -> Vec2 {
+        self.to + self.scale * Vec2::from_angle(self.angle).rotate(p - self.from)
+    }
+}
+
+/// Where the 22 points should be for pupils at `pupils`: the layout's front view mapped
+/// by the similarity that puts its pupils there (the "anthropometric ratios" are those of
+/// the layout, the generic one before calibration).
+pub fn layout_guess(pupils: [Vec2; 2], layout: &Calibration) -> [Vec2; NUM_POINTS] {
+    let lp = |i: usize| Vec2::new(layout.points[i][0], layout.points[i][1]);
+    let t = Similarity::between([lp(10), lp(11)], pupils);
+    std::array::from_fn(|i| t.apply(lp(i)))
+}
+
+/// The bunch of model jets: for each of several training faces, the jets at its 22
+/// points, on a face normalised to [`NORM_IPD`].
+///
+/// It is learned from simulated subjects that no test script uses and kept as a data
+/// file (`track/data/model_jets.json`); the sender's `learn-jets` command rebuilds it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelJets {
+    /// The normalised face size the jets were taken at.
+    pub norm_ipd: f32,
+    /// One entry per training face: its 22 jets (pupil entries are kept but unused).
+    pub faces: Vec<Vec<Jet>>,
+}
+
+impl ModelJets {
+    /// Learn the bunch from frames with known points (the sender passes simulated
+    /// frames and their truth; the tracker itself never sees truth while tracking).
+    ///
+    /// # Errors
+    /// [`TrackError::FrameSize`] for a frame that cannot be split into fields.
+    pub fn learn<'a>(
+        samples: impl IntoIterator<Item = (&'a GrayFrame, [[f32; 2]; NUM_POINTS])>,
+    ) -> Result<ModelJets, TrackError> {
+        let mut fields = Fields::default();
+        let mut pyr = Pyramid::default();
+        let mut faces = Vec::new();
+        for (frame, pts) in samples {
+            fields.split(frame)?;
+            pyr.build(&fields);
+            let ipd = Vec2::from(pts[10]).distance(Vec2::from(pts[11]));
+            let bank = Bank::for_ipd(ipd);
+            faces.push(
+                pts.iter()
+                    .map(|&p| jet::compute(&pyr, &bank, Vec2::from(p)))
+                    .collect(),
+            );
+        }
+        Ok(ModelJets {
+            norm_ipd: NORM_IPD,
+            faces,
+        })
+    }
+
+    /// Parse the JSON data file.
+    ///
+    /// # Errors
+    /// [`TrackError::ModelJets`] when it is not a bunch of 22-point jets for this bank.
+    pub fn from_json(text: &str) -> Result<ModelJets, TrackError> {
+        let m: ModelJets = serde_json::from_str(text).map_err(|e| TrackError::ModelJets(e.to_string()))?;
+        if (m.norm_ipd - NORM_IPD).abs() > 1e-3 {
+            return Err(TrackError::ModelJets(format!(
+                "learned at normalised IPD {} but this tracker uses {NORM_IPD}",
+                m.norm_ipd
+            )));
+        }
+        if m.faces.is_empty() || m.faces.iter().any(|f| f.len() != NUM_POINTS) {
+            return Err(TrackError::ModelJets("every face needs 22 jets".into()));
+        }
+        Ok(m)
+    }
+
+    /// The JSON data file.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("jets serialise")
+    }
+}
+
+/// Find each jet point near its guess by similarity against the bunch: from a few
+/// starts around the guess, every model jet is located by phase displacement, and the
+/// best-matching result wins (Wiskott's bunch graph search, one node at a time). Points
+/// are limited to `reach` pixels from their guess.
+pub fn detect(
+    pyr: &Pyramid,
+    bank: &Bank,
+    guess: &[Vec2; NUM_POINTS],
+    model: &ModelJets,
+    reach: f32,
+) -> ([Vec2; NUM_POINTS], [f32; NUM_POINTS]) {
+    let mut out = *guess;
+    let mut sims = [1.0; NUM_POINTS];
+    let step = reach / 2.0;
+    for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i)) {
+        let mut best = (f32::MIN, guess[i]);
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
+                for face in &model.faces {
+                    let (p, s) = jet::locate(pyr, bank, &face[i], start);
+                    if p.distance(guess[i]) <= reach && s > best.0 {
+                        best = (s, p);
+                    }
+                }
+            }
+        }
+        if best.0 > f32::MIN {
+            out[i] = best.1;
+            sims[i] = best.0;
+        } else {
+            sims[i] = 0.0;
+        }
+    }
+    (out, sims)
+}
+
+/// Noise models of the feature filters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeatureConfig {
+    /// The points' own (non-rigid) motion model.
+    pub kalman: KalmanConfig,
+    /// Below this similarity to the calibrated jet, the point is measured against its
+    /// previous frame's jet instead.
+    pub min_ref_similarity: f32,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        FeatureConfig {
+            kalman: KalmanConfig {
+                accel_std: 3000.0,
+                meas_std: 0.5,
+            },
+            min_ref_similarity: 0.8,
+        }
+    }
+}
+
+/// One measurement of a feature point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    /// Where the jet matched.
+    pub pos: Vec2,
+    /// Amplitude similarity of the jet there to its reference.
+    pub similarity: f32,
+}
+
+/// The evolving state of the jet-tracked points.
+#[derive(Clone, Debug)]
+pub struct FeatureTracks {
+    /// One filter per point (pupil entries unused).
+    pub filters: [Kalman; NUM_POINTS],
+    /// The calibrated (or first-detected) jet of each point: drift-free reference.
+    pub reference: [Jet; NUM_POINTS],
+    /// The jet at each point's estimate in the last frame.
+    pub last: [Jet; NUM_POINTS],
+}
+
+impl FeatureTracks {
+    /// Start tracks at detected points, whose jets become the references.
+    pub fn start(
+        pyr: &Pyramid,
+        bank: &Bank,
+        points: &[Vec2; NUM_POINTS],
+        cfg: &FeatureConfig,
+    ) -> FeatureTracks {
+        let reference = std::array::from_fn(|i| jet::compute(pyr, bank, points[i]));
+        FeatureTracks {
+            filters: std::array::from_fn(|i| Kalman::new(points[i], cfg.kalman)),
+            reference,
+            last: reference,
+        }
+    }
+
+    /// Equation 2 for every point: its own velocity plus the head motion `head`.
+    pub fn predict(&mut self, dt: f32, head: &Similarity) {
+        for f in &mut self.filters {
+            let control = head.apply(f.pos) - f.pos;
+            f.predict(dt, control);
+        }
+    }
+
+    /// Measure every jet point from its prediction: against the calibrated jet, or the
+    /// previous frame's where the calibrated one no longer fits (an expression changed
+    /// the patch); returns the measurements without folding them in.
+    pub fn measure(&self, pyr: &Pyramid, bank: &Bank, cfg: &FeatureConfig) -> [Option<Measured>; NUM_POINTS] {
+        std::array::from_fn(|i| {
+            if !is_jet_point(i) {
+                return None;
+            }
+            let start = self.filters[i].pos;
+            let (p, s) = jet::locate(pyr, bank, &self.reference[i], start);
+            if s >= cfg.min_ref_similarity {
+                return Some(Measured {
+                    pos: p,
+                    similarity: s,
+                });
+            }
+            let (q, t) = jet::locate(pyr, bank, &self.last[i], start);
+            let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
+            Some(Measured {
+                pos: q,
+                similarity: s_ref.max(t.min(s)),
+            })
+        })
+    }
+
+    /// Equation 3: fold accepted measurements in; points without one keep their
+    /// prediction, or take `inferred` (the face model's make-up) when given.
+    pub fn update(
+        &mut self,
+        pyr: &Pyramid,
+        bank: &Bank,
+        measured: &[Option<Measured>; NUM_POINTS],
+        accepted: &[bool; NUM_POINTS],
+        inferred: &[Vec2; NUM_POINTS],
+    ) {
+        for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i)) {
+            match measured[i] {
+                Some(m) if accepted[i] => self.filters[i].update(m.pos, 1.0),
+                _ => self.filters[i].reset_to(inferred[i]),
+            }
+            self.last[i] = jet::compute(pyr, bank, self.filters[i].pos);
+        }
+    }
+
+    /// Current estimates.
+    pub fn positions(&self) -> [Vec2; NUM_POINTS] {
+        std::array::from_fn(|i| self.filters[i].pos)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pattern::{Pattern, render};
+
+    fn pyramid(p: &Pattern, seed: u64) -> Pyramid {
+        let mut fields = Fields::default();
+        fields.split(&render(p, seed)).unwrap();
+        let mut pyr = Pyramid::default();
+        pyr.build(&fields);
+        pyr
+    }
+
+    #[test]
+    fn similarity_maps_the_segment() {
+        let a = [Vec2::new(0.0, 0.0), Vec2::new(10.0, 0.0)];
+        let b = [Vec2::new(5.0, 5.0), Vec2::new(5.0, 25.0)];
+        let t = Similarity::between(a, b);
+        assert!(t.apply(a[0]).distance(b[0]) < 1e-4);
+        assert!(t.apply(a[1]).distance(b[1]) < 1e-4);
+        assert!((t.scale - 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_generic_layout_guess_puts_the_pupils_where_asked() {
+        let g = layout_guess(
+            [Vec2::new(280.0, 200.0), Vec2::new(390.0, 210.0)],
+            &Calibration::generic(),
+        );
+        assert!(g[10].distance(Vec2::new(280.0, 200.0)) < 1e-3);
+        assert!(g[11].distance(Vec2::new(390.0, 210.0)) < 1e-3);
+        assert!(g[20].y > g[12].y && g[12].y > g[7].y && g[1].y < g[10].y);
+    }
+
+    #[test]
+    fn the_bunch_finds_the_features_of_another_face() {
+        // Learn from two drawn faces, detect on a third of another size and position
+        // whose points are off the generic layout.
+        let faces = [
+            Pattern::frontal(300.0, 220.0, 100.0),
+            Pattern::frontal(340.0, 230.0, 116.0),
+        ];
+        let frames: Vec<_> = faces
+            .iter()
+            .enumerate()
+            .map(|(k, f)| render(f, k as u64))
+            .collect();
+        let model = ModelJets::learn(
+            frames
+                .iter()
+                .zip(&faces)
+                .map(|(fr, f)| (fr, f.points.map(|p| p.to_array()))),
+        )
+        .unwrap();
+        let model = ModelJets::from_json(&model.to_json()).unwrap();
+        let mut target = Pattern::frontal(320.0, 210.0, 108.0);
+        target.points[14].x -= 5.0;
+        target.points[18].x += 5.0;
+        target.points[1].y -= 4.0;
+        target.points[4].y -= 4.0;
+        let pyr = pyramid(&target, 9);
+        let bank = Bank::for_ipd(108.0);
+        let guess = layout_guess(target.pupils, &Calibration::generic());
+        let (found, sims) = detect(&pyr, &bank, &guess, &model, 0.15 * 108.0);
+        for i in [0usize, 2, 3, 5, 6, 7, 8, 9, 12, 13, 14, 18] {
+            assert!(
+                found[i].distance(target.points[i]) < 1.0,
+                "point {i}: {} vs {}",
+                found[i],
+                target.points[i]
+            );
+            assert!(sims[i] > 0.8);
+        }
+    }
+
+    #[test]
+    fn tracks_follow_a_moving_face() {
+        let a = Pattern::frontal(320.0, 220.0, 110.0);
+        let cfg = FeatureConfig::default();
+        let bank = Bank::for_ipd(110.0);
+        let mut tracks = FeatureTracks::start(&pyramid(&a, 0), &bank, &a.points, &cfg);
+        let mut face = a.clone();
+        for k in 1..8 {
+            let prev = face.pupils;
+            face = face.shifted(Vec2::new(3.0, -1.5));
+            let pyr = pyramid(&face, k);
+            tracks.predict(1.0 / 30.0, &Similarity::between(prev, face.pupils));
+            let m = tracks.measure(&pyr, &bank, &cfg);
+            let inferred = tracks.positions();
+            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
+        }
+        let pos = tracks.positions();
+        for i in [0usize, 6, 7, 8, 9, 12, 13, 14, 18] {
+            assert!(
+                pos[i].distance(face.points[i]) < 0.7,
+                "point {i}: {} vs {}",
+                pos[i],
+                face.points[i]
+            );
+        }
+    }
+}
