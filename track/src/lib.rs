@@ -6,14 +6,18 @@
 //! camera). Frame sources and record files belong to the sender.
 #![warn(missing_docs)]
 
+pub mod calibrate;
 pub mod ellipse;
 pub mod error;
 pub mod features;
 pub mod fields;
 pub mod gabor;
+pub mod gaze;
 pub mod jet;
 pub mod kalman;
 pub mod pattern;
+pub mod pose;
 pub mod pupil;
+pub mod verify;
 
 pub use error::TrackError;

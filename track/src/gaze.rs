@@ -1,0 +1,95 @@
+//! Gaze per eye from the pupil within the eye: the eyeball turns about a centre behind
+//! the calibrated pupil, and the gaze angles are those that project the turned pupil
+//! onto the measured one under the head's pose. Angles are relative to the head, with
+//! the signs of yaw and pitch (brief, "Conventions"), and built with the one pose
+//! convention, [`facecast_protocol::pose::rotation`].
+
+use facecast_protocol::pose::rotation;
+use facecast_protocol::{Calibration, Pose};
+use glam::{Vec2, Vec3};
+
+use crate::pose::PoseFit;
+
+/// Where pupil `eye` (0 right, 1 left) projects for gaze `[yaw, pitch]` degrees.
+pub fn project_pupil(eye: usize, gaze: [f32; 2], head: &PoseFit, calib: &Calibration, radius: f32) -> Vec2 {
+    let p0 = Vec3::from(calib.points[10 + eye]);
+    let centre = p0 + Vec3::new(0.0, 0.0, radius);
+    let g = rotation(Pose {
+        roll_deg: 0.0,
+        pitch_deg: gaze[1],
+        yaw_deg: gaze[0],
+    });
+    let pupil = centre + g * Vec3::new(0.0, 0.0, -radius);
+    let v = rotation(head.pose) * (pupil - calib.corner_centroid());
+    head.center + head.scale * v.truncate()
+}
+
+/// The gaze `[yaw, pitch]` of eye `eye` whose pupil is measured at `pupil`; `radius` is
+/// the eyeball's radius in calibration units. Solved by Gauss-Newton from straight
+/// ahead; limited to ±60°.
+pub fn estimate(eye: usize, pupil: Vec2, head: &PoseFit, calib: &Calibration, radius: f32) -> [f32; 2] {
+    let mut g = [0f32; 2];
+    for _ in 0..6 {
+        let r = pupil - project_pupil(eye, g, head, calib, radius);
+        let h = 0.5;
+        let jx = (project_pupil(eye, [g[0] + h, g[1]], head, calib, radius)
+            - project_pupil(eye, g, head, calib, radius))
+            / h;
+        let jy = (project_pupil(eye, [g[0], g[1] + h], head, calib, radius)
+            - project_pupil(eye, g, head, calib, radius))
+            / h;
+        let (a, b, d) = (jx.dot(jx), jx.dot(jy), jy.dot(jy));
+        let det = a * d - b * b;
+        if det.abs() < 1e-9 {
+            break;
+        }
+        let (ex, ey) = (jx.dot(r), jy.dot(r));
+        let dx = (d * ex - b * ey) / det;
+        let dy = (a * ey - b * ex) / det;
+        g[0] = (g[0] + dx).clamp(-60.0, 60.0);
+        g[1] = (g[1] + dy).clamp(-60.0, 60.0);
+        if dx.abs() + dy.abs() < 1e-3 {
+            break;
+        }
+    }
+    g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaze_round_trips_under_head_pose_and_signs_match() {
+        let calib = Calibration::generic();
+        let head = PoseFit {
+            pose: Pose {
+                roll_deg: 8.0,
+                pitch_deg: -10.0,
+                yaw_deg: 20.0,
+            },
+            scale: 1.8,
+            center: Vec2::new(320.0, 240.0),
+            rms: 0.0,
+        };
+        for eye in 0..2 {
+            for g in [[0.0, 0.0], [15.0, -5.0], [-20.0, 12.0]] {
+                let p = project_pupil(eye, g, &head, &calib, 12.0);
+                let got = estimate(eye, p, &head, &calib, 12.0);
+                assert!(
+                    (got[0] - g[0]).abs() < 0.05 && (got[1] - g[1]).abs() < 0.05,
+                    "{g:?} -> {got:?}"
+                );
+            }
+        }
+        let frontal = PoseFit {
+            pose: Pose::FRONTAL,
+            ..head
+        };
+        let ahead = project_pupil(0, [0.0, 0.0], &frontal, &calib, 12.0);
+        let right = project_pupil(0, [10.0, 0.0], &frontal, &calib, 12.0);
+        let up = project_pupil(0, [0.0, 10.0], &frontal, &calib, 12.0);
+        assert!(right.x > ahead.x, "gaze yaw > 0 looks toward image right");
+        assert!(up.y < ahead.y, "gaze pitch > 0 looks up");
+    }
+}

@@ -1,0 +1,305 @@
+//! Head pose from the tracked points and the calibrated 3D layout (section 2.4): a
+//! weak-perspective fit of [`Calibration::project`] — roll, pitch, yaw, scale and the
+//! eye-corner centre — by Gauss-Newton with robust (Huber) weights, started from the
+//! previous frame's pose; and its filtering over time.
+
+use facecast_protocol::pose::rotation;
+use facecast_protocol::{Calibration, NUM_POINTS, Pose};
+use glam::{Vec2, Vec3};
+
+use crate::kalman::{Kalman, KalmanConfig};
+
+/// A fitted pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseFit {
+    /// Orientation.
+    pub pose: Pose,
+    /// Image pixels per calibration unit.
+    pub scale: f32,
+    /// Where the layout's eye-corner centre projects, pixels.
+    pub center: Vec2,
+    /// Root-mean-square residual of the weighted points, pixels.
+    pub rms: f32,
+}
+
+impl PoseFit {
+    /// Where the layout projects under this fit.
+    pub fn project(&self, calib: &Calibration) -> [Vec2; NUM_POINTS] {
+        calib
+            .project(self.pose, self.center.to_array(), self.scale)
+            .map(Vec2::from)
+    }
+
+    /// A frontal start whose eye corners span the measured ones.
+    pub fn from_corners(points: &[Vec2; NUM_POINTS], calib: &Calibration) -> PoseFit {
+        let c = (points[6] + points[7] + points[8] + points[9]) / 4.0;
+        let d = points[9] - points[6];
+        let model = Vec3::from(calib.points[9]) - Vec3::from(calib.points[6]);
+        PoseFit {
+            pose: Pose {
+                roll_deg: d.y.atan2(d.x).to_degrees(),
+                ..Pose::FRONTAL
+            },
+            scale: d.length() / model.truncate().length().max(1e-3),
+            center: c,
+            rms: 0.0,
+        }
+    }
+}
+
+fn residuals(
+    th: &[f32; 6],
+    x: &[Vec3; NUM_POINTS],
+    points: &[Vec2; NUM_POINTS],
+    w: &[f32; NUM_POINTS],
+    out: &mut [Vec2; NUM_POINTS],
+) {
+    let r = rotation(Pose {
+        roll_deg: th[0],
+        pitch_deg: th[1],
+        yaw_deg: th[2],
+    });
+    for i in 0..NUM_POINTS {
+        out[i] = if w[i] > 0.0 {
+            points[i] - (Vec2::new(th[4], th[5]) + th[3] * (r * x[i]).truncate())
+        } else {
+            Vec2::ZERO
+        };
+    }
+}
+
+/// Fit the pose to `points` weighted by `weights` (0 drops a point), from `init`.
+///
+/// At least four points with weight are needed; with fewer the start is returned.
+pub fn fit(
+    points: &[Vec2; NUM_POINTS],
+    weights: &[f32; NUM_POINTS],
+    calib: &Calibration,
+    init: PoseFit,
+) -> PoseFit {
+    if weights.iter().filter(|&&w| w > 0.0).count() < 4 {
+        return init;
+    }
+    let c = calib.corner_centroid();
+    let x: [Vec3; NUM_POINTS] = std::array::from_fn(|i| Vec3::from(calib.points[i]) - c);
+    let mut th = [
+        init.pose.roll_deg,
+        init.pose.pitch_deg,
+        init.pose.yaw_deg,
+        init.scale,
+        init.center.x,
+        init.center.y,
+    ];
+    let mut w = *weights;
+    let mut res = [Vec2::ZERO; NUM_POINTS];
+    let mut res2 = [Vec2::ZERO; NUM_POINTS];
+    let huber = 0.03 * calib.ipd * init.scale.max(1e-3);
+    for iter in 0..10 {
+        residuals(&th, &x, points, &w, &mut res);
+        if iter > 0 {
+            // Huber weights: points far off the rigid model (an expression) count less.
+            for i in 0..NUM_POINTS {
+                if weights[i] > 0.0 {
+                    let e = res[i].length();
+                    w[i] = weights[i] * if e > huber { huber / e } else { 1.0 };
+                }
+            }
+        }
+        // Numeric Jacobian, 6 parameters.
+        let steps = [0.05f32, 0.05, 0.05, 1e-3 * th[3].abs().max(1e-3), 0.05, 0.05];
+        let mut jac = [[Vec2::ZERO; 6]; NUM_POINTS];
+        for k in 0..6 {
+            let mut t2 = th;
+            t2[k] += steps[k];
+            residuals(&t2, &x, points, &w, &mut res2);
+            for i in 0..NUM_POINTS {
+                jac[i][k] = (res2[i] - res[i]) / steps[k];
+            }
+        }
+        let mut a = [[0f64; 6]; 6];
+        let mut b = [0f64; 6];
+        for i in 0..NUM_POINTS {
+            if w[i] <= 0.0 {
+                continue;
+            }
+            for p in 0..6 {
+                for q in 0..6 {
+                    a[p][q] += (w[i] * jac[i][p].dot(jac[i][q])) as f64;
+                }
+                b[p] -= (w[i] * jac[i][p].dot(res[i])) as f64;
+            }
+        }
+        // Levenberg damping keeps a poorly constrained angle from running off.
+        for (p, row) in a.iter_mut().enumerate() {
+            row[p] *= 1.0 + 1e-3;
+            row[p] += 1e-6;
+        }
+        let Some(d) = solve6(a, b) else { break };
+        let mut small = true;
+        for k in 0..6 {
+            let dk = (d[k] as f32).clamp(-15.0, 15.0);
+            th[k] += if k == 3 {
+                dk.clamp(-0.2 * th[3], 0.2 * th[3])
+            } else {
+                dk
+            };
+            small &= dk.abs() < 1e-3;
+        }
+        if small {
+            break;
+        }
+    }
+    residuals(&th, &x, points, &w, &mut res);
+    let (mut se, mut sw) = (0f32, 0f32);
+    for i in 0..NUM_POINTS {
+        se += w[i] * res[i].length_squared();
+        sw += w[i];
+    }
+    PoseFit {
+        pose: Pose {
+            roll_deg: th[0],
+            pitch_deg: th[1],
+            yaw_deg: th[2],
+        },
+        scale: th[3],
+        center: Vec2::new(th[4], th[5]),
+        rms: (se / sw.max(1e-6)).sqrt(),
+    }
+}
+
+fn solve6(mut a: [[f64; 6]; 6], mut b: [f64; 6]) -> Option<[f64; 6]> {
+    for col in 0..6 {
+        let piv = (col..6).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() < 1e-12 {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        for r in col + 1..6 {
+            let f = a[r][col] / a[col][col];
+            for c in col..6 {
+                a[r][c] -= f * a[col][c];
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = [0f64; 6];
+    for r in (0..6).rev() {
+        let s: f64 = (r + 1..6).map(|c| a[r][c] * x[c]).sum();
+        x[r] = (b[r] - s) / a[r][r];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// The pose over time: a constant-velocity filter per angle, so that the fit's noise is
+/// smoothed without lagging a steadily turning head.
+#[derive(Clone, Debug)]
+pub struct PoseFilter {
+    roll_pitch: Kalman,
+    yaw: Kalman,
+}
+
+impl PoseFilter {
+    /// Noise model: angular acceleration (deg/s²) and the fit's noise (deg).
+    pub const CONFIG: KalmanConfig = KalmanConfig {
+        accel_std: 4000.0,
+        meas_std: 0.8,
+    };
+
+    /// Start at a pose.
+    pub fn new(p: Pose) -> PoseFilter {
+        PoseFilter {
+            roll_pitch: Kalman::new(Vec2::new(p.roll_deg, p.pitch_deg), Self::CONFIG),
+            yaw: Kalman::new(Vec2::new(p.yaw_deg, 0.0), Self::CONFIG),
+        }
+    }
+
+    /// Advance by `dt` and fold in a fitted pose; returns the filtered pose.
+    pub fn step(&mut self, dt: f32, p: Pose) -> Pose {
+        self.roll_pitch.predict(dt, Vec2::ZERO);
+        self.yaw.predict(dt, Vec2::ZERO);
+        self.roll_pitch.update(Vec2::new(p.roll_deg, p.pitch_deg), 1.0);
+        self.yaw.update(Vec2::new(p.yaw_deg, 0.0), 1.0);
+        self.pose()
+    }
+
+    /// The current estimate.
+    pub fn pose(&self) -> Pose {
+        Pose {
+            roll_deg: self.roll_pitch.pos.x,
+            pitch_deg: self.roll_pitch.pos.y,
+            yaw_deg: self.yaw.pos.x,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recovers_the_pose_of_a_projected_layout() {
+        let calib = Calibration::generic();
+        for &(r, p, y) in &[
+            (0.0, 0.0, 0.0),
+            (10.0, -15.0, 25.0),
+            (-20.0, 28.0, -30.0),
+            (5.0, 20.0, 0.0),
+        ] {
+            let truth = Pose {
+                roll_deg: r,
+                pitch_deg: p,
+                yaw_deg: y,
+            };
+            let pts = calib.project(truth, [300.0, 220.0], 1.8).map(Vec2::from);
+            let init = PoseFit::from_corners(&pts, &calib);
+            let mut w = [1.0; NUM_POINTS];
+            w[10] = 0.0;
+            w[11] = 0.0;
+            let got = fit(&pts, &w, &calib, init);
+            for (a, b) in truth.to_array().into_iter().zip(got.pose.to_array()) {
+                assert!((a - b).abs() < 0.3, "{truth:?} -> {got:?}");
+            }
+            assert!((got.scale - 1.8).abs() < 0.01);
+            assert!(got.center.distance(Vec2::new(300.0, 220.0)) < 0.05);
+        }
+    }
+
+    #[test]
+    fn an_outlier_does_not_drag_the_pose() {
+        let calib = Calibration::generic();
+        let truth = Pose {
+            roll_deg: 4.0,
+            pitch_deg: 8.0,
+            yaw_deg: -12.0,
+        };
+        let mut pts = calib.project(truth, [320.0, 240.0], 1.7).map(Vec2::from);
+        pts[20].y += 30.0; // the jaw dropped
+        let got = fit(
+            &pts,
+            &[1.0; NUM_POINTS],
+            &calib,
+            PoseFit::from_corners(&pts, &calib),
+        );
+        for (a, b) in truth.to_array().into_iter().zip(got.pose.to_array()) {
+            assert!((a - b).abs() < 2.0, "{truth:?} -> {got:?}");
+        }
+    }
+
+    #[test]
+    fn the_filter_follows_a_steady_turn() {
+        let mut f = PoseFilter::new(Pose::FRONTAL);
+        let dt = 1.0 / 30.0;
+        let mut out = Pose::FRONTAL;
+        for i in 1..40 {
+            out = f.step(
+                dt,
+                Pose {
+                    yaw_deg: 150.0 * dt * i as f32,
+                    ..Pose::FRONTAL
+                },
+            );
+        }
+        assert!((out.yaw_deg - 150.0 * dt * 39.0).abs() < 1.0, "{out:?}");
+    }
+}

@@ -1,0 +1,177 @@
+//! Confidence verification (section 2.3): qualitative checks of the spatial relations
+//! (eye corners either side of the pupil, brows above the eyes, nostrils between eyes
+//! and mouth, left before right …) and quantitative ones against the calibrated face
+//! (how far each point is from where the face model under the current pose puts it,
+//! and how much that deformation changed since the last frame). Points that fail are
+//! marked for inference from the model.
+
+use facecast_protocol::NUM_POINTS;
+use glam::Vec2;
+
+/// Limits of the checks, as fractions of the inter-pupil distance in the image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VerifyConfig {
+    /// Largest distance from the model's neutral position per region: brows, eyes,
+    /// nose, mouth.
+    pub max_from_neutral: [f32; 4],
+    /// Largest change of a point's deformation between two frames.
+    pub max_jump: f32,
+    /// Lowest jet similarity to the reference.
+    pub min_similarity: f32,
+}
+
+impl Default for VerifyConfig {
+    fn default() -> Self {
+        VerifyConfig {
+            max_from_neutral: [0.3, 0.15, 0.15, 0.6],
+            max_jump: 0.12,
+            min_similarity: 0.55,
+        }
+    }
+}
+
+fn region(i: usize) -> usize {
+    match i {
+        0..=5 => 0,
+        6..=11 => 1,
+        12 | 13 => 2,
+        _ => 3,
+    }
+}
+
+/// Which points pass. `model` is the calibrated neutral face projected with the current
+/// pose, `last_offset` each point's deformation (`point − model`) in the last frame,
+/// `roll_deg` the head's roll (the relations are checked in the upright face frame).
+pub fn verify(
+    points: &[Vec2; NUM_POINTS],
+    similarity: &[f32; NUM_POINTS],
+    model: &[Vec2; NUM_POINTS],
+    last_offset: &[Vec2; NUM_POINTS],
+    ipd_px: f32,
+    roll_deg: f32,
+    cfg: &VerifyConfig,
+) -> [bool; NUM_POINTS] {
+    let ipd = ipd_px.max(1.0);
+    let mut ok = [true; NUM_POINTS];
+    let dev: [f32; NUM_POINTS] = std::array::from_fn(|i| points[i].distance(model[i]) / ipd);
+    for i in 0..NUM_POINTS {
+        let jump = (points[i] - model[i] - last_offset[i]).length() / ipd;
+        if dev[i] > cfg.max_from_neutral[region(i)]
+            || jump > cfg.max_jump
+            || similarity[i] < cfg.min_similarity
+        {
+            ok[i] = false;
+        }
+    }
+    // Upright face frame: u along the eye line, v down the face.
+    let rot = Vec2::from_angle(-roll_deg.to_radians());
+    let q: [Vec2; NUM_POINTS] = std::array::from_fn(|i| rot.rotate(points[i]));
+    let blame = |a: usize, b: usize, ok: &mut [bool; NUM_POINTS]| {
+        // The relation a-before-b fails: the point further from its model is wrong.
+        if dev[a] >= dev[b] {
+            ok[a] = false
+        } else {
+            ok[b] = false
+        }
+    };
+    let left_of = [
+        (6, 10),
+        (10, 7),
+        (8, 11),
+        (11, 9),
+        (0, 1),
+        (1, 2),
+        (2, 3),
+        (3, 4),
+        (4, 5),
+        (12, 13),
+        (14, 16),
+        (16, 18),
+        (14, 20),
+        (20, 18),
+        (7, 8),
+    ];
+    for (a, b) in left_of {
+        if q[a].x >= q[b].x {
+            blame(a, b, &mut ok);
+        }
+    }
+    let above = [
+        (1, 10),
+        (4, 11),
+        (0, 6),
+        (5, 9),
+        (7, 12),
+        (8, 13),
+        (12, 14),
+        (13, 18),
+        (12, 16),
+        (13, 16),
+        (16, 20),
+    ];
+    for (a, b) in above {
+        if q[a].y >= q[b].y {
+            blame(a, b, &mut ok);
+        }
+    }
+    ok
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use facecast_protocol::{Calibration, Pose};
+
+    fn face() -> [Vec2; NUM_POINTS] {
+        Calibration::generic()
+            .project(Pose::FRONTAL, [320.0, 240.0], 1.7)
+            .map(Vec2::from)
+    }
+
+    #[test]
+    fn the_neutral_face_passes_and_a_swapped_corner_fails() {
+        let m = face();
+        let z = [Vec2::ZERO; NUM_POINTS];
+        let ipd = m[10].distance(m[11]);
+        let cfg = VerifyConfig::default();
+        assert!(
+            verify(&m, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, &cfg)
+                .iter()
+                .all(|&v| v)
+        );
+        let mut p = m;
+        p[7] = m[10] - Vec2::new(3.0, 0.0); // inner corner jumped past the pupil
+        let ok = verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, &cfg);
+        assert!(!ok[7] && ok[10] && ok[6]);
+        let mut p = m;
+        p[20].y = m[12].y - 2.0; // lower lip above the nostrils
+        let ok = verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, &cfg);
+        assert!(!ok[20] && ok[12]);
+        let mut s = [0.9; NUM_POINTS];
+        s[3] = 0.2;
+        assert!(!verify(&m, &s, &m, &z, ipd, 0.0, &cfg)[3]);
+    }
+
+    #[test]
+    fn an_open_jaw_is_allowed_but_a_sudden_jump_is_not() {
+        let m = face();
+        let ipd = m[10].distance(m[11]);
+        let cfg = VerifyConfig::default();
+        let mut p = m;
+        p[20].y += 0.4 * ipd;
+        let mut last = [Vec2::ZERO; NUM_POINTS];
+        last[20] = Vec2::new(0.0, 0.35 * ipd);
+        assert!(verify(&p, &[0.9; NUM_POINTS], &m, &last, ipd, 0.0, &cfg)[20]);
+        assert!(
+            !verify(
+                &p,
+                &[0.9; NUM_POINTS],
+                &m,
+                &[Vec2::ZERO; NUM_POINTS],
+                ipd,
+                0.0,
+                &cfg
+            )[20]
+        );
+    }
+}
