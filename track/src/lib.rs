@@ -18,6 +18,9 @@ pub mod kalman;
 pub mod pattern;
 pub mod pose;
 pub mod pupil;
+pub mod tracker;
 pub mod verify;
 
 pub use error::TrackError;
+pub use features::ModelJets;
+pub use tracker::{Status, TrackOutput, Tracker, TrackerConfig};

@@ -35,6 +35,9 @@ pub struct Pattern {
     pub face: bool,
     /// Seed of the skin and background texture (fixed to the image, not to the face).
     pub texture_seed: u64,
+    /// How far the face moves between the even field and the odd one (1/60 s): the
+    /// even rows show it `even_lag` pixels back, as an interlaced camera does.
+    pub even_lag: Vec2,
 }
 
 impl Pattern {
@@ -59,6 +62,7 @@ impl Pattern {
             noise_std: 2.0,
             face: true,
             texture_seed: 7,
+            even_lag: Vec2::ZERO,
         }
     }
 
@@ -136,6 +140,20 @@ fn polyline(img: &mut [f32], w: usize, h: usize, pts: &[Vec2], half: f32, grey: 
 
 /// Draw the pattern into an interlaced frame; `seed` drives the sensor noise.
 pub fn render(p: &Pattern, seed: u64) -> GrayFrame {
+    if p.even_lag == Vec2::ZERO {
+        return render_still(p, seed);
+    }
+    let odd = render_still(p, seed);
+    let mut back = p.clone().shifted(-p.even_lag);
+    back.even_lag = Vec2::ZERO;
+    let mut even = render_still(&back, seed);
+    for y in (1..p.height).step_by(2) {
+        even.data[y * p.width..(y + 1) * p.width].copy_from_slice(&odd.data[y * p.width..(y + 1) * p.width]);
+    }
+    even
+}
+
+fn render_still(p: &Pattern, seed: u64) -> GrayFrame {
     let (w, h) = (p.width, p.height);
     let mut img = vec![0f32; w * h];
     for y in 0..h {
@@ -298,4 +316,29 @@ pub fn render(p: &Pattern, seed: u64) -> GrayFrame {
         }
     }
     GrayFrame::from_data(w, h, out, 0).expect("sizes match by construction")
+}
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_even_field_lags_the_odd_one() {
+        let mut p = Pattern::frontal(320.0, 210.0, 108.0);
+        p.even_lag = Vec2::new(2.0, 0.0);
+        let f = render(&p, 1);
+        let c = p.pupils[0];
+        let row = |y: usize| &f.data[y * 640..(y + 1) * 640];
+        // Bright pupil pixels of the even row through the centre, centred 2 px back.
+        let bright: Vec<usize> = (0..640)
+            .filter(|&x| row(c.y as usize)[x] > 130 && (x as f32 - c.x).abs() < 10.0)
+            .collect();
+        let mid = (bright[0] + bright[bright.len() - 1]) as f32 / 2.0;
+        assert!((mid - (c.x - 2.0)).abs() <= 0.5, "{mid} vs {}", c.x - 2.0);
+        // The odd row's dark pupil is centred on the point itself.
+        let dark: Vec<usize> = (0..640)
+            .filter(|&x| row(c.y as usize + 1)[x] < 50 && (x as f32 - c.x).abs() < 10.0)
+            .collect();
+        let mid = (dark[0] + dark[dark.len() - 1]) as f32 / 2.0;
+        assert!((mid - c.x).abs() <= 0.5, "{mid} vs {}", c.x);
+    }
 }

@@ -198,41 +198,115 @@ pub fn best_pair(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -
     best.map(|(_, p)| p)
 }
 
+/// The bright-minus-dark difference around one pupil, with the dark field sampled
+/// `comp` frame pixels away: where the head moved between the two fields (1/60 s), the
+/// dark field is read where the bright field's content went, so that a moving iris
+/// edge does not light up as a second pupil.
+#[derive(Clone, Debug, Default)]
+pub struct LocalDiff {
+    /// First column.
+    pub x0: isize,
+    /// First field row.
+    pub r0: isize,
+    /// Columns.
+    pub w: usize,
+    /// Field rows.
+    pub h: usize,
+    /// Differences, row-major, clamped at 0.
+    pub data: Vec<f32>,
+}
+
+impl LocalDiff {
+    /// The window of half-width `radius` frame pixels around `center`.
+    pub fn new(fields: &Fields, center: Vec2, radius: f32, comp: Vec2) -> LocalDiff {
+        let rx = radius.max(3.0);
+        let rr = (rx / 2.0).max(2.0);
+        let x0 = (center.x - rx).floor() as isize;
+        let r0 = ((center.y / 2.0) - rr).floor() as isize;
+        let w = (2.0 * rx).ceil() as usize + 2;
+        let h = (2.0 * rr).ceil() as usize + 2;
+        let mut data = vec![0f32; w * h];
+        let still = comp.length_squared() < 1e-4;
+        for j in 0..h {
+            let r = r0 + j as isize;
+            for i in 0..w {
+                let x = x0 + i as isize;
+                if x < 0 || r < 0 || x as usize >= fields.width || r as usize >= fields.rows {
+                    continue;
+                }
+                data[j * w + i] = if still {
+                    fields.diff[r as usize * fields.width + x as usize] as f32
+                } else {
+                    let b = fields.bright[r as usize * fields.width + x as usize] as f32;
+                    (b - dark_at_frame(fields, x as f32 + comp.x, 2.0 * r as f32 + comp.y)).max(0.0)
+                };
+            }
+        }
+        LocalDiff { x0, r0, w, h, data }
+    }
+
+    fn at(&self, i: usize, j: usize) -> f32 {
+        self.data[j * self.w + i]
+    }
+
+    fn peak(&self) -> f32 {
+        self.data.iter().copied().fold(0.0, f32::max)
+    }
+}
+
+/// The dark field at a frame point, bilinear (dark rows sit at frame `y = 2r + 1`).
+fn dark_at_frame(fields: &Fields, x: f32, y: f32) -> f32 {
+    let fr = (y - 1.0) / 2.0;
+    let (x0, r0) = (x.floor(), fr.floor());
+    let (ax, ar) = (x - x0, fr - r0);
+    let (x0, r0) = (x0 as isize, r0 as isize);
+    let v = |dx: isize, dr: isize| fields.dark_at(x0 + dx, r0 + dr) as f32;
+    (v(0, 0) * (1.0 - ax) + v(1, 0) * ax) * (1.0 - ar) + (v(0, 1) * (1.0 - ax) + v(1, 1) * ax) * ar
+}
+
 /// Mean shift on the difference image (after [13]): from `start`, move to the
 /// difference-weighted centroid of a window of half-width `radius` frame pixels until
 /// it settles; then fit the pupil by moments of its soft coverage. `None` when the
 /// window holds no difference above `min_peak` (the eye is shut or covered); the tracker
-/// sets it from the pupil's calibrated brightness.
-pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32) -> Option<Pupil> {
+/// sets it from the pupil's calibrated brightness. `comp` is the head's motion from
+/// the bright field to the dark one (see [`LocalDiff`]).
+pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32, comp: Vec2) -> Option<Pupil> {
+    // One window, twice the search radius, holds every step of the shift.
+    let local = LocalDiff::new(fields, start, 2.0 * radius, comp);
     let rx = radius.max(3.0);
-    let rr = (rx / 2.0).max(2.0);
     let mut c = start;
     for _ in 0..12 {
-        let (x0, x1) = ((c.x - rx).floor() as isize, (c.x + rx).ceil() as isize);
-        let (r0, r1) = (
-            ((c.y / 2.0) - rr).floor() as isize,
-            ((c.y / 2.0) + rr).ceil() as isize,
-        );
-        let mut peak = 0u8;
-        for r in r0..=r1 {
-            for x in x0..=x1 {
-                peak = peak.max(fields.diff_at(x, r));
-            }
-        }
-        if (peak as f32) < min_peak {
-            return None;
-        }
-        let floor = 0.25 * peak as f32;
-        let (mut sw, mut sx, mut sy) = (0f32, 0f32, 0f32);
-        for r in r0..=r1 {
-            for x in x0..=x1 {
-                let wgt = fields.diff_at(x, r) as f32 - floor;
-                if wgt > 0.0 {
-                    sw += wgt;
-                    sx += wgt * x as f32;
-                    sy += wgt * 2.0 * r as f32;
+        let in_window = |i: usize, j: usize| {
+            let y = 2.0 * (local.r0 + j as isize) as f32;
+            let x = (local.x0 + i as isize) as f32;
+            ((y - c.y).abs() <= rx && (x - c.x).abs() <= rx).then_some((x, y))
+        };
+        let mut peak = 0f32;
+        for j in 0..local.h {
+            for i in 0..local.w {
+                if in_window(i, j).is_some() {
+                    peak = peak.max(local.at(i, j));
                 }
             }
+        }
+        if peak < min_peak {
+            return None;
+        }
+        let floor = 0.25 * peak;
+        let (mut sw, mut sx, mut sy) = (0f32, 0f32, 0f32);
+        for j in 0..local.h {
+            for i in 0..local.w {
+                let Some((x, y)) = in_window(i, j) else { continue };
+                let wgt = local.at(i, j) - floor;
+                if wgt > 0.0 {
+                    sw += wgt;
+                    sx += wgt * x;
+                    sy += wgt * y;
+                }
+            }
+        }
+        if sw <= 0.0 {
+            return None;
         }
         let next = Vec2::new(sx / sw, sy / sw);
         let moved = next.distance(c);
@@ -241,39 +315,28 @@ pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32) -> O
             break;
         }
     }
-    fit(fields, c, rx, min_peak)
+    fit(&LocalDiff::new(fields, c, rx, comp), min_peak)
 }
 
-/// The pupil's ellipse by moments of its soft coverage around `c`: a pixel at or above
+/// The pupil's ellipse by moments of its soft coverage in a window: a pixel at or above
 /// 3/4 of the local peak counts fully, one at or below 1/4 not at all, linearly between,
 /// which recovers sub-pixel edges of a blurred disc.
-pub fn fit(fields: &Fields, c: Vec2, radius: f32, min_peak: f32) -> Option<Pupil> {
-    let rx = radius.max(3.0);
-    let rr = (rx / 2.0).max(2.0);
-    let (x0, x1) = ((c.x - rx).floor() as isize, (c.x + rx).ceil() as isize);
-    let (r0, r1) = (
-        ((c.y / 2.0) - rr).floor() as isize,
-        ((c.y / 2.0) + rr).ceil() as isize,
-    );
-    let mut peak = 0u8;
-    for r in r0..=r1 {
-        for x in x0..=x1 {
-            peak = peak.max(fields.diff_at(x, r));
-        }
-    }
-    if (peak as f32) < min_peak {
+pub fn fit(local: &LocalDiff, min_peak: f32) -> Option<Pupil> {
+    let peak = local.peak();
+    if peak < min_peak {
         return None;
     }
-    let lo = 0.25 * peak as f32;
-    let hi = 0.75 * peak as f32;
+    let lo = 0.25 * peak;
+    let hi = 0.75 * peak;
     let mut m = Moments::default();
     let mut widest = 0f32;
-    for r in r0..=r1 {
+    for j in 0..local.h {
         let mut row = 0f32;
-        for x in x0..=x1 {
-            let cov = ((fields.diff_at(x, r) as f32 - lo) / (hi - lo)).clamp(0.0, 1.0);
+        let y = 2.0 * (local.r0 + j as isize) as f64;
+        for i in 0..local.w {
+            let cov = ((local.at(i, j) - lo) / (hi - lo)).clamp(0.0, 1.0);
             if cov > 0.0 {
-                m.add(x as f64, 2.0 * r as f64, cov as f64);
+                m.add((local.x0 + i as isize) as f64, y, cov as f64);
                 row += cov;
             }
         }
@@ -289,12 +352,8 @@ pub fn fit(fields: &Fields, c: Vec2, radius: f32, min_peak: f32) -> Option<Pupil
         center: ellipse.center,
         ellipse,
         area,
-        peak: peak as f32,
-        height: if widest > 0.0 {
-            2.0 * m.w as f32 / widest
-        } else {
-            0.0
-        },
+        peak,
+        height: if widest > 0.0 { area / widest } else { 0.0 },
     })
 }
 
@@ -348,7 +407,14 @@ pub(crate) mod tests {
         let mut p = Pattern::frontal(300.0, 250.0, 104.0);
         p.pupils[0] += Vec2::new(0.3, 0.6);
         let fields = fields_of(&p, 2);
-        let got = mean_shift(&fields, p.pupils[0] + Vec2::new(4.0, -3.0), 10.0, 25.0).unwrap();
+        let got = mean_shift(
+            &fields,
+            p.pupils[0] + Vec2::new(4.0, -3.0),
+            10.0,
+            25.0,
+            Vec2::ZERO,
+        )
+        .unwrap();
         assert!(
             got.center.distance(p.pupils[0]) < 0.4,
             "{} vs {}",
@@ -366,15 +432,15 @@ pub(crate) mod tests {
     #[test]
     fn closing_lids_shrink_the_pupil_and_shut_ones_hide_it() {
         let mut p = Pattern::frontal(320.0, 240.0, 110.0);
-        let open = mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, 25.0).unwrap();
+        let open = mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, 25.0, Vec2::ZERO).unwrap();
         let min_peak = 0.5 * open.peak;
         p.eye_open = [1.0, 0.5];
-        let half = mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, min_peak).unwrap();
+        let half = mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, min_peak, Vec2::ZERO).unwrap();
         let ratio = half.height / open.height;
         assert!((ratio - 0.5).abs() < 0.08, "height ratio {ratio}");
         assert!(half.ellipse.axis_ratio() < open.ellipse.axis_ratio());
         p.eye_open = [1.0, 0.0];
-        assert!(mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, min_peak).is_none());
+        assert!(mean_shift(&fields_of(&p, 3), p.pupils[1], 10.0, min_peak, Vec2::ZERO).is_none());
     }
 
     #[test]
@@ -393,5 +459,28 @@ pub(crate) mod tests {
         let fields = fields_of(&p, 5);
         assert!(glare_at(&fields, p.pupils[0], 6.0));
         assert!(!glare_at(&fields, p.pupils[1], 6.0));
+    }
+}
+
+#[cfg(test)]
+mod motion_tests {
+    use super::*;
+    use crate::pattern::{Pattern, render};
+
+    #[test]
+    fn compensating_the_field_lag_removes_the_iris_edge_ghost() {
+        let mut p = Pattern::frontal(320.0, 240.0, 110.0);
+        let lag = Vec2::new(4.0, 0.0);
+        p.even_lag = lag;
+        let mut fields = Fields::default();
+        fields.split(&render(&p, 1)).unwrap();
+        let bright_at = p.pupils[0] - lag;
+        let got = mean_shift(&fields, p.pupils[0], 13.0, 25.0, lag).unwrap();
+        assert!(
+            got.center.distance(bright_at) < 0.5,
+            "{} vs {bright_at}",
+            got.center
+        );
+        assert!(got.ellipse.axis_ratio() > 0.8, "{:?}", got.ellipse);
     }
 }

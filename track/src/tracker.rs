@@ -1,0 +1,651 @@
+//! [`Tracker`]: the whole of section 2 as one state machine with the rav1e-like shape of
+//! the project's stages (STYLE.md, point 2): a frame with its capture time goes in,
+//! [`FrameParams`] come out together with the tracker's [`Status`] as a value, and the
+//! [`Calibration`] whenever a new epoch is issued. It never reads the clock.
+//!
+//! Configuration ([`TrackerConfig`]) is read-only; everything that evolves (filters,
+//! jets, pose, calibration) is tracker state.
+//!
+//! # Loss and reset rule
+//! - One pupil missing: a wink, or glare on glasses (recognised by a near-white dark
+//!   field at the pupil). The pupil is inferred from the face model and marked invalid;
+//!   a wink reads eye-open 0, glare keeps the last eye-open value.
+//! - Both pupils missing while the rigid features still match their calibrated jets: a
+//!   blink. The face stays, both eyes read 0, up to [`TrackerConfig::blink_max_s`].
+//! - Both pupils missing longer, or the rigid features no longer matching, or the frame
+//!   blank: the face is lost and `face: false` is reported, without invented positions.
+//! - The face is re-acquired from the first frame that shows a pupil pair. Within
+//!   [`TrackerConfig::reset_after_s`] of the loss the calibration is kept (features are
+//!   re-detected with the subject's own calibrated jets); after a longer loss the
+//!   tracker resets (`reset: true`) and calibrates again under a new epoch (paper,
+//!   section 6: "automatically reset to the initial condition and start over").
+
+use facecast_protocol::{Calibration, Epoch, FrameParams, GrayFrame, NUM_POINTS};
+use glam::Vec2;
+
+use crate::calibrate::{CalibConfig, Calibrated, Calibrator};
+use crate::error::TrackError;
+use crate::features::{self, FeatureConfig, FeatureTracks, ModelJets, Similarity};
+use crate::fields::{Fields, Pyramid};
+use crate::gabor::Bank;
+use crate::gaze;
+use crate::jet::Jet;
+use crate::kalman::{Kalman, KalmanConfig};
+use crate::pose::{self, PoseFilter, PoseFit};
+use crate::pupil::{self, Pupil, PupilConfig};
+use crate::verify::{self, VerifyConfig};
+
+/// Everything the tracker is told and never changes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackerConfig {
+    /// Pupil candidates and pairing.
+    pub pupil: PupilConfig,
+    /// The pupils' Kalman filters.
+    pub pupil_kalman: KalmanConfig,
+    /// The feature points' filters and jet matching.
+    pub features: FeatureConfig,
+    /// Confidence verification.
+    pub verify: VerifyConfig,
+    /// Automatic calibration.
+    pub calib: CalibConfig,
+    /// The model-jet bunch for the initial detection; without it the features start
+    /// where the anthropometric layout puts them.
+    pub model: Option<ModelJets>,
+    /// How far the initial detection may move a point from the layout's guess, as a
+    /// fraction of the inter-pupil distance.
+    pub detect_reach: f32,
+    /// Longest time both pupils may be missing as a blink before the face counts as
+    /// lost, seconds.
+    pub blink_max_s: f32,
+    /// A loss longer than this resets the tracker and its calibration, seconds.
+    pub reset_after_s: f32,
+    /// Frames with an image but no bright-pupil candidate pair, from the start, before
+    /// the camera is reported as not active-IR.
+    pub no_ir_frames: u32,
+    /// Radius of the eyeball, millimetres of a 63 mm inter-pupil distance.
+    pub eyeball_radius_mm: f32,
+    /// Time from the bright (even) field to the frame's instant (the odd field), s.
+    pub field_lag_s: f32,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        TrackerConfig {
+            pupil: PupilConfig::default(),
+            pupil_kalman: KalmanConfig {
+                accel_std: 4000.0,
+                meas_std: 0.35,
+            },
+            features: FeatureConfig::default(),
+            verify: VerifyConfig::default(),
+            calib: CalibConfig::default(),
+            model: None,
+            detect_reach: 0.15,
+            blink_max_s: 0.6,
+            reset_after_s: 3.0,
+            no_ir_frames: 30,
+            eyeball_radius_mm: 12.0,
+            field_lag_s: 1.0 / 60.0,
+        }
+    }
+}
+
+/// What the tracker is doing, reported with every frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Status {
+    /// No face yet: looking for a pupil pair.
+    Searching,
+    /// A face was found and the first frontal frames are being collected.
+    Calibrating {
+        /// Frames collected.
+        frames: usize,
+        /// Frames needed.
+        needed: usize,
+    },
+    /// Tracking a calibrated face.
+    Tracking,
+    /// The face was lost this long ago.
+    Lost {
+        /// Seconds since the loss.
+        seconds: f32,
+    },
+    /// The tracker restarted after a long loss with this frame and calibrates anew.
+    Reset,
+    /// No bright-pupil difference between the fields in any frame so far: this is not
+    /// an active-IR camera (or no eyes were ever in view). See [`Status::advice`].
+    NotActiveIr {
+        /// Frames seen without a pupil pair.
+        frames: u32,
+    },
+}
+
+impl Status {
+    /// What a user should do about this status, if anything.
+    pub fn advice(&self) -> Option<&'static str> {
+        match self {
+            Status::NotActiveIr { .. } => Some(
+                "no bright-pupil difference between the even and odd fields: this looks like an ordinary \
+                 camera. The tracker needs an interlaced IR camera whose inner LED ring lights the even \
+                 field and outer ring the odd field (paper, section 2.1); without one, use the simulated \
+                 camera (--source sim).",
+            ),
+            Status::Lost { .. } => {
+                Some("the face is out of view or covered; it is re-acquired when it returns")
+            }
+            _ => None,
+        }
+    }
+}
+
+/// The tracker's answer for one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackOutput {
+    /// The frame's parameters (`face: false` when there is none).
+    pub params: FrameParams,
+    /// What the tracker is doing.
+    pub status: Status,
+    /// A new calibration, on the frame that issues its epoch.
+    pub calibration: Option<Calibration>,
+}
+
+/// Rigid points (they move with the head, not with expression): the loss test asks
+/// whether these still look like the calibrated face.
+const RIGID: [usize; 10] = [0, 2, 3, 5, 6, 7, 8, 9, 12, 13];
+
+/// Weight of each point in the pose fit: eye corners and nostrils move only with the
+/// head; brow ends and mouth corners less so; contour points and pupils not at all.
+const POSE_WEIGHTS: [f32; NUM_POINTS] = [
+    0.5, 0.1, 0.5, 0.5, 0.1, 0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.3, 0.05, 0.05, 0.05, 0.3, 0.05,
+    0.05, 0.05,
+];
+
+#[derive(Clone, Debug)]
+struct Face {
+    pupils: [Kalman; 2],
+    features: FeatureTracks,
+    filter: PoseFilter,
+    fit: PoseFit,
+    offsets: [Vec2; NUM_POINTS],
+    eye_open: [f32; 2],
+    gaze: [[f32; 2]; 2],
+    both_missing_since: Option<u64>,
+    calibrator: Option<Calibrator>,
+    /// Mean of the eye corners in the last frame, pixels.
+    corner_mean: Vec2,
+    /// The eye corners' velocity in the last frame, pixels per second.
+    head_vel: Vec2,
+    /// Running mean of the rigid points' jet similarity while both pupils show.
+    sim_norm: f32,
+    /// Running mean of the pose fit's residual while both pupils show, pixels.
+    rms_norm: f32,
+}
+
+#[derive(Clone, Debug)]
+enum State {
+    Searching,
+    Active(Box<Face>),
+    Lost { since_us: u64 },
+}
+
+/// The active-IR face tracker.
+#[derive(Clone, Debug)]
+pub struct Tracker {
+    cfg: TrackerConfig,
+    fields: Fields,
+    pyr: Pyramid,
+    bank: Option<Bank>,
+    size: Option<(usize, usize)>,
+    sequence: u64,
+    last_time_us: Option<u64>,
+    last_epoch: Epoch,
+    calibrated: Option<Calibrated>,
+    reference: Option<[Jet; NUM_POINTS]>,
+    state: State,
+    frames_without_pupils: u32,
+    ever_pupils: bool,
+}
+
+impl Tracker {
+    /// A tracker with nothing seen yet.
+    pub fn new(cfg: TrackerConfig) -> Tracker {
+        Tracker {
+            cfg,
+            fields: Fields::default(),
+            pyr: Pyramid::default(),
+            bank: None,
+            size: None,
+            sequence: 0,
+            last_time_us: None,
+            last_epoch: 0,
+            calibrated: None,
+            reference: None,
+            state: State::Searching,
+            frames_without_pupils: 0,
+            ever_pupils: false,
+        }
+    }
+
+    /// The current calibration, if the subject has been calibrated.
+    pub fn calibration(&self) -> Option<&Calibration> {
+        self.calibrated.as_ref().map(|c| &c.calibration)
+    }
+
+    /// Track one frame. `frame.capture_time_us` is its (odd field's) instant.
+    ///
+    /// # Errors
+    /// [`TrackError::FrameSize`] for a frame that has no two fields (odd height, too
+    /// small, wrong buffer size) and [`TrackError::SizeChanged`] when the size changes
+    /// mid-stream. Frames without a face are not errors.
+    pub fn track(&mut self, frame: &GrayFrame) -> Result<TrackOutput, TrackError> {
+        if let Some((w, h)) = self.size
+            && (w, h) != (frame.width, frame.height)
+        {
+            return Err(TrackError::SizeChanged {
+                was_w: w,
+                was_h: h,
+                width: frame.width,
+                height: frame.height,
+            });
+        }
+        self.fields.split(frame)?;
+        self.size = Some((frame.width, frame.height));
+        let t = frame.capture_time_us;
+        let dt = match self.last_time_us {
+            Some(l) if t > l => ((t - l) as f32 * 1e-6).min(0.5),
+            _ => 1.0 / 30.0,
+        };
+        self.last_time_us = Some(t);
+        let seq = self.sequence;
+        self.sequence += 1;
+        let stats = self.fields.stats();
+        // A frame with no picture (black, saturated, lens cap) has no face.
+        let blank = stats.dark_std < 1.5;
+        let state = std::mem::replace(&mut self.state, State::Searching);
+        let out = match state {
+            State::Active(face) if !blank => self.step(*face, seq, t, dt),
+            State::Active(_) => {
+                self.state = State::Lost { since_us: t };
+                self.no_face(seq, t, Status::Lost { seconds: 0.0 })
+            }
+            State::Searching => self.search(seq, t, None, blank),
+            State::Lost { since_us } => self.search(seq, t, Some(since_us), blank),
+        };
+        Ok(out)
+    }
+
+    fn epoch(&self) -> Epoch {
+        self.calibrated.as_ref().map_or(0, |c| c.calibration.epoch)
+    }
+
+    fn layout(&self) -> Calibration {
+        self.calibrated
+            .as_ref()
+            .map_or_else(Calibration::generic, |c| c.calibration.clone())
+    }
+
+    fn no_face(&self, seq: u64, t: u64, status: Status) -> TrackOutput {
+        TrackOutput {
+            params: FrameParams::no_face(seq, t, self.epoch()),
+            status,
+            calibration: None,
+        }
+    }
+
+    fn search(&mut self, seq: u64, t: u64, lost_since: Option<u64>, blank: bool) -> TrackOutput {
+        let waiting = |me: &Tracker| match lost_since {
+            Some(s) => Status::Lost {
+                seconds: t.saturating_sub(s) as f32 * 1e-6,
+            },
+            None if !me.ever_pupils && me.frames_without_pupils >= me.cfg.no_ir_frames => {
+                Status::NotActiveIr {
+                    frames: me.frames_without_pupils,
+                }
+            }
+            None => Status::Searching,
+        };
+        let keep_state = |me: &mut Tracker| {
+            me.state = match lost_since {
+                Some(s) => State::Lost { since_us: s },
+                None => State::Searching,
+            }
+        };
+        if blank {
+            keep_state(self);
+            return self.no_face(seq, t, waiting(self));
+        }
+        let cands = pupil::candidates(&self.fields, &self.cfg.pupil);
+        let Some(pair) = pupil::best_pair(&cands, &self.cfg.pupil, None) else {
+            if !self.ever_pupils {
+                self.frames_without_pupils = self.frames_without_pupils.saturating_add(1);
+            }
+            keep_state(self);
+            return self.no_face(seq, t, waiting(self));
+        };
+        self.ever_pupils = true;
+        let reset = lost_since.is_some_and(|s| t.saturating_sub(s) as f32 * 1e-6 > self.cfg.reset_after_s)
+            && self.calibrated.is_some();
+        if reset {
+            self.calibrated = None;
+            self.reference = None;
+        }
+        let ipd0 = pair[0].ellipse.center.distance(pair[1].ellipse.center);
+        let pupils: [Option<Pupil>; 2] = std::array::from_fn(|e| {
+            pupil::mean_shift(
+                &self.fields,
+                pair[e].ellipse.center,
+                (0.1 * ipd0).max(6.0),
+                self.cfg.pupil.min_contrast,
+                Vec2::ZERO,
+            )
+        });
+        let (Some(pr), Some(pl)) = (pupils[0], pupils[1]) else {
+            keep_state(self);
+            return self.no_face(seq, t, waiting(self));
+        };
+        let centers = [pr.center, pl.center];
+        let ipd = centers[0].distance(centers[1]);
+        self.pyr.build(&self.fields);
+        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd)) {
+            self.bank = Some(Bank::for_ipd(ipd));
+        }
+        let bank = self.bank.as_ref().expect("bank just set");
+        let layout = self.layout();
+        let guess = features::layout_guess(centers, &layout);
+        let reach = self.cfg.detect_reach * ipd;
+        let (mut points, _) = match (&self.reference, &self.cfg.model) {
+            (Some(r), _) => features::detect(
+                &self.pyr,
+                bank,
+                &guess,
+                &ModelJets {
+                    norm_ipd: crate::gabor::NORM_IPD,
+                    faces: vec![r.to_vec()],
+                },
+                reach,
+            ),
+            (None, Some(m)) => features::detect(&self.pyr, bank, &guess, m, reach),
+            (None, None) => (guess, [1.0; NUM_POINTS]),
+        };
+        points[10] = centers[0];
+        points[11] = centers[1];
+        let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, &self.cfg.features);
+        if let Some(r) = &self.reference {
+            tracks.reference = *r;
+        }
+        let init = PoseFit::from_corners(&points, &layout);
+        let fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
+        let model = fit.project(&layout);
+        let face = Face {
+            pupils: std::array::from_fn(|e| Kalman::new(centers[e], self.cfg.pupil_kalman)),
+            features: tracks,
+            filter: PoseFilter::new(fit.pose),
+            fit,
+            offsets: std::array::from_fn(|i| points[i] - model[i]),
+            eye_open: [1.0; 2],
+            gaze: [[0.0; 2]; 2],
+            both_missing_since: None,
+            calibrator: self.calibrated.is_none().then(Calibrator::default),
+            corner_mean: (points[6] + points[7] + points[8] + points[9]) / 4.0,
+            head_vel: Vec2::ZERO,
+            sim_norm: 0.9,
+            rms_norm: fit.rms.max(0.5),
+        };
+        let status = if reset {
+            Status::Reset
+        } else if face.calibrator.is_some() {
+            Status::Calibrating {
+                frames: 0,
+                needed: self.cfg.calib.frames,
+            }
+        } else {
+            Status::Tracking
+        };
+        let params = FrameParams {
+            sequence: seq,
+            capture_time_us: t,
+            epoch: self.epoch(),
+            face: true,
+            reset,
+            points: points.map(|p| p.to_array()),
+            valid: [true; NUM_POINTS],
+            pose: fit.pose,
+            translation: ((points[6] + points[7] + points[8] + points[9]) / 4.0).to_array(),
+            scale: fit.scale,
+            gaze_deg: [[0.0; 2]; 2],
+            eye_open: [1.0; 2],
+        };
+        self.state = State::Active(Box::new(face));
+        TrackOutput {
+            params,
+            status,
+            calibration: None,
+        }
+    }
+
+    fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32) -> TrackOutput {
+        let layout = self.layout();
+        let ipd_img = layout.ipd * face.fit.scale;
+        // Pupils: Kalman prediction, mean shift on the difference image from there.
+        let before = [face.pupils[0].pos, face.pupils[1].pos];
+        let mut measured: [Option<Pupil>; 2] = [None, None];
+        let mut glare = [false; 2];
+        for e in 0..2 {
+            face.pupils[e].predict(dt, Vec2::ZERO);
+            let pred = face.pupils[e].pos;
+            let min_peak = self.calibrated.as_ref().map_or(self.cfg.pupil.min_contrast, |c| {
+                (0.4 * c.pupil_peak[e]).max(self.cfg.pupil.min_contrast)
+            });
+            let radius = (0.12 * ipd_img).max(6.0);
+            // The head's last velocity tells how far it moved between the fields.
+            let comp = face.head_vel * self.cfg.field_lag_s;
+            measured[e] = pupil::mean_shift(&self.fields, pred, radius, min_peak, comp)
+                .filter(|p| p.center.distance(pred) < 0.3 * ipd_img);
+            if measured[e].is_none() {
+                glare[e] = pupil::glare_at(&self.fields, pred, radius);
+            }
+        }
+        let head = match (measured[0], measured[1]) {
+            (Some(r), Some(l)) => Similarity::between(before, [r.center, l.center]),
+            (Some(p), None) | (None, Some(p)) => {
+                let e = if measured[0].is_some() { 0 } else { 1 };
+                let d = p.center - before[e];
+                Similarity {
+                    from: Vec2::ZERO,
+                    to: d,
+                    ..Similarity::IDENTITY
+                }
+            }
+            (None, None) => Similarity::IDENTITY,
+        };
+        for e in 0..2 {
+            if let Some(m) = measured[e] {
+                face.pupils[e].update(m.center, 1.0);
+            }
+        }
+        // Features: predicted with the head motion, measured by their jets.
+        self.pyr.build(&self.fields);
+        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd_img)) {
+            self.bank = Some(Bank::for_ipd(ipd_img));
+        }
+        let bank = self.bank.as_ref().expect("bank just set");
+        face.features.predict(dt, &head);
+        let meas = face.features.measure(&self.pyr, bank, &self.cfg.features);
+        let predicted = face.features.positions();
+        let mut pts: [Vec2; NUM_POINTS] = std::array::from_fn(|i| meas[i].map_or(predicted[i], |m| m.pos));
+        let mut sims: [f32; NUM_POINTS] = std::array::from_fn(|i| meas[i].map_or(1.0, |m| m.similarity));
+        // The pupils were seen in the even field, 1/60 s before the frame's instant; the
+        // eye corners, measured in the odd field, show how far the head moved since.
+        let lag = self.cfg.field_lag_s;
+        let corners = (pts[6] + pts[7] + pts[8] + pts[9]) / 4.0;
+        let head_vel = (corners - face.corner_mean) / dt.max(1e-3);
+        face.corner_mean = corners;
+        // A change of head speed moved the iris between the fields differently than the
+        // last frame's speed said: measure the pupils again with the new compensation.
+        if ((head_vel - face.head_vel) * lag).length() > 0.5 {
+            for e in 0..2 {
+                if let Some(m) = measured[e] {
+                    let radius = (0.12 * ipd_img).max(6.0);
+                    let again = pupil::mean_shift(&self.fields, m.center, radius, 0.0, head_vel * lag);
+                    if let Some(a) = again.filter(|a| a.peak >= 0.8 * m.peak) {
+                        measured[e] = Some(a);
+                        face.pupils[e].pos += a.center - m.center;
+                    }
+                }
+            }
+        }
+        face.head_vel = head_vel;
+        for e in 0..2 {
+            pts[10 + e] = face.pupils[e].pos + head_vel * lag;
+            sims[10 + e] = if measured[e].is_some() { 1.0 } else { 0.0 };
+        }
+        let weights: [f32; NUM_POINTS] = std::array::from_fn(|i| {
+            if sims[i] >= self.cfg.verify.min_similarity {
+                POSE_WEIGHTS[i]
+            } else {
+                0.0
+            }
+        });
+        let mut fit = pose::fit(&pts, &weights, &layout, face.fit);
+        if !(fit.scale.is_finite() && fit.scale > 0.0 && fit.pose.to_array().iter().all(|a| a.is_finite())) {
+            fit = pose::fit(&pts, &weights, &layout, PoseFit::from_corners(&pts, &layout));
+        }
+        let model = fit.project(&layout);
+        let mut ok = verify::verify(
+            &pts,
+            &sims,
+            &model,
+            &face.offsets,
+            layout.ipd * fit.scale,
+            fit.pose.roll_deg,
+            &self.cfg.verify,
+        );
+        let inferred: [Vec2; NUM_POINTS] = std::array::from_fn(|i| model[i] + face.offsets[i]);
+        face.features.update(&self.pyr, bank, &meas, &ok, &inferred);
+        let tracked = face.features.positions();
+        let mut points: [Vec2; NUM_POINTS] =
+            std::array::from_fn(|i| if ok[i] { tracked[i] } else { inferred[i] });
+        // Pupils: measured, or inferred from the eye model with the last gaze.
+        let radius = self.cfg.eyeball_radius_mm * layout.ipd / Calibration::generic().ipd;
+        let mut eye_open = face.eye_open;
+        for e in 0..2 {
+            match measured[e] {
+                Some(m) => {
+                    points[10 + e] = pts[10 + e];
+                    ok[10 + e] = true;
+                    face.gaze[e] = gaze::estimate(e, points[10 + e], &fit, &layout, radius);
+                    eye_open[e] = match &self.calibrated {
+                        Some(c) => (m.height / (c.pupil_height[e] * fit.scale).max(1e-3)).clamp(0.0, 1.5),
+                        None => 1.0,
+                    };
+                }
+                None => {
+                    points[10 + e] = gaze::project_pupil(e, face.gaze[e], &fit, &layout, radius);
+                    ok[10 + e] = false;
+                    face.pupils[e].reset_to(points[10 + e] - head_vel * lag);
+                    if !glare[e] {
+                        eye_open[e] = 0.0;
+                    }
+                }
+            }
+        }
+        for i in 0..NUM_POINTS {
+            if ok[i] && features::is_jet_point(i) {
+                face.offsets[i] = points[i] - model[i];
+            }
+        }
+        let pose = face.filter.step(dt, fit.pose);
+        face.fit = fit;
+        face.eye_open = eye_open;
+
+        // Loss: both pupils gone (not under glare) too long, or the face no longer there.
+        let rigid_sim = RIGID.iter().map(|&i| sims[i]).sum::<f32>() / RIGID.len() as f32;
+        let (w, h) = (self.fields.width as f32, 2.0 * self.fields.rows as f32);
+        let outside = points[10..12]
+            .iter()
+            .any(|p| p.x < 0.0 || p.y < 0.0 || p.x >= w || p.y >= h);
+        let both_gone = measured.iter().all(|m| m.is_none()) && !glare.iter().all(|&g| g);
+        if both_gone {
+            face.both_missing_since.get_or_insert(t);
+        } else {
+            face.both_missing_since = None;
+        }
+        let blink_too_long = face
+            .both_missing_since
+            .is_some_and(|s| t.saturating_sub(s) as f32 * 1e-6 > self.cfg.blink_max_s);
+        // The face is judged against how well it matched while both pupils showed: a
+        // blink leaves brows, corners and nostrils as they were, a vanished face does not.
+        let ipd_now = layout.ipd * fit.scale;
+        let face_gone = rigid_sim < face.sim_norm - 0.08 || fit.rms > 2.0 * face.rms_norm + 0.02 * ipd_now;
+        if !both_gone && measured.iter().all(|m| m.is_some()) {
+            face.sim_norm += 0.1 * (rigid_sim - face.sim_norm);
+            face.rms_norm += 0.1 * (fit.rms - face.rms_norm);
+        }
+        if (both_gone && (face_gone || outside)) || blink_too_long || rigid_sim < 0.4 {
+            self.state = State::Lost { since_us: t };
+            return self.no_face(seq, t, Status::Lost { seconds: 0.0 });
+        }
+
+        // Calibration from the first frontal frames.
+        let mut issued = None;
+        let mut status = Status::Tracking;
+        if let Some(cal) = face.calibrator.as_mut() {
+            let frontal = [fit.pose.yaw_deg, fit.pose.pitch_deg];
+            if measured.iter().all(|m| m.is_some()) && cal.accepts(&points, frontal, &self.cfg.calib) {
+                let m = [measured[0].expect("both"), measured[1].expect("both")];
+                cal.push(points, [m[0].height, m[1].height], [m[0].peak, m[1].peak]);
+            } else {
+                cal.clear();
+            }
+            status = Status::Calibrating {
+                frames: cal.len(),
+                needed: self.cfg.calib.frames,
+            };
+            if cal.len() >= self.cfg.calib.frames {
+                self.last_epoch = if self.last_epoch == 255 {
+                    1
+                } else {
+                    self.last_epoch + 1
+                };
+                let c: Calibrated = cal.finish(self.last_epoch).expect("frames collected");
+                // The subject's own jets at the calibrated frame become the references.
+                for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
+                    face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);
+                }
+                self.reference = Some(face.features.reference);
+                let new_layout = c.calibration.clone();
+                let init = PoseFit::from_corners(&points, &new_layout);
+                face.fit = pose::fit(&points, &POSE_WEIGHTS, &new_layout, init);
+                face.filter = PoseFilter::new(face.fit.pose);
+                let model = face.fit.project(&new_layout);
+                face.offsets = std::array::from_fn(|i| points[i] - model[i]);
+                face.calibrator = None;
+                issued = Some(new_layout);
+                self.calibrated = Some(c);
+                eye_open = [1.0; 2];
+                status = Status::Tracking;
+            }
+        }
+        let final_fit = face.fit;
+        let gaze_deg = face.gaze;
+        self.state = State::Active(Box::new(face));
+        TrackOutput {
+            params: FrameParams {
+                sequence: seq,
+                capture_time_us: t,
+                epoch: self.epoch(),
+                face: true,
+                reset: false,
+                points: points.map(|p| p.to_array()),
+                valid: ok,
+                pose: if issued.is_some() { final_fit.pose } else { pose },
+                translation: ((points[6] + points[7] + points[8] + points[9]) / 4.0).to_array(),
+                scale: final_fit.scale,
+                gaze_deg,
+                eye_open,
+            },
+            status,
+            calibration: issued,
+        }
+    }
+}
