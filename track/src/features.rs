@@ -20,6 +20,62 @@ pub fn is_jet_point(i: usize) -> bool {
     i != PointId::RightPupil.index() && i != PointId::LeftPupil.index()
 }
 
+/// The contour points and the two end points whose line they lie along: brow middles
+/// between their brow's ends, the mid-lip points between the mouth corners.
+pub const CONTOUR: [(usize, usize, usize); 8] = [
+    (1, 0, 2),
+    (4, 3, 5),
+    (15, 14, 18),
+    (16, 14, 18),
+    (17, 14, 18),
+    (19, 14, 18),
+    (20, 14, 18),
+    (21, 14, 18),
+];
+
+/// Where each contour point sits along its end points' line (0 at the first, 1 at the
+/// second), in [`CONTOUR`] order.
+///
+/// A jet on a nearly straight edge cannot tell where along the edge it is (the aperture
+/// problem: the lips look alike from corner to centre), so the tracker takes that
+/// coordinate from the face's geometry and measures only across the edge.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContourParams(pub [f32; 8]);
+
+impl ContourParams {
+    /// The parameters of a layout (image points or a calibration's front view).
+    pub fn of(points: &[Vec2; NUM_POINTS]) -> ContourParams {
+        ContourParams(CONTOUR.map(|(c, a, b)| {
+            let ab = points[b] - points[a];
+            (points[c] - points[a]).dot(ab) / ab.length_squared().max(1e-6)
+        }))
+    }
+
+    /// The mean over several layouts.
+    pub fn mean(all: &[ContourParams]) -> ContourParams {
+        let n = all.len().max(1) as f32;
+        ContourParams(std::array::from_fn(|k| {
+            all.iter().map(|p| p.0[k]).sum::<f32>() / n
+        }))
+    }
+
+    /// Where contour point `k` (index into [`CONTOUR`]) starts: at its parameter along
+    /// the line of its end points in `points`, keeping `current`'s offset across it; and
+    /// the unit normal of that line.
+    pub fn start(&self, k: usize, points: &[Vec2; NUM_POINTS], current: Vec2) -> (Vec2, Vec2) {
+        let (_, a, b) = CONTOUR[k];
+        let ab = points[b] - points[a];
+        let u = ab / ab.length().max(1e-6);
+        let n = u.perp();
+        let on = points[a] + self.0[k] * ab;
+        (on + (current - on).dot(n) * n, n)
+    }
+}
+
+fn contour_index(i: usize) -> Option<usize> {
+    CONTOUR.iter().position(|&(c, _, _)| c == i)
+}
+
 /// A 2D similarity transform `p ↦ to + scale · R(angle) · (p − from)`: how the face moved
 /// between two frames as its two pupils show it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +137,8 @@ pub struct ModelJets {
     pub norm_ipd: f32,
     /// One entry per training face: its 22 jets (pupil entries are kept but unused).
     pub faces: Vec<Vec<Jet>>,
+    /// The training faces' mean contour parameters.
+    pub contour: ContourParams,
 }
 
 impl ModelJets {
@@ -95,6 +153,7 @@ impl ModelJets {
         let mut fields = Fields::default();
         let mut pyr = Pyramid::default();
         let mut faces = Vec::new();
+        let mut params = Vec::new();
         for (frame, pts) in samples {
             fields.split(frame)?;
             pyr.build(&fields);
@@ -105,10 +164,12 @@ impl ModelJets {
                     .map(|&p| jet::compute(&pyr, &bank, Vec2::from(p)))
                     .collect(),
             );
+            params.push(ContourParams::of(&pts.map(Vec2::from)));
         }
         Ok(ModelJets {
             norm_ipd: NORM_IPD,
             faces,
+            contour: ContourParams::mean(&params),
         })
     }
 
@@ -150,15 +211,35 @@ pub fn detect(
     let mut out = *guess;
     let mut sims = [1.0; NUM_POINTS];
     let step = reach / 2.0;
-    for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i)) {
+    // End points and fixed spots first, then the contour points between them.
+    let order = (0..NUM_POINTS)
+        .filter(|&i| is_jet_point(i) && contour_index(i).is_none())
+        .chain(CONTOUR.iter().map(|&(c, _, _)| c));
+    for i in order {
         let mut best = (f32::MIN, guess[i]);
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
-                for face in &model.faces {
-                    let (p, s) = jet::locate(pyr, bank, &face[i], start);
-                    if p.distance(guess[i]) <= reach && s > best.0 {
-                        best = (s, p);
+        match contour_index(i) {
+            None => {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
+                        for face in &model.faces {
+                            let (p, s) = jet::locate(pyr, bank, &face[i], start);
+                            if p.distance(guess[i]) <= reach && s > best.0 {
+                                best = (s, p);
+                            }
+                        }
+                    }
+                }
+            }
+            Some(k) => {
+                let (on, n) = model.contour.start(k, &out, guess[i]);
+                for off in [-1.0f32, 0.0, 1.0] {
+                    let start = on + off * step * n;
+                    for face in &model.faces {
+                        let (p, s) = jet::locate_across(pyr, bank, &face[i], start, Some(n));
+                        if p.distance(on) <= reach && s > best.0 {
+                            best = (s, p);
+                        }
                     }
                 }
             }
@@ -213,6 +294,8 @@ pub struct FeatureTracks {
     pub reference: [Jet; NUM_POINTS],
     /// The jet at each point's estimate in the last frame.
     pub last: [Jet; NUM_POINTS],
+    /// Where the contour points sit along their edges.
+    pub contour: ContourParams,
 }
 
 impl FeatureTracks {
@@ -221,6 +304,7 @@ impl FeatureTracks {
         pyr: &Pyramid,
         bank: &Bank,
         points: &[Vec2; NUM_POINTS],
+        contour: ContourParams,
         cfg: &FeatureConfig,
     ) -> FeatureTracks {
         let reference = std::array::from_fn(|i| jet::compute(pyr, bank, points[i]));
@@ -228,6 +312,7 @@ impl FeatureTracks {
             filters: std::array::from_fn(|i| Kalman::new(points[i], cfg.kalman)),
             reference,
             last: reference,
+            contour,
         }
     }
 
@@ -241,27 +326,35 @@ impl FeatureTracks {
 
     /// Measure every jet point from its prediction: against the calibrated jet, or the
     /// previous frame's where the calibrated one no longer fits (an expression changed
-    /// the patch); returns the measurements without folding them in.
+    /// the patch); contour points only across their edge, from where the measured end
+    /// points and their contour parameters put them. Returns the measurements without
+    /// folding them in.
     pub fn measure(&self, pyr: &Pyramid, bank: &Bank, cfg: &FeatureConfig) -> [Option<Measured>; NUM_POINTS] {
-        std::array::from_fn(|i| {
-            if !is_jet_point(i) {
-                return None;
-            }
-            let start = self.filters[i].pos;
-            let (p, s) = jet::locate(pyr, bank, &self.reference[i], start);
+        let mut out: [Option<Measured>; NUM_POINTS] = [None; NUM_POINTS];
+        let one = |i: usize, start: Vec2, normal: Option<Vec2>| {
+            let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], start, normal);
             if s >= cfg.min_ref_similarity {
-                return Some(Measured {
+                return Measured {
                     pos: p,
                     similarity: s,
-                });
+                };
             }
-            let (q, t) = jet::locate(pyr, bank, &self.last[i], start);
+            let (q, t) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
-            Some(Measured {
+            Measured {
                 pos: q,
                 similarity: s_ref.max(t.min(s)),
-            })
-        })
+            }
+        };
+        for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && contour_index(i).is_none()) {
+            out[i] = Some(one(i, self.filters[i].pos, None));
+        }
+        let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
+        for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {
+            let (start, n) = self.contour.start(k, &ends, self.filters[c].pos);
+            out[c] = Some(one(c, start, Some(n)));
+        }
+        out
     }
 
     /// Equation 3: fold accepted measurements in; points without one keep their
@@ -369,7 +462,13 @@ mod tests {
         let a = Pattern::frontal(320.0, 220.0, 110.0);
         let cfg = FeatureConfig::default();
         let bank = Bank::for_ipd(110.0);
-        let mut tracks = FeatureTracks::start(&pyramid(&a, 0), &bank, &a.points, &cfg);
+        let mut tracks = FeatureTracks::start(
+            &pyramid(&a, 0),
+            &bank,
+            &a.points,
+            ContourParams::of(&a.points),
+            &cfg,
+        );
         let mut face = a.clone();
         for k in 1..8 {
             let prev = face.pupils;
@@ -388,6 +487,28 @@ mod tests {
                 pos[i],
                 face.points[i]
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod contour_tests {
+    use super::*;
+
+    #[test]
+    fn contour_parameters_round_trip_through_the_start() {
+        let g = Calibration::generic();
+        let pts: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(g.points[i][0], g.points[i][1]));
+        let c = ContourParams::of(&pts);
+        assert!(
+            (c.0[3] - 0.5).abs() < 1e-5,
+            "the upper lip centre is midway: {:?}",
+            c
+        );
+        for (k, &(i, _, _)) in CONTOUR.iter().enumerate() {
+            let (on, n) = c.start(k, &pts, pts[i]);
+            assert!(on.distance(pts[i]) < 1e-3);
+            assert!((n.length() - 1.0).abs() < 1e-5);
         }
     }
 }

@@ -172,11 +172,25 @@ pub fn displacement(
 /// wavelength, then one more at the finest band. Returns the point and the amplitude
 /// similarity of the jet there.
 pub fn locate(pyr: &Pyramid, bank: &Bank, reference: &Jet, start: Vec2) -> (Vec2, f32) {
+    locate_across(pyr, bank, reference, start, None)
+}
+
+/// [`locate`], moving only along `normal` (a unit vector) when given: for a point on a
+/// contour, whose position along the edge the jets cannot tell (the aperture problem)
+/// and the face geometry decides instead.
+pub fn locate_across(
+    pyr: &Pyramid,
+    bank: &Bank,
+    reference: &Jet,
+    start: Vec2,
+    normal: Option<Vec2>,
+) -> (Vec2, f32) {
     let mut p = start;
     let mut jet = Jet::default();
     for b in (0..3).rev().chain(std::iter::once(0)) {
         compute_bands(pyr, bank, p, b..3, &mut jet);
         if let Some(d) = displacement(bank, reference, &jet, b..3) {
+            let d = normal.map_or(d, |n| d.dot(n) * n);
             let half_wave = PI / bank.bands[b].k[0].length();
             p += d.clamp_length_max(half_wave);
         }

@@ -25,7 +25,7 @@ use glam::Vec2;
 
 use crate::calibrate::{CalibConfig, Calibrated, Calibrator};
 use crate::error::TrackError;
-use crate::features::{self, FeatureConfig, FeatureTracks, ModelJets, Similarity};
+use crate::features::{self, ContourParams, FeatureConfig, FeatureTracks, ModelJets, Similarity};
 use crate::fields::{Fields, Pyramid};
 use crate::gabor::Bank;
 use crate::gaze;
@@ -361,6 +361,11 @@ impl Tracker {
                 &ModelJets {
                     norm_ipd: crate::gabor::NORM_IPD,
                     faces: vec![r.to_vec()],
+                    contour: self
+                        .cfg
+                        .model
+                        .as_ref()
+                        .map_or_else(|| ContourParams::of(&guess), |m| m.contour),
                 },
                 reach,
             ),
@@ -369,7 +374,14 @@ impl Tracker {
         };
         points[10] = centers[0];
         points[11] = centers[1];
-        let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, &self.cfg.features);
+        let contour = match (&self.calibrated, &self.cfg.model) {
+            (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
+                Vec2::new(c.calibration.points[i][0], c.calibration.points[i][1])
+            })),
+            (None, Some(m)) => m.contour,
+            (None, None) => ContourParams::of(&guess),
+        };
+        let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, contour, &self.cfg.features);
         if let Some(r) = &self.reference {
             tracks.reference = *r;
         }
@@ -590,7 +602,10 @@ impl Tracker {
         let mut issued = None;
         let mut status = Status::Tracking;
         if let Some(cal) = face.calibrator.as_mut() {
-            let frontal = [fit.pose.yaw_deg, fit.pose.pitch_deg];
+            // Yaw by the generic layout is reliable enough to refuse a turned face; its
+            // pitch is not (faces differ in how far the nose sits below the eyes), so a
+            // level, still face looking at the camera is taken as frontal in pitch.
+            let frontal = [fit.pose.yaw_deg, 0.0];
             if measured.iter().all(|m| m.is_some()) && cal.accepts(&points, frontal, &self.cfg.calib) {
                 let m = [measured[0].expect("both"), measured[1].expect("both")];
                 cal.push(points, [m[0].height, m[1].height], [m[0].peak, m[1].peak]);
