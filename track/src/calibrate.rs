@@ -89,8 +89,10 @@ impl Calibrator {
         self.points.is_empty()
     }
 
-    /// The calibration from the frames collected, or `None` without frames.
-    pub fn finish(&self, epoch: Epoch) -> Option<Calibrated> {
+    /// The calibration from the frames collected, or `None` without frames. `depth` is
+    /// a learned depth pattern (see [`crate::ModelJets::depth`]); without one the
+    /// protocol's generic pattern is scaled to the subject.
+    pub fn finish(&self, epoch: Epoch, depth: Option<&[f32; NUM_POINTS]>) -> Option<Calibrated> {
         if self.points.is_empty() {
             return None;
         }
@@ -102,10 +104,15 @@ impl Calibrator {
         let centre = (mean[6] + mean[7] + mean[8] + mean[9]) / 4.0;
         let level = Vec2::from_angle(-d.y.atan2(d.x));
         let generic = Calibration::generic();
+        let learned = depth;
         let depth = ipd / generic.ipd;
         let points = std::array::from_fn(|i| {
             let p = level.rotate(mean[i] - centre);
-            [p.x, p.y, generic.points[i][2] * depth]
+            let z = match learned {
+                Some(d) => d[i] * ipd,
+                None => generic.points[i][2] * depth,
+            };
+            [p.x, p.y, z]
         });
         let avg2 = |v: &[[f32; 2]]| {
             let m = v.len() as f32;
@@ -146,7 +153,7 @@ mod tests {
             assert!(cal.accepts(&pts, [0.0, 0.0], &cfg));
             cal.push(pts, [5.0, 5.2], [120.0, 118.0]);
         }
-        let c = cal.finish(7).unwrap();
+        let c = cal.finish(7, None).unwrap();
         assert_eq!(c.calibration.epoch, 7);
         c.calibration.validate().unwrap();
         assert!(
@@ -203,6 +210,6 @@ mod tests {
         cal.push(ok, [5.0; 2], [100.0; 2]);
         let moved = g.project(Pose::FRONTAL, [330.0, 200.0], 1.7).map(Vec2::from);
         assert!(!cal.accepts(&moved, [0.0, 0.0], &cfg));
-        assert!(Calibrator::default().finish(1).is_none());
+        assert!(Calibrator::default().finish(1, None).is_none());
     }
 }

@@ -139,7 +139,20 @@ pub struct ModelJets {
     pub faces: Vec<Vec<Jet>>,
     /// The training faces' mean contour parameters.
     pub contour: ContourParams,
+    /// The training faces' mean depth pattern: each point's depth (`z`, away from the
+    /// camera) relative to the eye corners' mean, in inter-pupil distances. It stands
+    /// in for the subject's unknown depth at calibration (a frontal view shows none).
+    pub depth: Option<[f32; NUM_POINTS]>,
 }
+
+/// One training face for [`ModelJets::learn`]: a frame, its 22 points, and optionally
+/// their 3D neutral front view (`x` right, `y` down, `z` away from the camera) from
+/// which the depth pattern is learned.
+pub type TrainingFace<'a> = (
+    &'a GrayFrame,
+    [[f32; 2]; NUM_POINTS],
+    Option<[[f32; 3]; NUM_POINTS]>,
+);
 
 impl ModelJets {
     /// Learn the bunch from frames with known points (the sender passes simulated
@@ -147,14 +160,20 @@ impl ModelJets {
     ///
     /// # Errors
     /// [`TrackError::FrameSize`] for a frame that cannot be split into fields.
-    pub fn learn<'a>(
-        samples: impl IntoIterator<Item = (&'a GrayFrame, [[f32; 2]; NUM_POINTS])>,
-    ) -> Result<ModelJets, TrackError> {
+    pub fn learn<'a>(samples: impl IntoIterator<Item = TrainingFace<'a>>) -> Result<ModelJets, TrackError> {
         let mut fields = Fields::default();
         let mut pyr = Pyramid::default();
         let mut faces = Vec::new();
         let mut params = Vec::new();
-        for (frame, pts) in samples {
+        let mut depths = Vec::new();
+        for (frame, pts, front) in samples {
+            if let Some(f) = front {
+                let zc = (f[6][2] + f[7][2] + f[8][2] + f[9][2]) / 4.0;
+                let ipd = glam::Vec3::from(f[10])
+                    .distance(glam::Vec3::from(f[11]))
+                    .max(1e-3);
+                depths.push(f.map(|p| (p[2] - zc) / ipd));
+            }
             fields.split(frame)?;
             pyr.build(&fields);
             let ipd = Vec2::from(pts[10]).distance(Vec2::from(pts[11]));
@@ -170,6 +189,9 @@ impl ModelJets {
             norm_ipd: NORM_IPD,
             faces,
             contour: ContourParams::mean(&params),
+            depth: (!depths.is_empty()).then(|| {
+                std::array::from_fn(|i| depths.iter().map(|d| d[i]).sum::<f32>() / depths.len() as f32)
+            }),
         })
     }
 
@@ -433,7 +455,7 @@ mod tests {
             frames
                 .iter()
                 .zip(&faces)
-                .map(|(fr, f)| (fr, f.points.map(|p| p.to_array()))),
+                .map(|(fr, f)| (fr, f.points.map(|p| p.to_array()), None)),
         )
         .unwrap();
         let model = ModelJets::from_json(&model.to_json()).unwrap();

@@ -353,6 +353,13 @@ impl Tracker {
         let layout = self.layout();
         let guess = features::layout_guess(centers, &layout);
         let reach = self.cfg.detect_reach * ipd;
+        let contour = match (&self.calibrated, &self.cfg.model) {
+            (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
+                Vec2::new(c.calibration.points[i][0], c.calibration.points[i][1])
+            })),
+            (None, Some(m)) => m.contour,
+            (None, None) => ContourParams::of(&guess),
+        };
         let (mut points, _) = match (&self.reference, &self.cfg.model) {
             (Some(r), _) => features::detect(
                 &self.pyr,
@@ -361,11 +368,8 @@ impl Tracker {
                 &ModelJets {
                     norm_ipd: crate::gabor::NORM_IPD,
                     faces: vec![r.to_vec()],
-                    contour: self
-                        .cfg
-                        .model
-                        .as_ref()
-                        .map_or_else(|| ContourParams::of(&guess), |m| m.contour),
+                    contour,
+                    depth: None,
                 },
                 reach,
             ),
@@ -374,13 +378,6 @@ impl Tracker {
         };
         points[10] = centers[0];
         points[11] = centers[1];
-        let contour = match (&self.calibrated, &self.cfg.model) {
-            (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
-                Vec2::new(c.calibration.points[i][0], c.calibration.points[i][1])
-            })),
-            (None, Some(m)) => m.contour,
-            (None, None) => ContourParams::of(&guess),
-        };
         let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, contour, &self.cfg.features);
         if let Some(r) = &self.reference {
             tracks.reference = *r;
@@ -622,7 +619,8 @@ impl Tracker {
                 } else {
                     self.last_epoch + 1
                 };
-                let c: Calibrated = cal.finish(self.last_epoch).expect("frames collected");
+                let depth = self.cfg.model.as_ref().and_then(|m| m.depth.as_ref());
+                let c: Calibrated = cal.finish(self.last_epoch, depth).expect("frames collected");
                 // The subject's own jets at the calibrated frame become the references.
                 for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
                     face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);

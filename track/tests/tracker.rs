@@ -24,7 +24,7 @@ fn model() -> ModelJets {
         frames
             .iter()
             .zip(&faces)
-            .map(|(fr, f)| (fr, f.points.map(|p| p.to_array()))),
+            .map(|(fr, f)| (fr, f.points.map(|p| p.to_array()), None)),
     )
     .unwrap()
 }
