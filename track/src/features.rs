@@ -281,9 +281,12 @@ pub fn detect(
 pub struct FeatureConfig {
     /// The points' own (non-rigid) motion model.
     pub kalman: KalmanConfig,
-    /// Below this similarity to the calibrated jet, the point is measured against its
-    /// previous frame's jet instead.
+    /// Below this similarity to the calibrated jet, the frame-to-frame measurement
+    /// stands alone.
     pub min_ref_similarity: f32,
+    /// How far (in inter-pupil distances) the calibrated jet may move the frame-to-frame
+    /// measurement; further means it matched something else (the head turned).
+    pub anchor_reach: f32,
 }
 
 impl Default for FeatureConfig {
@@ -293,7 +296,8 @@ impl Default for FeatureConfig {
                 accel_std: 3000.0,
                 meas_std: 0.5,
             },
-            min_ref_similarity: 0.8,
+            min_ref_similarity: 0.75,
+            anchor_reach: 0.03,
         }
     }
 }
@@ -353,19 +357,23 @@ impl FeatureTracks {
     /// folding them in.
     pub fn measure(&self, pyr: &Pyramid, bank: &Bank, cfg: &FeatureConfig) -> [Option<Measured>; NUM_POINTS] {
         let mut out: [Option<Measured>; NUM_POINTS] = [None; NUM_POINTS];
+        // Frame to frame first (the last jet looks most like this frame's patch, whatever
+        // the pose or expression), then anchored to the calibrated jet where that agrees
+        // nearby, so that frame-to-frame drift does not accumulate.
+        let anchor = cfg.anchor_reach * bank.scale * crate::gabor::NORM_IPD;
         let one = |i: usize, start: Vec2, normal: Option<Vec2>| {
-            let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], start, normal);
-            if s >= cfg.min_ref_similarity {
+            let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
+            let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
+            if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
                 return Measured {
                     pos: p,
                     similarity: s,
                 };
             }
-            let (q, t) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
             Measured {
                 pos: q,
-                similarity: s_ref.max(t.min(s)),
+                similarity: s_ref,
             }
         };
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && contour_index(i).is_none()) {
