@@ -143,6 +143,9 @@ pub struct ModelJets {
     /// camera) relative to the eye corners' mean, in inter-pupil distances. It stands
     /// in for the subject's unknown depth at calibration (a frontal view shows none).
     pub depth: Option<[f32; NUM_POINTS]>,
+    /// The training faces' mean front view, in inter-pupil distances with the pupils at
+    /// `(−½, 0)` and `(½, 0)`: the anthropometric ratios the face is located by.
+    pub layout: [[f32; 2]; NUM_POINTS],
 }
 
 /// One training face for [`ModelJets::learn`]: a frame, its 22 points, and optionally
@@ -166,6 +169,7 @@ impl ModelJets {
         let mut faces = Vec::new();
         let mut params = Vec::new();
         let mut depths = Vec::new();
+        let mut layouts: Vec<[Vec2; NUM_POINTS]> = Vec::new();
         for (frame, pts, front) in samples {
             if let Some(f) = front {
                 let zc = (f[6][2] + f[7][2] + f[8][2] + f[9][2]) / 4.0;
@@ -184,15 +188,33 @@ impl ModelJets {
                     .collect(),
             );
             params.push(ContourParams::of(&pts.map(Vec2::from)));
+            let canon = Similarity::between(
+                [Vec2::from(pts[10]), Vec2::from(pts[11])],
+                [Vec2::new(-0.5, 0.0), Vec2::new(0.5, 0.0)],
+            );
+            layouts.push(pts.map(|p| canon.apply(Vec2::from(p))));
         }
         Ok(ModelJets {
             norm_ipd: NORM_IPD,
             faces,
             contour: ContourParams::mean(&params),
+            layout: std::array::from_fn(|i| {
+                (layouts.iter().map(|l| l[i]).sum::<Vec2>() / layouts.len().max(1) as f32).to_array()
+            }),
             depth: (!depths.is_empty()).then(|| {
                 std::array::from_fn(|i| depths.iter().map(|d| d[i]).sum::<f32>() / depths.len() as f32)
             }),
         })
+    }
+
+    /// The learned front view as a layout for [`layout_guess`] (depth from the learned
+    /// pattern, or zero).
+    pub fn mean_layout(&self) -> Calibration {
+        let z = self.depth.unwrap_or([0.0; NUM_POINTS]);
+        Calibration::new(
+            0,
+            std::array::from_fn(|i| [self.layout[i][0], self.layout[i][1], z[i]]),
+        )
     }
 
     /// Parse the JSON data file.
@@ -246,8 +268,9 @@ pub fn detect(
                         let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
                         for face in &model.faces {
                             let (p, s) = jet::locate(pyr, bank, &face[i], start);
-                            if p.distance(guess[i]) <= reach && s > best.0 {
-                                best = (s, p);
+                            let score = s - prior(p.distance(guess[i]), reach);
+                            if p.distance(guess[i]) <= reach && score > best.0 {
+                                best = (score, p);
                             }
                         }
                     }
@@ -259,8 +282,9 @@ pub fn detect(
                     let start = on + off * step * n;
                     for face in &model.faces {
                         let (p, s) = jet::locate_across(pyr, bank, &face[i], start, Some(n));
-                        if p.distance(on) <= reach && s > best.0 {
-                            best = (s, p);
+                        let score = s - prior(p.distance(on), reach);
+                        if p.distance(on) <= reach && score > best.0 {
+                            best = (score, p);
                         }
                     }
                 }
@@ -268,12 +292,18 @@ pub fn detect(
         }
         if best.0 > f32::MIN {
             out[i] = best.1;
-            sims[i] = best.0;
+            sims[i] = best.0 + prior(best.1.distance(guess[i]), reach);
         } else {
             sims[i] = 0.0;
         }
     }
     (out, sims)
+}
+
+/// The detection's geometric prior: a match far from where the face's proportions put
+/// the point must be that much more similar to win (the elastic term of a bunch graph).
+fn prior(distance: f32, reach: f32) -> f32 {
+    0.3 * (distance / reach.max(1e-3)).powi(2)
 }
 
 /// Noise models of the feature filters.
@@ -402,7 +432,13 @@ impl FeatureTracks {
                 Some(m) if accepted[i] => self.filters[i].update(m.pos, 1.0),
                 _ => self.filters[i].reset_to(inferred[i]),
             }
-            self.last[i] = jet::compute(pyr, bank, self.filters[i].pos);
+            // An inferred point's patch is not the feature (it is covered or changed):
+            // it is matched against its calibrated jet again next frame.
+            self.last[i] = if accepted[i] {
+                jet::compute(pyr, bank, self.filters[i].pos)
+            } else {
+                self.reference[i]
+            };
         }
     }
 

@@ -351,7 +351,10 @@ impl Tracker {
         }
         let bank = self.bank.as_ref().expect("bank just set");
         let layout = self.layout();
-        let guess = features::layout_guess(centers, &layout);
+        let guess = match (&self.calibrated, &self.cfg.model) {
+            (None, Some(m)) => features::layout_guess(centers, &m.mean_layout()),
+            _ => features::layout_guess(centers, &layout),
+        };
         let reach = self.cfg.detect_reach * ipd;
         let contour = match (&self.calibrated, &self.cfg.model) {
             (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
@@ -370,6 +373,7 @@ impl Tracker {
                     faces: vec![r.to_vec()],
                     contour,
                     depth: None,
+                    layout: [[0.0; 2]; NUM_POINTS],
                 },
                 reach,
             ),
@@ -529,6 +533,15 @@ impl Tracker {
             fit.pose.roll_deg,
             &self.cfg.verify,
         );
+        // A shut or covered eye changes its corners' patches beyond what a jet follows:
+        // while the pupil is not seen, the eye's corners come from the face model.
+        for (e, corners) in [(0, [6, 7]), (1, [8, 9])] {
+            if measured[e].is_none() {
+                for c in corners {
+                    ok[c] = false;
+                }
+            }
+        }
         let inferred: [Vec2; NUM_POINTS] = std::array::from_fn(|i| model[i] + face.offsets[i]);
         face.features.update(&self.pyr, bank, &meas, &ok, &inferred);
         let tracked = face.features.positions();
