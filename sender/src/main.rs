@@ -11,7 +11,7 @@ use facecast_protocol::y4m::Chroma;
 use facecast_sender::simulate::simulate;
 use facecast_sender::source::sim::load_script;
 
-/// facecast's sender: camera sources, the simulated camera, and (to come) the tracker.
+/// facecast's sender: camera sources, the simulated camera and the tracker.
 #[derive(Parser, Debug)]
 #[command(name = "facecast-sender", version, about)]
 struct Cli {
@@ -30,6 +30,30 @@ enum Layout {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Track a source offline: frame records, and optionally packets and calibrations.
+    Track {
+        /// Frame source: `sim[:SCRIPT.toml]` or `file:VIDEO.y4m`.
+        #[arg(long, default_value = "sim")]
+        source: String,
+        /// Output frame records (.jsonl), one per frame.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the 64-byte packets back to back.
+        #[arg(long)]
+        packets: Option<PathBuf>,
+        /// Also write every calibration issued (a JSON array), so the packets decode.
+        #[arg(long)]
+        calibration: Option<PathBuf>,
+        /// Stop after this many frames.
+        #[arg(long)]
+        frames: Option<u64>,
+    },
+    /// Rebuild the tracker's model jets from simulated training subjects.
+    LearnJets {
+        /// Output file.
+        #[arg(long, default_value = facecast_sender::learn::MODEL_JETS_PATH)]
+        out: PathBuf,
+    },
     /// The simulated IR camera to a Y4M video and a JSON Lines truth file.
     Simulate {
         /// Performance script (TOML); the built-in performance when absent.
@@ -54,8 +78,73 @@ enum Command {
     },
 }
 
+fn create(path: &std::path::Path) -> anyhow::Result<BufWriter<File>> {
+    Ok(BufWriter::new(File::create(path).with_context(|| {
+        format!(
+            "creating {}: check that its directory exists and is writable",
+            path.display()
+        )
+    })?))
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Track {
+            source,
+            out,
+            packets,
+            calibration,
+            frames,
+        } => {
+            let spec: facecast_sender::source::SourceSpec = source.parse()?;
+            let mut src = facecast_sender::source::open(&spec)?;
+            let mut tracker = facecast_track::Tracker::new(facecast_track::TrackerConfig::default());
+            let records = create(&out)?;
+            let mut packet_file = packets.as_deref().map(create).transpose()?;
+            let bar = match frames {
+                Some(n) => indicatif::ProgressBar::new(n),
+                None => indicatif::ProgressBar::new_spinner(),
+            };
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("tracking {bar:40} {pos} frames {per_sec} {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            let summary = facecast_sender::track::track(
+                src.as_mut(),
+                &mut tracker,
+                frames,
+                records,
+                packet_file.as_mut().map(|f| f as &mut dyn std::io::Write),
+                |n| bar.set_position(n),
+            )
+            .with_context(|| format!("tracking {source}"))?;
+            bar.finish_and_clear();
+            if let Some(path) = &calibration {
+                let text = serde_json::to_string_pretty(&summary.calibrations)?;
+                std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+            }
+            eprintln!(
+                "tracked {} frames ({} with a face, {} calibration(s)) to {}",
+                summary.frames,
+                summary.with_face,
+                summary.calibrations.len(),
+                out.display()
+            );
+            if let Some(advice) = summary.last_status.and_then(|s| s.advice()) {
+                eprintln!("note: {advice}");
+            }
+            Ok(())
+        }
+        Command::LearnJets { out } => {
+            let model = facecast_sender::learn::learn_model_jets(facecast_sender::learn::TRAINING_SEEDS)?;
+            std::fs::write(&out, model.to_json()).with_context(|| format!("writing {}", out.display()))?;
+            eprintln!(
+                "wrote {} training faces' jets to {}",
+                model.faces.len(),
+                out.display()
+            );
+            Ok(())
+        }
         Command::Simulate {
             script,
             frames,

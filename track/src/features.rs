@@ -217,6 +217,15 @@ impl ModelJets {
         )
     }
 
+    /// The bunch shipped with the tracker (`track/data/model_jets.json`, learned from
+    /// simulated training subjects by `facecast-sender learn-jets`).
+    ///
+    /// # Errors
+    /// [`TrackError::ModelJets`] if the embedded file is not a valid bunch.
+    pub fn builtin() -> Result<ModelJets, TrackError> {
+        ModelJets::from_json(include_str!("../data/model_jets.json"))
+    }
+
     /// Parse the JSON data file.
     ///
     /// # Errors
@@ -459,6 +468,15 @@ mod tests {
         let mut pyr = Pyramid::default();
         pyr.build(&fields);
         pyr
+    }
+
+    #[test]
+    fn the_builtin_bunch_loads() {
+        let m = ModelJets::builtin().unwrap();
+        assert!(m.faces.len() >= 4);
+        assert!(m.depth.is_some());
+        // Its mean layout has the pupils where the canonical frame puts them.
+        assert!((m.layout[10][0] + 0.5).abs() < 1e-3 && (m.layout[11][0] - 0.5).abs() < 1e-3);
     }
 
     #[test]

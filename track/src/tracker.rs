@@ -48,8 +48,9 @@ pub struct TrackerConfig {
     pub verify: VerifyConfig,
     /// Automatic calibration.
     pub calib: CalibConfig,
-    /// The model-jet bunch for the initial detection; without it the features start
-    /// where the anthropometric layout puts them.
+    /// The model-jet bunch for the initial detection (by default the shipped one,
+    /// [`ModelJets::builtin`]); without it the features start where the generic
+    /// anthropometric layout puts them.
     pub model: Option<ModelJets>,
     /// How far the initial detection may move a point from the layout's guess, as a
     /// fraction of the inter-pupil distance.
@@ -79,7 +80,7 @@ impl Default for TrackerConfig {
             features: FeatureConfig::default(),
             verify: VerifyConfig::default(),
             calib: CalibConfig::default(),
-            model: None,
+            model: ModelJets::builtin().ok(),
             detect_reach: 0.15,
             blink_max_s: 0.6,
             reset_after_s: 3.0,
