@@ -326,6 +326,13 @@ pub struct FeatureConfig {
     /// How far (in inter-pupil distances) the calibrated jet may move the frame-to-frame
     /// measurement; further means it matched something else (the head turned).
     pub anchor_reach: f32,
+    /// Below this similarity to its calibrated jet, a point is also searched for from
+    /// the neutral model's position.
+    pub recover_below: f32,
+    /// The mouth points' own acceleration noise, px/s²: lower than the others', because
+    /// along the lips a jet's measurement slides (the aperture problem) and a lively
+    /// velocity would carry the slide on from frame to frame.
+    pub mouth_accel_std: f32,
 }
 
 impl Default for FeatureConfig {
@@ -337,6 +344,8 @@ impl Default for FeatureConfig {
             },
             min_ref_similarity: 0.75,
             anchor_reach: 0.03,
+            recover_below: 0.8,
+            mouth_accel_std: 300.0,
         }
     }
 }
@@ -374,18 +383,36 @@ impl FeatureTracks {
     ) -> FeatureTracks {
         let reference = std::array::from_fn(|i| jet::compute(pyr, bank, points[i]));
         FeatureTracks {
-            filters: std::array::from_fn(|i| Kalman::new(points[i], cfg.kalman)),
+            filters: std::array::from_fn(|i| {
+                let k = if i >= 14 {
+                    KalmanConfig {
+                        accel_std: cfg.mouth_accel_std,
+                        ..cfg.kalman
+                    }
+                } else {
+                    cfg.kalman
+                };
+                Kalman::new(points[i], k)
+            }),
             reference,
             last: reference,
             contour,
         }
     }
 
-    /// Equation 2 for every point: its own velocity plus the head motion `head`.
+    /// Equation 2 for every point: its own (non-rigid) velocity plus the head motion
+    /// `head`, the 2D similarity the pupils show.
     pub fn predict(&mut self, dt: f32, head: &Similarity) {
-        for f in &mut self.filters {
-            let control = head.apply(f.pos) - f.pos;
-            f.predict(dt, control);
+        let control: [Vec2; NUM_POINTS] =
+            std::array::from_fn(|i| head.apply(self.filters[i].pos) - self.filters[i].pos);
+        self.predict_with(dt, &control);
+    }
+
+    /// Equation 2 with a known displacement per point (the rigid head motion the pose
+    /// predicts, which moves the nose more than the eyes when the head turns).
+    pub fn predict_with(&mut self, dt: f32, control: &[Vec2; NUM_POINTS]) {
+        for (f, c) in self.filters.iter_mut().zip(control) {
+            f.predict(dt, *c);
         }
     }
 
@@ -394,13 +421,21 @@ impl FeatureTracks {
     /// the patch); contour points only across their edge, from where the measured end
     /// points and their contour parameters put them. Returns the measurements without
     /// folding them in.
-    pub fn measure(&self, pyr: &Pyramid, bank: &Bank, cfg: &FeatureConfig) -> [Option<Measured>; NUM_POINTS] {
+    pub fn measure(
+        &self,
+        pyr: &Pyramid,
+        bank: &Bank,
+        neutral: &[Vec2; NUM_POINTS],
+        cfg: &FeatureConfig,
+    ) -> [Option<Measured>; NUM_POINTS] {
         let mut out: [Option<Measured>; NUM_POINTS] = [None; NUM_POINTS];
         // Frame to frame first (the last jet looks most like this frame's patch, whatever
         // the pose or expression), then anchored to the calibrated jet where that agrees
-        // nearby, so that frame-to-frame drift does not accumulate.
+        // nearby, so that frame-to-frame drift does not accumulate. A point that matches
+        // its calibrated jet poorly is also looked for from where the neutral face model
+        // puts it, which recovers a point that slid off its feature.
         let anchor = cfg.anchor_reach * bank.scale * crate::gabor::NORM_IPD;
-        let one = |i: usize, start: Vec2, normal: Option<Vec2>| {
+        let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
             let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
             if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
@@ -410,18 +445,28 @@ impl FeatureTracks {
                 };
             }
             let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
+            if s_ref < cfg.recover_below {
+                let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
+                if sr > s_ref + 0.05 && sr >= cfg.min_ref_similarity {
+                    return Measured {
+                        pos: r,
+                        similarity: sr,
+                    };
+                }
+            }
             Measured {
                 pos: q,
                 similarity: s_ref,
             }
         };
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && contour_index(i).is_none()) {
-            out[i] = Some(one(i, self.filters[i].pos, None));
+            out[i] = Some(one(i, self.filters[i].pos, None, neutral[i]));
         }
         let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
         for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {
             let (start, n) = self.contour.start(k, &ends, self.filters[c].pos);
-            out[c] = Some(one(c, start, Some(n)));
+            let (fallback, _) = self.contour.start(k, &ends, neutral[c]);
+            out[c] = Some(one(c, start, Some(n), fallback));
         }
         out
     }
@@ -559,7 +604,8 @@ mod tests {
             face = face.shifted(Vec2::new(3.0, -1.5));
             let pyr = pyramid(&face, k);
             tracks.predict(1.0 / 30.0, &Similarity::between(prev, face.pupils));
-            let m = tracks.measure(&pyr, &bank, &cfg);
+            let neutral = tracks.positions();
+            let m = tracks.measure(&pyr, &bank, &neutral, &cfg);
             let inferred = tracks.positions();
             tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
         }

@@ -223,6 +223,16 @@ impl PoseFilter {
         self.pose()
     }
 
+    /// Where the pose will be `dt` seconds on at its current angular velocity.
+    pub fn predicted(&self, dt: f32) -> Pose {
+        let rp = self.roll_pitch.pos + self.roll_pitch.vel * dt;
+        Pose {
+            roll_deg: rp.x,
+            pitch_deg: rp.y,
+            yaw_deg: self.yaw.pos.x + self.yaw.vel.x * dt,
+        }
+    }
+
     /// The current estimate.
     pub fn pose(&self) -> Pose {
         Pose {

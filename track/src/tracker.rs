@@ -484,7 +484,10 @@ impl Tracker {
         }
         let bank = self.bank.as_ref().expect("bank just set");
         face.features.predict(dt, &head);
-        let meas = face.features.measure(&self.pyr, bank, &self.cfg.features);
+        let neutral = face.fit.project(&layout).map(|p| head.apply(p));
+        let meas = face
+            .features
+            .measure(&self.pyr, bank, &neutral, &self.cfg.features);
         let predicted = face.features.positions();
         let mut pts: [Vec2; NUM_POINTS] = std::array::from_fn(|i| meas[i].map_or(predicted[i], |m| m.pos));
         let mut sims: [f32; NUM_POINTS] = std::array::from_fn(|i| meas[i].map_or(1.0, |m| m.similarity));
