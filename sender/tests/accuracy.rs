@@ -333,3 +333,30 @@ fn survey() {
         }
     }
 }
+
+#[test]
+#[ignore = "diagnostics: the pupil candidates of a script's first frame"]
+fn first_frame_candidates() {
+    let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "glasses".into());
+    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut sim = Simulator::new(script).unwrap();
+    let f = sim.next_frame().unwrap();
+    let mut fields = facecast_track::fields::Fields::default();
+    fields.split(&f.frame).unwrap();
+    let cfg = facecast_track::pupil::PupilConfig::default();
+    eprintln!("threshold {}", facecast_track::pupil::threshold(&fields, &cfg));
+    for b in facecast_track::pupil::blobs(&fields, facecast_track::pupil::threshold(&fields, &cfg), 400) {
+        eprintln!(
+            "{:?} area {} dark {}",
+            b.ellipse.center,
+            b.area,
+            facecast_track::pupil::dark_contrast(&fields, &b)
+        );
+    }
+    eprintln!(
+        "truth pupils {:?} {:?}",
+        f.truth.points.unwrap()[10],
+        f.truth.points.unwrap()[11]
+    );
+}

@@ -43,6 +43,9 @@ pub struct Calibrated {
     pub pupil_height: [f32; 2],
     /// Each pupil's peak bright-dark difference at calibration.
     pub pupil_peak: [f32; 2],
+    /// Mean grey level of the dark field at calibration (the tracker sets it), against
+    /// which later frames' light is compared.
+    pub light: f32,
 }
 
 /// Frames collected toward a calibration.
@@ -125,6 +128,7 @@ impl Calibrator {
             calibration: Calibration::new(epoch, points),
             pupil_height: avg2(&self.heights),
             pupil_peak: avg2(&self.peaks),
+            light: 0.0,
         })
     }
 }

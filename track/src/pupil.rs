@@ -63,6 +63,8 @@ pub struct Blob {
     pub contrast: f32,
     /// Peak difference inside the blob.
     pub peak: f32,
+    /// [`dark_contrast`] of the blob (0 until [`candidates`] measures it).
+    pub dark: f32,
 }
 
 /// A measured pupil: the blob that mean shift converged on.
@@ -136,6 +138,7 @@ pub fn blobs(fields: &Fields, thr: f32, max_pixels: usize) -> Vec<Blob> {
                 area: 2.0 * n as f32,
                 contrast: sum / n as f32,
                 peak: peak as f32,
+                dark: 0.0,
             });
         }
     }
@@ -148,6 +151,10 @@ pub fn candidates(fields: &Fields, cfg: &PupilConfig) -> Vec<Blob> {
     let max_pixels = (cfg.max_area as usize / 2).max(1) * 2;
     blobs(fields, thr, max_pixels)
         .into_iter()
+        .map(|mut b| {
+            b.dark = dark_contrast(fields, &b);
+            b
+        })
         .filter(|b| {
             b.area >= cfg.min_area
                 && b.area <= cfg.max_area
@@ -156,6 +163,7 @@ pub fn candidates(fields: &Fields, cfg: &PupilConfig) -> Vec<Blob> {
                 && b.peak >= cfg.min_contrast
                 // A filled blob: its area is near that of its ellipse.
                 && b.area >= 0.5 * std::f32::consts::PI * b.ellipse.major * b.ellipse.minor
+                && b.dark >= 0.28
         })
         .collect()
 }
@@ -185,7 +193,8 @@ pub fn best_pair(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -
                 continue;
             }
             // Pupils of one face are of one size; the contrast decides among the rest.
-            let mut score = (r.contrast * l.contrast).sqrt() / ratio;
+            // A pupil is also a dark disc in the dark field; glare is not.
+            let mut score = (r.contrast * l.contrast).sqrt() * (r.dark * l.dark).max(0.0).sqrt() / ratio;
             if let Some([er, el]) = expect {
                 let off = r.ellipse.center.distance(er) + l.ellipse.center.distance(el);
                 score /= 1.0 + off / 10.0;
@@ -249,9 +258,55 @@ impl LocalDiff {
         self.data[j * self.w + i]
     }
 
+    /// A noise-robust peak: the mean of the six largest differences (a single noisy
+    /// pixel would raise the coverage thresholds and shrink the pupil).
     fn peak(&self) -> f32 {
-        self.data.iter().copied().fold(0.0, f32::max)
+        robust_peak(self.data.iter().copied())
     }
+}
+
+fn robust_peak(values: impl Iterator<Item = f32>) -> f32 {
+    let mut top = [0f32; 6];
+    for v in values {
+        if v > top[5] {
+            top[5] = v;
+            top.sort_by(|a, b| b.total_cmp(a));
+        }
+    }
+    top.iter().sum::<f32>() / top.len() as f32
+}
+
+/// Whether a blob sits on a dark spot of the dark field, as a pupil does (it is black
+/// under off-axis light) and a glare spot of the on-axis ring on glasses does not.
+pub fn dark_pupil(fields: &Fields, b: &Blob) -> bool {
+    dark_contrast(fields, b) >= 0.28
+}
+
+/// How much darker the dark field is inside a blob than around it, relative to around
+/// it: near 0 for glare on glasses over skin, clearly positive for a pupil.
+pub fn dark_contrast(fields: &Fields, b: &Blob) -> f32 {
+    let r = b.ellipse.major.max(1.5);
+    let c = b.ellipse.center;
+    let (mut inside, mut ni, mut ring, mut nr) = (0f32, 0usize, 0f32, 0usize);
+    let reach = (2.5 * r).ceil() as isize;
+    for dy in (-reach..=reach).step_by(2) {
+        for dx in -reach..=reach {
+            let d = Vec2::new(dx as f32, dy as f32).length();
+            let v = dark_at_frame(fields, c.x + dx as f32, c.y + dy as f32);
+            if d <= 0.7 * r {
+                inside += v;
+                ni += 1;
+            } else if d >= 1.5 * r && d <= 2.5 * r {
+                ring += v;
+                nr += 1;
+            }
+        }
+    }
+    if ni == 0 || nr == 0 {
+        return 0.0;
+    }
+    let (inside, ring) = (inside / ni as f32, ring / nr as f32);
+    (ring - inside) / ring.max(1.0)
 }
 
 /// The dark field at a frame point, bilinear (dark rows sit at frame `y = 2r + 1`).
@@ -281,14 +336,12 @@ pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32, comp
             let x = (local.x0 + i as isize) as f32;
             ((y - c.y).abs() <= rx && (x - c.x).abs() <= rx).then_some((x, y))
         };
-        let mut peak = 0f32;
-        for j in 0..local.h {
-            for i in 0..local.w {
-                if in_window(i, j).is_some() {
-                    peak = peak.max(local.at(i, j));
-                }
-            }
-        }
+        let peak = robust_peak(
+            (0..local.h)
+                .flat_map(|j| (0..local.w).map(move |i| (i, j)))
+                .filter(|&(i, j)| in_window(i, j).is_some())
+                .map(|(i, j)| local.at(i, j)),
+        );
         if peak < min_peak {
             return None;
         }

@@ -264,7 +264,7 @@ impl Tracker {
         let blank = stats.dark_std < 1.5;
         let state = std::mem::replace(&mut self.state, State::Searching);
         let out = match state {
-            State::Active(face) if !blank => self.step(*face, seq, t, dt),
+            State::Active(face) if !blank => self.step(*face, seq, t, dt, stats.dark_mean),
             State::Active(_) => {
                 self.state = State::Lost { since_us: t };
                 self.no_face(seq, t, Status::Lost { seconds: 0.0 })
@@ -437,7 +437,7 @@ impl Tracker {
         }
     }
 
-    fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32) -> TrackOutput {
+    fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -447,8 +447,11 @@ impl Tracker {
         for e in 0..2 {
             face.pupils[e].predict(dt, Vec2::ZERO);
             let pred = face.pupils[e].pos;
+            // The pupil's brightness scales with the light (low light, exposure drift):
+            // its threshold follows the frame's brightness relative to calibration.
             let min_peak = self.calibrated.as_ref().map_or(self.cfg.pupil.min_contrast, |c| {
-                (0.4 * c.pupil_peak[e]).max(self.cfg.pupil.min_contrast)
+                let dim = (light / c.light.max(1.0)).clamp(0.05, 1.0);
+                (0.4 * c.pupil_peak[e] * dim).max(0.5 * self.cfg.pupil.min_contrast)
             });
             let radius = (0.12 * ipd_img).max(6.0);
             // The head's last velocity tells how far it moved between the fields.
@@ -651,7 +654,7 @@ impl Tracker {
                 face.offsets = std::array::from_fn(|i| points[i] - model[i]);
                 face.calibrator = None;
                 issued = Some(new_layout);
-                self.calibrated = Some(c);
+                self.calibrated = Some(Calibrated { light, ..c });
                 eye_open = [1.0; 2];
                 status = Status::Tracking;
             }
