@@ -329,6 +329,8 @@ pub struct FeatureConfig {
     /// Below this similarity to its calibrated jet, a point is also searched for from
     /// the neutral model's position.
     pub recover_below: f32,
+    /// The same for the mouth points, which slide most and are looked for more often.
+    pub mouth_recover_below: f32,
     /// The mouth points' own acceleration noise, px/s²: lower than the others', because
     /// along the lips a jet's measurement slides (the aperture problem) and a lively
     /// velocity would carry the slide on from frame to frame.
@@ -345,6 +347,7 @@ impl Default for FeatureConfig {
             min_ref_similarity: 0.75,
             anchor_reach: 0.03,
             recover_below: 0.8,
+            mouth_recover_below: 0.9,
             mouth_accel_std: 300.0,
         }
     }
@@ -445,7 +448,12 @@ impl FeatureTracks {
                 };
             }
             let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
-            if s_ref < cfg.recover_below {
+            let recover_below = if i >= 14 {
+                cfg.mouth_recover_below
+            } else {
+                cfg.recover_below
+            };
+            if s_ref < recover_below {
                 let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
                 if sr > s_ref + 0.05 && sr >= cfg.min_ref_similarity {
                     return Measured {
