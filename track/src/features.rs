@@ -276,7 +276,7 @@ pub fn detect(
                     for dx in -1..=1 {
                         let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
                         for face in &model.faces {
-                            let (p, s) = jet::locate(pyr, bank, &face[i], start);
+                            let (p, s) = jet::locate_phase(pyr, bank, &face[i], start, None);
                             let score = s - prior(p.distance(guess[i]), reach);
                             if p.distance(guess[i]) <= reach && score > best.0 {
                                 best = (score, p);
@@ -290,7 +290,7 @@ pub fn detect(
                 for off in [-1.0f32, 0.0, 1.0] {
                     let start = on + off * step * n;
                     for face in &model.faces {
-                        let (p, s) = jet::locate_across(pyr, bank, &face[i], start, Some(n));
+                        let (p, s) = jet::locate_phase(pyr, bank, &face[i], start, Some(n));
                         let score = s - prior(p.distance(on), reach);
                         if p.distance(on) <= reach && score > best.0 {
                             best = (score, p);

@@ -61,6 +61,24 @@ impl Jet {
         }
     }
 
+    /// Phase-sensitive similarity `Σ a a' cos(φ − φ') / √(Σa² Σa'²)`, in `[−1, 1]`: it
+    /// peaks sharply where the two jets are at the same spot, which the amplitude
+    /// similarity, flat near its optimum, does not tell apart within a few pixels.
+    pub fn phase_similarity(&self, other: &Jet) -> f32 {
+        let (mut ab, mut aa, mut bb) = (0f32, 0f32, 0f32);
+        for j in 0..JET_LEN {
+            // a a' cos(φ − φ') is the real part of c · conj(c').
+            ab += self.re[j] * other.re[j] + self.im[j] * other.im[j];
+            aa += self.re[j] * self.re[j] + self.im[j] * self.im[j];
+            bb += other.re[j] * other.re[j] + other.im[j] * other.im[j];
+        }
+        if aa <= 0.0 || bb <= 0.0 {
+            0.0
+        } else {
+            ab / (aa * bb).sqrt()
+        }
+    }
+
     /// The mean of several jets (coefficient-wise), for a calibrated reference.
     pub fn mean(jets: &[Jet]) -> Jet {
         let mut out = Jet::default();
@@ -197,6 +215,18 @@ pub fn locate_across(
     }
     let jet = compute(pyr, bank, p);
     (p, reference.similarity(&jet))
+}
+
+/// [`locate_across`] scored by the phase-sensitive similarity at the point found.
+pub fn locate_phase(
+    pyr: &Pyramid,
+    bank: &Bank,
+    reference: &Jet,
+    start: Vec2,
+    normal: Option<Vec2>,
+) -> (Vec2, f32) {
+    let (p, _) = locate_across(pyr, bank, reference, start, normal);
+    (p, reference.phase_similarity(&compute(pyr, bank, p)))
 }
 
 #[cfg(test)]
