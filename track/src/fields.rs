@@ -95,6 +95,12 @@ impl Fields {
         }
     }
 
+    /// Mean and standard deviation of the dark field alone (what a tracking frame
+    /// needs: whether there is a picture, and how bright it is).
+    pub fn dark_stats(&self) -> (f32, f32) {
+        mean_std(&self.dark)
+    }
+
     /// The difference at field pixel `(x, r)`, 0 outside.
     pub fn diff_at(&self, x: isize, r: isize) -> u8 {
         if x < 0 || r < 0 || x as usize >= self.width || r as usize >= self.rows {

@@ -259,12 +259,12 @@ impl Tracker {
         self.last_time_us = Some(t);
         let seq = self.sequence;
         self.sequence += 1;
-        let stats = self.fields.stats();
+        let (dark_mean, dark_std) = self.fields.dark_stats();
         // A frame with no picture (black, saturated, lens cap) has no face.
-        let blank = stats.dark_std < 1.5;
+        let blank = dark_std < 1.5;
         let state = std::mem::replace(&mut self.state, State::Searching);
         let out = match state {
-            State::Active(face) if !blank => self.step(*face, seq, t, dt, stats.dark_mean),
+            State::Active(face) if !blank => self.step(*face, seq, t, dt, dark_mean),
             State::Active(_) => {
                 self.state = State::Lost { since_us: t };
                 self.no_face(seq, t, Status::Lost { seconds: 0.0 })
