@@ -176,7 +176,7 @@ pub fn displacement(
         by += w * k.y * dphi;
     }
     let det = gxx * gyy - gxy * gxy;
-    if !(det > 1e-12 * (gxx + gyy).powi(2)) || det <= 0.0 {
+    if det.is_nan() || det <= 1e-12 * (gxx + gyy).powi(2) || det <= 0.0 {
         return None;
     }
     Some(Vec2::new(

@@ -437,6 +437,8 @@ impl Tracker {
         }
     }
 
+    // The eyes are indexed in step with several per-eye arrays at once.
+    #[allow(clippy::needless_range_loop)]
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
