@@ -650,3 +650,28 @@ mod contour_tests {
         }
     }
 }
+
+#[cfg(test)]
+mod model_file_tests {
+    use super::*;
+
+    #[test]
+    fn a_bad_model_file_is_a_clear_error() {
+        assert!(matches!(
+            ModelJets::from_json("not json"),
+            Err(TrackError::ModelJets(_))
+        ));
+        let mut m = ModelJets::builtin().unwrap();
+        m.norm_ipd = 10.0;
+        assert!(
+            ModelJets::from_json(&m.to_json()).is_err(),
+            "another normalised size"
+        );
+        let mut m = ModelJets::builtin().unwrap();
+        m.faces[0].pop();
+        assert!(
+            ModelJets::from_json(&m.to_json()).is_err(),
+            "a face without 22 jets"
+        );
+    }
+}
