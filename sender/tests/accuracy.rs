@@ -331,14 +331,12 @@ fn expressions() {
 
 #[test]
 fn gaze() {
-    // CURRENT: fixed 1.50, p95 3.27, yaw rms 2.90, gaze rms 3.70.
+    // CURRENT: fixed 1.21, yaw rms 2.26 (contour 1.22, p95 2.69, gaze 2.73 meet the issue).
     check(
         "gaze.toml",
         Bounds {
-            fixed: 1.9,
-            p95: 4.2,
-            pose: 3.6,
-            gaze: 4.6,
+            fixed: 1.6,
+            pose: 2.9,
             ..ISSUE
         },
     );
@@ -361,33 +359,33 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 4.17, contour 7.47, p95 20.9, yaw rms 3.09, eye-open 0.084, gaze
-    // 9.4; the baseline is beaten only 1.3-fold (mouth corners slide in the smile).
+    // CURRENT: fixed 2.74, contour 4.51, p95 10.6, yaw rms 3.23, gaze 7.9; the baseline
+    // is beaten only 1.8-fold (mouth corners slide in the smile).
     check(
         "default.toml",
         Bounds {
-            fixed: 5.4,
-            contour: 9.7,
-            p95: 27.0,
-            pose: 4.0,
-            eye: 0.11,
-            gaze: 12.0,
-            beat_baseline: 1.1,
+            fixed: 3.6,
+            contour: 5.9,
+            p95: 13.8,
+            pose: 4.2,
+            gaze: 10.3,
+            beat_baseline: 1.5,
+            ..ISSUE
         },
     );
 }
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 2.35, contour 5.68, p95 15.2, yaw rms 4.33, gaze 5.85.
+    // CURRENT: fixed 1.67, contour 4.59, p95 8.6, pitch rms 2.24, gaze 5.2.
     check(
         "fast_motion.toml",
         Bounds {
-            fixed: 3.1,
-            contour: 7.4,
-            p95: 20.0,
-            pose: 5.6,
-            gaze: 7.6,
+            fixed: 2.2,
+            contour: 6.0,
+            p95: 11.2,
+            pose: 2.9,
+            gaze: 6.8,
             ..ISSUE
         },
     );
@@ -395,16 +393,16 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 3.29, contour 5.75, p95 16.4, eye-open 0.218, gaze 31.8 (glare
-    // covers a pupil for seconds; pose meets the issue).
+    // CURRENT: fixed 3.93, contour 4.68, p95 16.3, eye-open 0.219, gaze 32 (glare covers a
+    // pupil for seconds; pose meets the issue).
     check(
         "glasses.toml",
         Bounds {
-            fixed: 4.3,
-            contour: 7.5,
+            fixed: 5.1,
+            contour: 6.1,
             p95: 21.0,
             eye: 0.28,
-            gaze: 41.0,
+            gaze: 42.0,
             ..ISSUE
         },
     );
@@ -412,17 +410,17 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 4.19, contour 4.75, p95 15.4, pitch rms 3.72, eye 0.103, gaze 10.3
+    // CURRENT: fixed 3.55, contour 5.06, p95 14.3, pitch rms 3.53, eye 0.106, gaze 10.0
     // (points drift at ±30°).
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 5.4,
-            contour: 6.2,
-            p95: 20.0,
-            pose: 4.8,
-            eye: 0.13,
-            gaze: 13.4,
+            fixed: 4.6,
+            contour: 6.6,
+            p95: 18.6,
+            pose: 4.6,
+            eye: 0.14,
+            gaze: 13.0,
             ..ISSUE
         },
     );
@@ -430,7 +428,7 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 2.19, contour 2.89, p95 4.99, pitch rms 8.21, gaze 6.77. No false
+    // CURRENT: fixed 2.19, contour 2.94, p95 4.99, pitch rms 8.25, gaze 6.80. No false
     // face; re-acquisition in 1 frame.
     check(
         "leave_frame.toml",

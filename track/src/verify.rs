@@ -23,7 +23,7 @@ pub struct VerifyConfig {
 impl Default for VerifyConfig {
     fn default() -> Self {
         VerifyConfig {
-            max_from_neutral: [0.3, 0.15, 0.15, 0.6],
+            max_from_neutral: [0.2, 0.1, 0.1, 0.6],
             max_jump: 0.12,
             min_similarity: 0.55,
         }
