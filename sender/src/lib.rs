@@ -1,5 +1,5 @@
-//! facecast's sender: camera sources, and (later) the active-IR tracker and the sender
-//! daemon.
+//! facecast's sender: camera sources, the active-IR tracker run over them, and (later)
+//! the sender daemon.
 //!
 //! - [`source`]: where frames come from — the simulated camera (`sim[:SCRIPT]`), a Y4M
 //!   file (`file:VIDEO.y4m`) or a V4L2 camera (`v4l:/dev/videoN`, not built yet) —
@@ -11,7 +11,9 @@
 //! the simulator; the simulator is reached only through [`source::sim`].
 #![warn(missing_docs)]
 
+#[cfg(feature = "sim")]
 pub mod learn;
+#[cfg(feature = "sim")]
 pub mod simulate;
 pub mod source;
 pub mod track;

@@ -15,7 +15,8 @@ pub const BLACK_LEVEL: f32 = 4.0;
 pub const GAIN: f32 = 300.0;
 
 /// Expose one field: `radiance` holds `rows × width` values; the result goes to the
-/// frame rows `parity, parity + 2, …` of `frame` (`width` bytes each).
+/// frame rows `parity, parity + 2, …` of `frame` (`width` bytes each). `tmp` is scratch
+/// the caller keeps between calls, so no field allocates.
 ///
 /// # Panics
 /// When the buffers do not match `width`, `rows` and the frame's size.
@@ -33,10 +34,16 @@ pub fn expose_field(
     frame: &mut [u8],
 ) {
     assert_eq!(radiance.len(), width * rows);
-    assert!(frame.len() >= width * (2 * rows + parity - 1));
-    tmp.resize(width * rows, 0.0);
-    // Vertical blur within the field.
+    assert!(frame.len() >= width * (2 * rows + parity).saturating_sub(1));
+    if width == 0 || rows == 0 {
+        return;
+    }
+    // `tmp` holds one row blurred vertically, `row` the signal in grey levels.
+    tmp.resize(2 * width, 0.0);
+    let (vrow, row) = tmp.split_at_mut(width);
+    let g = gain * 0.25;
     for r in 0..rows {
+        // Vertical blur within the field (rows of the same instant).
         let up = r.saturating_sub(1) * width;
         let dn = (r + 1).min(rows - 1) * width;
         let me = r * width;
@@ -45,25 +52,33 @@ pub fn expose_field(
             &radiance[me..me + width],
             &radiance[dn..dn + width],
         );
-        for (((t, &a), &b), &c) in tmp[me..me + width].iter_mut().zip(a).zip(b).zip(c) {
+        for (((t, &a), &b), &c) in vrow.iter_mut().zip(a).zip(b).zip(c) {
             *t = (a + 6.0 * b + c) * 0.125;
         }
-    }
-    let g = gain * 0.25;
-    for r in 0..rows {
-        let src = &tmp[r * width..(r + 1) * width];
-        let out = &mut frame[(2 * r + parity) * width..(2 * r + parity + 1) * width];
-        let mut bits = 0u64;
-        for x in 0..width {
-            if x % 4 == 0 {
-                bits = rng.next_u64();
+        // Horizontal blur, edges replicated.
+        if width == 1 {
+            row[0] = BLACK_LEVEL + gain * vrow[0];
+        } else {
+            row[0] = BLACK_LEVEL + g * (3.0 * vrow[0] + vrow[1]);
+            row[width - 1] = BLACK_LEVEL + g * (3.0 * vrow[width - 1] + vrow[width - 2]);
+            for (o, w3) in row[1..width - 1].iter_mut().zip(vrow.windows(3)) {
+                *o = BLACK_LEVEL + g * (w3[0] + 2.0 * w3[1] + w3[2]);
             }
-            let l = src[x.saturating_sub(1)];
-            let rr = src[(x + 1).min(width - 1)];
-            let v = BLACK_LEVEL + g * (l + 2.0 * src[x] + rr) + sigma * gauss.sample(bits as u16);
-            bits >>= 16;
-            // `as u8` saturates: below 0 gives 0, above 255 gives 255.
-            out[x] = (v + 0.5) as u8;
+        }
+        let out = &mut frame[(2 * r + parity) * width..(2 * r + parity + 1) * width];
+        // Noise, four samples per 64-bit draw. `as u8` saturates: below 0 gives 0,
+        // above 255 gives 255.
+        let mut outs = out.chunks_exact_mut(4);
+        let mut ins = row.chunks_exact(4);
+        for (o, i) in (&mut outs).zip(&mut ins) {
+            let bits = rng.next_u64();
+            for k in 0..4 {
+                o[k] = (i[k] + sigma * gauss.sample((bits >> (16 * k)) as u16) + 0.5) as u8;
+            }
+        }
+        let bits = rng.next_u64();
+        for (k, (o, i)) in outs.into_remainder().iter_mut().zip(ins.remainder()).enumerate() {
+            *o = (i + sigma * gauss.sample((bits >> (16 * k)) as u16) + 0.5) as u8;
         }
     }
 }
@@ -120,7 +135,7 @@ mod tests {
         );
         assert_eq!(frame[5 * w + 4], 255);
         assert!(frame[5 * w + 5] > 200 && frame[5 * w + 6] == BLACK_LEVEL as u8);
-        assert!(frame[3 * w + 4] > 100 && frame[1 * w + 4] == BLACK_LEVEL as u8);
+        assert!(frame[3 * w + 4] > 100 && frame[w + 4] == BLACK_LEVEL as u8);
         // The other field's rows are untouched.
         assert!(frame.chunks(w).step_by(2).all(|r| r.iter().all(|&v| v == 0)));
     }

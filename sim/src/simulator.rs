@@ -7,9 +7,9 @@
 
 use glam::{Vec2, Vec3};
 
+use facecast_protocol::GrayFrame;
 use facecast_protocol::pose::{Pose, rotation};
 use facecast_protocol::record::FrameRecord;
-use facecast_protocol::{GrayFrame, NUM_POINTS};
 
 use crate::background::Background;
 use crate::camera::Camera;
@@ -21,13 +21,14 @@ use crate::props::{self, Lens, PropMesh, specular_point};
 use crate::raster::{FieldTarget, NO_TRIANGLE, ScreenVertex};
 use crate::script::{Channel, Script, State};
 use crate::sensor::{GAIN, expose_field};
+use crate::specular::{self, Spot, in_lens};
 use crate::texture::Texture;
 use crate::truth;
 
 /// Triangle ids at and above this are props': prop `k`'s triangle `t` has id
 /// `(k + 1) << 24 | t`.
 const PROP_ID: u32 = 1 << 24;
-/// Prop indices: glasses, hand, then the ears.
+/// Prop indices.
 const PROP_GLASSES: usize = 0;
 const PROP_HAND: usize = 1;
 
@@ -83,24 +84,6 @@ pub enum SimError {
     Subject(String),
 }
 
-/// A saturated spot: a glint on the cornea or a glare spot on a lens.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Spot {
-    /// Centre in frame pixels.
-    pub at: Vec2,
-    /// Radius in pixels (Gaussian sigma for glints, disc radius for glare).
-    pub radius: f32,
-    /// Peak radiance.
-    pub peak: f32,
-    /// Camera depth of the spot, mm (it is hidden behind anything nearer).
-    pub z: f32,
-    /// Glare disc (true) or small Gaussian glint (false).
-    pub disc: bool,
-    /// For a glint, the eye it is on: it shows only where that eyeball is what the
-    /// camera sees (not on a lid that covers it).
-    pub eye: Option<u8>,
-}
-
 /// The geometry of one rendered field, kept for the truth.
 #[derive(Clone, Debug, Default)]
 pub struct FieldGeometry {
@@ -118,6 +101,7 @@ pub struct Simulator {
     camera: Camera,
     head: HeadModel,
     texture: Texture,
+    hair: Texture,
     background: Background,
     gauss: GaussTable,
     lenses: [Lens; 2],
@@ -157,6 +141,20 @@ pub struct SimFrame {
 impl Simulator {
     /// A simulator of `script` with the subject the script names.
     ///
+    /// # Example
+    /// ```
+    /// use facecast_sim::script::Script;
+    /// use facecast_sim::simulator::Simulator;
+    ///
+    /// let mut sim = Simulator::new(Script::default_performance())?;
+    /// let first = sim.next_frame().expect("the performance has frames");
+    /// assert_eq!((first.frame.width, first.frame.height), (640, 480));
+    /// // The frame's time is its odd field's: half a frame period in.
+    /// assert_eq!(first.frame.capture_time_us, 16_667);
+    /// assert!(first.truth.face);
+    /// # Ok::<(), facecast_sim::simulator::SimError>(())
+    /// ```
+    ///
     /// # Errors
     /// [`SimError::Subject`] when the subject cannot be built (an unknown preset or
     /// shape parameter).
@@ -169,17 +167,34 @@ impl Simulator {
             (_, Some(seed)) => seed,
             _ => 303,
         };
-        Ok(Simulator::with_head(script, head, texture_seed))
+        Simulator::with_head(script, head, texture_seed)
     }
 
-    /// A simulator of `script` rendering `head`.
-    pub fn with_head(script: Script, head: HeadModel, texture_seed: u64) -> Simulator {
+    /// A simulator of `script` rendering `head`, with the skin texture of
+    /// `texture_seed`.
+    ///
+    /// # Errors
+    /// [`SimError::Subject`] when the head's arrays disagree in length or name
+    /// vertices it does not have.
+    pub fn with_head(script: Script, head: HeadModel, texture_seed: u64) -> Result<Simulator, SimError> {
+        let n = head.neutral.len();
+        let bad = |m: &str| Err(SimError::Subject(format!("head model: {m}")));
+        if head.albedo.len() != n || head.uv.len() != n || head.tri_kind.len() != head.triangles.len() {
+            return bad("per-vertex or per-triangle arrays of the wrong length");
+        }
+        if head.triangles.iter().flatten().any(|&v| v as usize >= n)
+            || head.features.iter().any(|&v| v as usize >= n)
+            || head.eyes.iter().any(|e| e.pupil_vertex as usize >= n)
+        {
+            return bad("a triangle, feature or pupil names a vertex it does not have");
+        }
         let camera = Camera::with_size(script.width, script.height);
         let background = Background::new(&camera, script.seed);
         let glasses = props::glasses(&head.eyes, 0.09);
         let target = FieldTarget::new(camera.width, camera.height, 0);
         let mut sim = Simulator {
             texture: Texture::skin(texture_seed, 1.0),
+            hair: Texture::hair(texture_seed),
             script,
             camera,
             background,
@@ -193,7 +208,6 @@ impl Simulator {
             props: vec![
                 Prop::new(glasses.0.clone(), false, false),
                 Prop::new(props::hand(0.55), true, false),
-                Prop::new(props::ears(&head), true, false),
             ],
             radiance: Vec::new(),
             tmp: Vec::new(),
@@ -204,7 +218,7 @@ impl Simulator {
         };
         let neutral = sim.head.neutral.clone();
         sim.neutral_open = truth::eye_uncovered(&sim.head, &neutral);
-        sim
+        Ok(sim)
     }
 
     /// The performance.
@@ -375,14 +389,13 @@ impl Simulator {
             let to_cam = |p: Vec3| -> Vec3 {
                 match k {
                     PROP_HAND => p + hand_at.unwrap_or_default(),
-                    // Glasses and ears ride on the head.
+                    // Glasses ride on the head.
                     _ => place.apply(p),
                 }
             };
             prop.active = match k {
                 PROP_GLASSES => state.glasses.is_some(),
-                PROP_HAND => hand_at.is_some(),
-                _ => true,
+                _ => hand_at.is_some(),
             };
             if !prop.active {
                 continue;
@@ -418,12 +431,17 @@ impl Simulator {
         for r in 0..rows {
             let fy = self.target.frame_row(r);
             let bg = &self.background.radiance[fy * w..(fy + 1) * w];
+            // The room first, then the pixels something covers.
+            for (o, &b) in self.radiance[r * w..(r + 1) * w].iter_mut().zip(bg) {
+                *o = b * light;
+            }
             for x in 0..w {
                 let i = r * w + x;
                 let id = self.target.id[i];
-                let v = if id == NO_TRIANGLE {
-                    bg[x] * light
-                } else {
+                if id == NO_TRIANGLE {
+                    continue;
+                }
+                let v = {
                     let [b1, b2] = self.target.bary[i];
                     let b0 = 1.0 - b1 - b2;
                     if id < PROP_ID {
@@ -438,6 +456,12 @@ impl Simulator {
                                 s * self.texture.at(u, vv)
                             }
                             TriKind::Plain => s,
+                            TriKind::Hair => {
+                                let (ua, ub, uc) = (self.head.uv[a], self.head.uv[b], self.head.uv[c]);
+                                let u = b0 * ua[0] + b1 * ub[0] + b2 * uc[0];
+                                let vv = b0 * ua[1] + b1 * ub[1] + b2 * uc[1];
+                                s * self.hair.at(u, vv)
+                            }
                             TriKind::Eye(e) => {
                                 let view = &eye_views[e as usize];
                                 let dir = cam.ray(Vec2::new(x as f32, fy as f32));
@@ -513,14 +537,17 @@ impl Simulator {
                 }
             }
             // Lenses pass about 92 % of near infrared each way.
-            self.dim_lenses(&place, parity);
+            specular::dim_lenses(&self.target, cam, &self.lenses, &place, &mut self.radiance);
         }
         for s in &spots {
-            self.draw_spot(s);
+            specular::draw_spot(&self.target, &self.head, &mut self.radiance, s);
         }
 
-        let sigma = state.noise_sigma;
-        let gain = GAIN * self.exposure(t);
+        // In low light the camera's automatic gain makes up half the loss (in log
+        // terms), raising the noise by the same factor.
+        let agc = 1.0 / light.max(1e-3).sqrt();
+        let sigma = state.noise_sigma * agc;
+        let gain = GAIN * self.exposure(t) * agc;
         expose_field(
             &self.radiance,
             &mut self.tmp,
@@ -535,98 +562,6 @@ impl Simulator {
         );
         state
     }
-
-    /// Darken what is seen through the lenses (two passes through the glass).
-    fn dim_lenses(&mut self, place: &Placement, parity: usize) {
-        let cam = self.camera;
-        for lens in &self.lenses {
-            let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| {
-                cam.project(
-                    place.apply(lens.centre + Vec3::new(sx * lens.half_size.x, sy * lens.half_size.y, 0.0)),
-                )
-            });
-            let Some(bb) = bbox(&corners) else { continue };
-            let normal = place.rotation * Vec3::NEG_Z;
-            let c = place.apply(lens.centre);
-            for (x, r, fy) in self.field_pixels(bb, parity) {
-                let i = r * self.target.width + x;
-                let dir = cam.ray(Vec2::new(x as f32, fy as f32));
-                // Ray–plane intersection with the lens plane.
-                let denom = dir.dot(normal);
-                if denom.abs() < 1e-6 {
-                    continue;
-                }
-                let p = dir * (c.dot(normal) / denom);
-                if p.z < self.target.depth[i] && in_lens(lens, place, p) {
-                    self.radiance[i] *= 0.85;
-                }
-            }
-        }
-    }
-
-    /// The pixels `(column, field row, frame row)` of this field inside a frame bbox.
-    fn field_pixels(
-        &self,
-        bb: [f32; 4],
-        parity: usize,
-    ) -> impl Iterator<Item = (usize, usize, usize)> + use<> {
-        let (w, rows) = (self.target.width, self.target.rows);
-        let x0 = bb[0].floor().max(0.0) as usize;
-        let x1 = (bb[2].ceil().max(0.0) as usize).min(w.saturating_sub(1));
-        let r0 = ((bb[1] - parity as f32) / 2.0).floor().max(0.0) as usize;
-        let r1 = ((((bb[3] - parity as f32) / 2.0).ceil().max(0.0)) as usize).min(rows.saturating_sub(1));
-        (r0..=r1).flat_map(move |r| (x0..=x1).map(move |x| (x, r, 2 * r + parity)))
-    }
-
-    /// Add a spot where nothing nearer hides it.
-    fn draw_spot(&mut self, s: &Spot) {
-        let parity = self.target.parity;
-        let reach = if s.disc {
-            s.radius + 1.5
-        } else {
-            3.0 * s.radius + 1.0
-        };
-        let bb = [s.at.x - reach, s.at.y - reach, s.at.x + reach, s.at.y + reach];
-        for (x, r, fy) in self.field_pixels(bb, parity) {
-            let i = r * self.target.width + x;
-            let shown = match s.eye {
-                Some(e) => {
-                    let id = self.target.id[i];
-                    (id as usize) < self.head.triangles.len()
-                        && self.head.tri_kind[id as usize] == TriKind::Eye(e)
-                }
-                None => self.target.depth[i] >= s.z - 3.0,
-            };
-            if !shown {
-                continue;
-            }
-            let d = Vec2::new(x as f32, fy as f32).distance(s.at);
-            let k = if s.disc {
-                ((s.radius + 0.5 - d).clamp(0.0, 1.0)) * (1.0 - 0.3 * (d / s.radius.max(0.5)).min(1.0))
-            } else {
-                (-(d * d) / (2.0 * s.radius * s.radius)).exp()
-            };
-            self.radiance[i] += s.peak * k;
-        }
-    }
-}
-
-/// Whether camera-frame point `p` (on or near the lens) lies within the lens outline.
-fn in_lens(lens: &Lens, place: &Placement, p: Vec3) -> bool {
-    let local = place.rotation.transpose() * (p - place.translation) - lens.centre;
-    let (x, y) = (local.x / lens.half_size.x, local.y / lens.half_size.y);
-    // The superellipse of the frame's inner outline (exponent 1/0.6).
-    let e = 1.0 / 0.6;
-    x.abs().powf(e) + y.abs().powf(e) <= 1.0
-}
-
-fn bbox(points: &[Option<Vec2>]) -> Option<[f32; 4]> {
-    let mut bb = [f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY];
-    for p in points {
-        let p = (*p)?;
-        bb = [bb[0].min(p.x), bb[1].min(p.y), bb[2].max(p.x), bb[3].max(p.y)];
-    }
-    Some(bb)
 }
 
 /// A camera-frame point on screen; points behind the near plane become NaN, which
@@ -667,6 +602,3 @@ pub fn vertex_normals(pos: &[Vec3], tris: &[[u32; 3]], out: &mut Vec<Vec3>) {
         *n = if u.dot(*p) > 0.0 { -u } else { u };
     }
 }
-
-/// Number of feature points (re-exported for the truth module's arrays).
-pub const POINTS: usize = NUM_POINTS;

@@ -26,7 +26,8 @@ use crate::camera::Camera;
 use crate::head::{HeadModel, TriKind};
 use crate::raster::FieldTarget;
 use crate::script::{Channel, State};
-use crate::simulator::{FieldGeometry, Spot};
+use crate::simulator::FieldGeometry;
+use crate::specular::Spot;
 
 /// Depth slack of the visibility test, mm: a point is hidden when something is this
 /// much nearer than it at its pixel.
@@ -58,7 +59,7 @@ pub fn eye_uncovered(head: &HeadModel, pos: &[Vec3]) -> [f32; 2] {
             .fold((Vec2::INFINITY, Vec2::NEG_INFINITY), |(lo, hi), s| {
                 (lo.min(s.truncate()), hi.max(s.truncate()))
             });
-        let mut covered = vec![false; OPEN_SAMPLES];
+        let mut covered = [false; OPEN_SAMPLES];
         for (t, kind) in head.triangles.iter().zip(&head.tri_kind) {
             if matches!(kind, TriKind::Eye(_)) {
                 continue;
@@ -92,7 +93,7 @@ fn depth_in(a: Vec3, b: Vec3, c: Vec3, p: Vec2) -> Option<f32> {
     let wa = (c2 - b2).perp_dot(p - b2) / area;
     let wb = (a2 - c2).perp_dot(p - c2) / area;
     let wc = 1.0 - wa - wb;
-    (wa >= 0.0 && wb >= 0.0 && wc >= 0.0).then(|| wa * a.z + wb * b.z + wc * c.z)
+    (wa >= 0.0 && wb >= 0.0 && wc >= 0.0).then_some(wa * a.z + wb * b.z + wc * c.z)
 }
 
 /// Whether camera point `p` at image point `s` is visible in the odd field `target`:

@@ -12,8 +12,9 @@
 //!   a wink reads eye-open 0, glare keeps the last eye-open value.
 //! - Both pupils missing while the rigid features still match their calibrated jets: a
 //!   blink. The face stays, both eyes read 0, up to [`TrackerConfig::blink_max_s`].
-//! - Both pupils missing longer, or the rigid features no longer matching, or the frame
-//!   blank: the face is lost and `face: false` is reported, without invented positions.
+//! - Both pupils missing longer, or the rigid features no longer matching, or fewer than
+//!   half of the points inside the frame (the face leaving it), or the frame blank: the
+//!   face is lost and `face: false` is reported, without invented positions.
 //! - The face is re-acquired from the first frame that shows a pupil pair. Within
 //!   [`TrackerConfig::reset_after_s`] of the loss the calibration is kept (features are
 //!   re-detected with the subject's own calibrated jets); after a longer loss the
@@ -160,6 +161,16 @@ const POSE_WEIGHTS: [f32; NUM_POINTS] = [
     0.5, 0.1, 0.5, 0.5, 0.1, 0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.3, 0.05, 0.05, 0.05, 0.3, 0.05,
     0.05, 0.05,
 ];
+
+/// Whether at least `fraction` of the points lie inside a `w × h` frame. Acquisition
+/// asks for more of the face than tracking keeps (hysteresis at the frame's edge).
+fn inside_fraction(points: &[Vec2; NUM_POINTS], w: usize, h: usize, fraction: f32) -> bool {
+    let inside = points
+        .iter()
+        .filter(|p| p.x >= 0.0 && p.y >= 0.0 && p.x < w as f32 && p.y < h as f32)
+        .count();
+    inside as f32 >= fraction * NUM_POINTS as f32
+}
 
 #[derive(Clone, Debug)]
 struct Face {
@@ -356,6 +367,12 @@ impl Tracker {
             (None, Some(m)) => features::layout_guess(centers, &m.mean_layout()),
             _ => features::layout_guess(centers, &layout),
         };
+        // A face is acquired when most of it is in view: three quarters of its points
+        // inside the frame (it is kept while half are).
+        if !inside_fraction(&guess, self.fields.width, 2 * self.fields.rows, 0.75) {
+            keep_state(self);
+            return self.no_face(seq, t, waiting(self));
+        }
         let reach = self.cfg.detect_reach * ipd;
         let contour = match (&self.calibrated, &self.cfg.model) {
             (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
@@ -446,9 +463,15 @@ impl Tracker {
         let before = [face.pupils[0].pos, face.pupils[1].pos];
         let mut measured: [Option<Pupil>; 2] = [None, None];
         let mut glare = [false; 2];
+        let mut at_edge = [false; 2];
         for e in 0..2 {
             face.pupils[e].predict(dt, Vec2::ZERO);
             let pred = face.pupils[e].pos;
+            let margin = 0.2 * ipd_img;
+            at_edge[e] = pred.x < margin
+                || pred.y < margin
+                || pred.x >= self.fields.width as f32 - margin
+                || pred.y >= 2.0 * self.fields.rows as f32 - margin;
             // The pupil's brightness scales with the light (low light, exposure drift):
             // its threshold follows the frame's brightness relative to calibration.
             let min_peak = self.calibrated.as_ref().map_or(self.cfg.pupil.min_contrast, |c| {
@@ -612,7 +635,10 @@ impl Tracker {
             face.sim_norm += 0.1 * (rigid_sim - face.sim_norm);
             face.rms_norm += 0.1 * (fit.rms - face.rms_norm);
         }
-        if (both_gone && (face_gone || outside)) || blink_too_long || rigid_sim < 0.4 {
+        // A pupil that vanished at the frame's edge left the frame with its face.
+        let leaving = !inside_fraction(&points, self.fields.width, 2 * self.fields.rows, 0.5)
+            || (0..2).any(|e| measured[e].is_none() && at_edge[e]);
+        if (both_gone && (face_gone || outside)) || blink_too_long || rigid_sim < 0.4 || leaving {
             self.state = State::Lost { since_us: t };
             return self.no_face(seq, t, Status::Lost { seconds: 0.0 });
         }
