@@ -1,0 +1,570 @@
+//! The tracker against the simulator's truth on every shipped script (issue 4,
+//! "Accuracy and speed"). The scoring here is written independently of the tracker:
+//! it reads only the tracker's `FrameParams` and the simulator's records.
+//!
+//! Every point the truth marks visible is scored, whatever `valid` says; frames the
+//! tracker spends calibrating are scored too (their points must already be right).
+//! The bounds are the issue's where the tracker meets them; where it does not yet, the
+//! bound is the measured level, named `CURRENT_*`, so that a regression fails, and the
+//! gap is stated in `docs/tracker.md`.
+
+use facecast_protocol::points::{FEATURE_POINTS, PointKind};
+use facecast_protocol::{Calibration, NUM_POINTS, Pose};
+use facecast_sim::script::Script;
+use facecast_sim::simulator::Simulator;
+use facecast_track::{Tracker, TrackerConfig};
+use glam::Vec2;
+
+#[derive(Debug, Default)]
+struct Score {
+    frames: usize,
+    face_frames: usize,
+    fixed: Vec<f32>,
+    contour: Vec<f32>,
+    all: Vec<f32>,
+    invalid: usize,
+    scored: usize,
+    pose_se: [f64; 3],
+    pose_n: usize,
+    eye_ae: f64,
+    eye_n: usize,
+    gaze_se: f64,
+    gaze_n: usize,
+    false_faces: usize,
+    missed: usize,
+    expr_tracker: Vec<f32>,
+    expr_baseline: Vec<f32>,
+    closures: usize,
+    closures_seen: usize,
+    worst_reacquire: usize,
+}
+
+fn mean(v: &[f32]) -> f32 {
+    v.iter().sum::<f32>() / v.len().max(1) as f32
+}
+
+fn p95(v: &[f32]) -> f32 {
+    let mut s = v.to_vec();
+    s.sort_by(f32::total_cmp);
+    s.get((s.len() as f32 * 0.95) as usize).copied().unwrap_or(0.0)
+}
+
+impl Score {
+    fn pose_rms(&self) -> [f32; 3] {
+        self.pose_se
+            .map(|s| (s / self.pose_n.max(1) as f64).sqrt() as f32)
+    }
+    fn eye_mae(&self) -> f32 {
+        (self.eye_ae / self.eye_n.max(1) as f64) as f32
+    }
+    fn gaze_rms(&self) -> f32 {
+        (self.gaze_se / self.gaze_n.max(1) as f64).sqrt() as f32
+    }
+    fn invalid_fraction(&self) -> f32 {
+        self.invalid as f32 / self.scored.max(1) as f32
+    }
+    fn report(&self, name: &str) {
+        let [r, p, y] = self.pose_rms();
+        eprintln!(
+            "{name}: fixed {:.2} contour {:.2} p95 {:.2} | expr tracker {:.2} baseline {:.2} | pose rms {r:.2}/{p:.2}/{y:.2} | \
+             eye-open mae {:.3} closures {}/{} | gaze rms {:.2} | false faces {} missed {} reacquire {} | invalid {:.3}",
+            mean(&self.fixed),
+            mean(&self.contour),
+            p95(&self.all),
+            mean(&self.expr_tracker),
+            mean(&self.expr_baseline),
+            self.eye_mae(),
+            self.closures_seen,
+            self.closures,
+            self.gaze_rms(),
+            self.false_faces,
+            self.missed,
+            self.worst_reacquire,
+            self.invalid_fraction()
+        );
+    }
+}
+
+fn score(script_file: &str) -> Score {
+    let path = format!("{}/../sim/scripts/{script_file}", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut sim = Simulator::new(script).unwrap();
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut s = Score::default();
+    let mut absent_since_face: Option<usize> = None;
+    let mut closing: [Option<bool>; 2] = [None, None];
+    while let Some(f) = sim.next_frame() {
+        s.frames += 1;
+        let out = tracker.track(&f.frame).unwrap();
+        let t = &f.truth;
+        let p = &out.params;
+        if !t.face {
+            if p.face {
+                s.false_faces += 1;
+                if std::env::var("ACCURACY_VERBOSE").is_ok() {
+                    let inside = p
+                        .points
+                        .iter()
+                        .filter(|q| q[0] >= 0.0 && q[0] < 640.0 && q[1] >= 0.0 && q[1] < 480.0)
+                        .count();
+                    eprintln!(
+                        "{}: false face, {inside} tracked points inside, {:?}",
+                        s.frames, out.status
+                    );
+                }
+            }
+            absent_since_face = Some(0);
+            continue;
+        }
+        s.face_frames += 1;
+        if !p.face {
+            s.missed += 1;
+            if let Some(n) = absent_since_face.as_mut() {
+                *n += 1;
+                s.worst_reacquire = s.worst_reacquire.max(*n);
+            }
+            continue;
+        }
+        absent_since_face = None;
+        let tp = t.points.unwrap();
+        let tv = t.valid.unwrap();
+        let scale = t.extra.get("scale").and_then(|v| v.as_f64()).unwrap() as f32;
+        let neutral: Vec<[f32; 3]> = serde_json::from_value(t.extra["neutral3d_front"].clone()).unwrap();
+        let neutral = Calibration::new(0, neutral.try_into().unwrap());
+        let pose = Pose::from_array(t.pose_deg.unwrap());
+        let baseline = neutral.project(pose, t.translation_px.unwrap(), scale);
+        let ipd = neutral.ipd * scale;
+        let front: Vec<[f32; 3]> = serde_json::from_value(t.extra["points3d_front"].clone()).unwrap();
+        for i in 0..NUM_POINTS {
+            if !tv[i] {
+                continue;
+            }
+            let e = Vec2::from(p.points[i]).distance(Vec2::from(tp[i]));
+            s.all.push(e);
+            s.scored += 1;
+            if !p.valid[i] {
+                s.invalid += 1;
+            }
+            match FEATURE_POINTS[i].kind {
+                PointKind::Contour => s.contour.push(e),
+                _ => s.fixed.push(e),
+            }
+            // Expression frames: the point moved more than 5 % of the IPD from neutral.
+            let moved = (glam::Vec3::from(front[i]) - glam::Vec3::from(neutral.points[i])).length();
+            if moved > 0.05 * neutral.ipd {
+                s.expr_tracker.push(e);
+                s.expr_baseline
+                    .push(Vec2::from(baseline[i]).distance(Vec2::from(tp[i])));
+            }
+        }
+        if std::env::var("ACCURACY_VERBOSE").is_ok() {
+            let errs: Vec<f32> = (0..NUM_POINTS)
+                .filter(|&i| tv[i])
+                .map(|i| Vec2::from(p.points[i]).distance(Vec2::from(tp[i])))
+                .collect();
+            let worst = (0..NUM_POINTS)
+                .filter(|&i| tv[i])
+                .max_by(|&a, &b| {
+                    let ea = Vec2::from(p.points[a]).distance(Vec2::from(tp[a]));
+                    let eb = Vec2::from(p.points[b]).distance(Vec2::from(tp[b]));
+                    ea.total_cmp(&eb)
+                })
+                .unwrap_or(0);
+            eprintln!(
+                "{}: mean {:.2} worst {worst} {:.1} {:?} pose {:?} truth {:?} eye {:?}/{:?} invalid {:?}",
+                s.frames,
+                mean(&errs),
+                errs.iter().copied().fold(0.0, f32::max),
+                out.status,
+                p.pose.to_array().map(|a| a.round()),
+                t.pose_deg.unwrap(),
+                p.eye_open,
+                t.eye_open.unwrap(),
+                (0..NUM_POINTS).filter(|&i| !p.valid[i]).collect::<Vec<_>>()
+            );
+        }
+        if let Some(k) = std::env::var("ACCURACY_POINT")
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok())
+        {
+            eprintln!(
+                "{} point {k}: tracked {:?} truth {:?} valid {}",
+                s.frames, p.points[k], tp[k], p.valid[k]
+            );
+        }
+        let tpose = t.pose_deg.unwrap();
+        if tpose.iter().all(|a| a.abs() <= 30.0) {
+            let pa = p.pose.to_array();
+            for k in 0..3 {
+                s.pose_se[k] += ((pa[k] - tpose[k]) as f64).powi(2);
+            }
+            s.pose_n += 1;
+        }
+        let te = t.eye_open.unwrap();
+        let tg = t.gaze_deg.unwrap();
+        for e in 0..2 {
+            s.eye_ae += (p.eye_open[e] - te[e]).abs() as f64;
+            s.eye_n += 1;
+            if te[e] > 0.5 && tv[10 + e] {
+                for k in 0..2 {
+                    s.gaze_se += ((p.gaze_deg[e][k] - tg[e][k]) as f64).powi(2);
+                }
+                s.gaze_n += 1;
+            }
+            // A closure (truth below 0.2) is detected if the tracker reads below 0.5 in it.
+            let shut = te[e] < 0.2;
+            match (shut, closing[e]) {
+                (true, None) => {
+                    s.closures += 1;
+                    closing[e] = Some(p.eye_open[e] < 0.5);
+                }
+                (true, Some(false)) if p.eye_open[e] < 0.5 => closing[e] = Some(true),
+                (false, Some(seen)) => {
+                    s.closures_seen += seen as usize;
+                    closing[e] = None;
+                }
+                _ => {}
+            }
+        }
+        let _ = ipd;
+    }
+    for c in closing.into_iter().flatten() {
+        s.closures_seen += c as usize;
+    }
+    s
+}
+
+/// Bounds of one script. `ISSUE` holds the issue's thresholds; a script that does not
+/// meet one yet gets its measured level plus a margin, under a `CURRENT` comment.
+#[derive(Clone, Copy)]
+struct Bounds {
+    fixed: f32,
+    contour: f32,
+    p95: f32,
+    pose: f32,
+    eye: f32,
+    gaze: f32,
+    /// How many times the tracker must beat the do-nothing baseline on expression
+    /// frames (scripts with expressions only).
+    beat_baseline: f32,
+    /// Frames with a face reported where the truth has none.
+    false_faces: usize,
+}
+
+const ISSUE: Bounds = Bounds {
+    fixed: 1.0,
+    contour: 1.5,
+    p95: 3.0,
+    pose: 2.0,
+    eye: 0.08,
+    gaze: 3.0,
+    beat_baseline: 3.0,
+    false_faces: 0,
+};
+
+fn check(name: &str, b: Bounds) {
+    let s = score(name);
+    s.report(name);
+    assert!(s.face_frames > 0, "{name}: no face frames");
+    assert!(
+        s.false_faces <= b.false_faces,
+        "{name}: a face reported where there is none in {} frames",
+        s.false_faces
+    );
+    assert!(
+        mean(&s.fixed) <= b.fixed,
+        "{name}: fixed-point mean {:.2} > {}",
+        mean(&s.fixed),
+        b.fixed
+    );
+    assert!(
+        mean(&s.contour) <= b.contour,
+        "{name}: contour mean {:.2} > {}",
+        mean(&s.contour),
+        b.contour
+    );
+    assert!(p95(&s.all) <= b.p95, "{name}: p95 {:.2} > {}", p95(&s.all), b.p95);
+    for (k, r) in s.pose_rms().into_iter().enumerate() {
+        assert!(
+            r <= b.pose,
+            "{name}: pose angle {k} (roll, pitch, yaw) rms {r:.2} > {}",
+            b.pose
+        );
+    }
+    assert!(
+        s.eye_mae() <= b.eye,
+        "{name}: eye-open mae {:.3} > {}",
+        s.eye_mae(),
+        b.eye
+    );
+    assert!(
+        s.gaze_rms() <= b.gaze,
+        "{name}: gaze rms {:.2} > {}",
+        s.gaze_rms(),
+        b.gaze
+    );
+    assert_eq!(
+        s.closures_seen, s.closures,
+        "{name}: a blink or wink went undetected"
+    );
+    assert!(
+        s.worst_reacquire <= 5,
+        "{name}: re-acquisition took {} frames",
+        s.worst_reacquire
+    );
+    assert!(
+        s.invalid_fraction() <= 0.25,
+        "{name}: {:.2} of the points inferred",
+        s.invalid_fraction()
+    );
+    if s.expr_tracker.len() > 30 {
+        let (t, base) = (mean(&s.expr_tracker), mean(&s.expr_baseline));
+        assert!(
+            t * b.beat_baseline <= base,
+            "{name}: expression frames: tracker {t:.2} px does not beat the do-nothing baseline {base:.2} px {}-fold",
+            b.beat_baseline
+        );
+    }
+}
+
+#[test]
+fn neutral() {
+    // Every issue threshold: fixed 0.59, contour 1.17, p95 2.60, pose ≤ 0.21°, gaze 0.95.
+    check("neutral.toml", ISSUE);
+}
+
+#[test]
+fn expressions() {
+    // CURRENT: fixed 1.45, contour 1.78, p95 3.72, pitch rms 2.01; the baseline is beaten
+    // 3.7-fold.
+    check(
+        "expressions.toml",
+        Bounds {
+            fixed: 1.9,
+            contour: 2.3,
+            p95: 4.8,
+            pose: 2.6,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn gaze() {
+    // CURRENT: fixed 1.07, eye-open 0.090 (contour 1.24, p95 2.15, pose, gaze 2.90 meet
+    // the issue).
+    check(
+        "gaze.toml",
+        Bounds {
+            fixed: 1.4,
+            eye: 0.12,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn noise_low_light() {
+    // CURRENT: fixed 1.15, contour 1.98, p95 4.45; the baseline is beaten 2.7-fold.
+    check(
+        "noise_low_light.toml",
+        Bounds {
+            fixed: 1.5,
+            contour: 2.6,
+            p95: 5.8,
+            beat_baseline: 2.3,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn default_performance() {
+    // CURRENT: fixed 3.27, contour 8.26, p95 18.7, yaw rms 4.30, eye-open 0.115, gaze
+    // 9.3; on expression frames the tracker (10.6 px) does NOT beat the do-nothing
+    // baseline (10.3 px): the mouth corners slide in the smile with the head turned.
+    check(
+        "default.toml",
+        Bounds {
+            fixed: 4.3,
+            contour: 10.7,
+            p95: 24.4,
+            pose: 5.6,
+            eye: 0.15,
+            gaze: 12.1,
+            beat_baseline: 0.9,
+            false_faces: 0,
+        },
+    );
+}
+
+#[test]
+fn fast_motion() {
+    // CURRENT: fixed 1.54, contour 4.44, p95 8.24, pitch rms 2.38 (gaze 2.62 meets).
+    check(
+        "fast_motion.toml",
+        Bounds {
+            fixed: 2.0,
+            contour: 5.8,
+            p95: 10.7,
+            pose: 3.1,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn glasses() {
+    // CURRENT: fixed 5.13, contour 7.35, p95 24.9, yaw rms 9.1, eye-open 0.244, gaze 23
+    // (glare covers a pupil for seconds).
+    check(
+        "glasses.toml",
+        Bounds {
+            fixed: 6.7,
+            contour: 9.6,
+            p95: 32.4,
+            pose: 11.8,
+            eye: 0.32,
+            gaze: 30.0,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn head_motion() {
+    // CURRENT: fixed 3.07, contour 6.05, p95 18.4, pitch rms 6.30, eye 0.136, gaze 6.3
+    // (points drift at ±30°).
+    check(
+        "head_motion.toml",
+        Bounds {
+            fixed: 4.0,
+            contour: 7.9,
+            p95: 24.0,
+            pose: 8.2,
+            eye: 0.18,
+            gaze: 8.2,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn leave_frame() {
+    // CURRENT: fixed 1.99, contour 4.09, p95 3.78, pitch rms 7.35, gaze 8.95, and 3
+    // frames with a face reported as the face leaves and returns at the frame's edge
+    // (the issue asks for none); re-acquisition in 1 frame.
+    check(
+        "leave_frame.toml",
+        Bounds {
+            fixed: 2.6,
+            contour: 5.3,
+            p95: 4.9,
+            pose: 9.6,
+            gaze: 11.6,
+            false_faces: 3,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn occlusion() {
+    // CURRENT: fixed 2.75, contour 4.16, p95 4.40, pitch rms 3.98 (gaze 2.76 meets); the
+    // face frames while the hand covers the face are reported faceless.
+    check(
+        "occlusion.toml",
+        Bounds {
+            fixed: 3.6,
+            contour: 5.4,
+            p95: 5.7,
+            pose: 5.2,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+#[ignore = "prints the figures of every script; run with --ignored --nocapture"]
+fn survey() {
+    let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let only = std::env::var("ACCURACY_ONLY").ok();
+    for n in names
+        .into_iter()
+        .filter(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())))
+    {
+        let s = score(&n);
+        s.report(&n);
+        if !s.expr_tracker.is_empty() {
+            eprintln!(
+                "   expression frames tracker {:.2} vs baseline {:.2} ({} points)",
+                mean(&s.expr_tracker),
+                mean(&s.expr_baseline),
+                s.expr_tracker.len()
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore = "diagnostics: the pupil candidates of a script's first frame"]
+fn first_frame_candidates() {
+    let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "glasses".into());
+    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut sim = Simulator::new(script).unwrap();
+    let f = sim.next_frame().unwrap();
+    let mut fields = facecast_track::fields::Fields::default();
+    fields.split(&f.frame).unwrap();
+    let cfg = facecast_track::pupil::PupilConfig::default();
+    eprintln!("threshold {}", facecast_track::pupil::threshold(&fields, &cfg));
+    for b in facecast_track::pupil::blobs(&fields, facecast_track::pupil::threshold(&fields, &cfg), 400) {
+        eprintln!(
+            "{:?} area {} dark {}",
+            b.ellipse.center,
+            b.area,
+            facecast_track::pupil::dark_contrast(&fields, &b)
+        );
+    }
+    eprintln!(
+        "truth pupils {:?} {:?}",
+        f.truth.points.unwrap()[10],
+        f.truth.points.unwrap()[11]
+    );
+}
+
+#[test]
+#[ignore = "diagnostics: the initial detection of a script's first frame against truth"]
+fn first_frame_detection() {
+    use facecast_track::features::{detect, layout_guess};
+    let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "neutral".into());
+    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut sim = Simulator::new(script).unwrap();
+    let f = sim.next_frame().unwrap();
+    let tp = f.truth.points.unwrap();
+    let mut fields = facecast_track::fields::Fields::default();
+    fields.split(&f.frame).unwrap();
+    let mut pyr = facecast_track::fields::Pyramid::default();
+    pyr.build(&fields);
+    let pupils = [Vec2::from(tp[10]), Vec2::from(tp[11])];
+    let ipd = pupils[0].distance(pupils[1]);
+    let bank = facecast_track::gabor::Bank::for_ipd(ipd);
+    let model = facecast_track::ModelJets::builtin().unwrap();
+    let guess = layout_guess(pupils, &model.mean_layout());
+    let (found, sims) = detect(&pyr, &bank, &guess, &model, 0.15 * ipd);
+    for i in 0..NUM_POINTS {
+        eprintln!(
+            "{i}: truth {:?} guess {:.1} found {:.1} sim {:.3}",
+            tp[i],
+            guess[i].distance(Vec2::from(tp[i])),
+            found[i].distance(Vec2::from(tp[i])),
+            sims[i]
+        );
+    }
+}
