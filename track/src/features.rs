@@ -1,0 +1,644 @@
+//! The 20 Gabor-tracked feature points (all but the pupils): the face located from the
+//! pupils and anthropometric ratios, the initial detection by jet similarity against a
+//! bunch of model jets (section 2.2), and per-frame tracking by a Kalman filter per
+//! point, predicted from the head motion the pupils show, measured by coarse-to-fine
+//! phase displacement (section 2.3).
+
+use facecast_protocol::{Calibration, GrayFrame, NUM_POINTS, PointId};
+use glam::Vec2;
+use serde::{Deserialize, Serialize};
+
+use crate::error::TrackError;
+use crate::fields::{Fields, Pyramid};
+use crate::gabor::{Bank, NORM_IPD};
+use crate::jet::{self, Jet};
+use crate::kalman::{Kalman, KalmanConfig};
+
+/// Whether point `i` is tracked by its jet (every point except the two pupils, which the
+/// bright-pupil tracker measures).
+pub fn is_jet_point(i: usize) -> bool {
+    i != PointId::RightPupil.index() && i != PointId::LeftPupil.index()
+}
+
+/// The contour points and the two end points whose line they lie along: brow middles
+/// between their brow's ends, the mid-lip points between the mouth corners.
+pub const CONTOUR: [(usize, usize, usize); 8] = [
+    (1, 0, 2),
+    (4, 3, 5),
+    (15, 14, 18),
+    (16, 14, 18),
+    (17, 14, 18),
+    (19, 14, 18),
+    (20, 14, 18),
+    (21, 14, 18),
+];
+
+/// Where each contour point sits along its end points' line (0 at the first, 1 at the
+/// second), in [`CONTOUR`] order.
+///
+/// A jet on a nearly straight edge cannot tell where along the edge it is (the aperture
+/// problem: the lips look alike from corner to centre), so the tracker takes that
+/// coordinate from the face's geometry and measures only across the edge.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContourParams(pub [f32; 8]);
+
+impl ContourParams {
+    /// The parameters of a layout (image points or a calibration's front view).
+    pub fn of(points: &[Vec2; NUM_POINTS]) -> ContourParams {
+        ContourParams(CONTOUR.map(|(c, a, b)| {
+            let ab = points[b] - points[a];
+            (points[c] - points[a]).dot(ab) / ab.length_squared().max(1e-6)
+        }))
+    }
+
+    /// The mean over several layouts.
+    pub fn mean(all: &[ContourParams]) -> ContourParams {
+        let n = all.len().max(1) as f32;
+        ContourParams(std::array::from_fn(|k| {
+            all.iter().map(|p| p.0[k]).sum::<f32>() / n
+        }))
+    }
+
+    /// Where contour point `k` (index into [`CONTOUR`]) starts: at its parameter along
+    /// the line of its end points in `points`, keeping `current`'s offset across it; and
+    /// the unit normal of that line.
+    pub fn start(&self, k: usize, points: &[Vec2; NUM_POINTS], current: Vec2) -> (Vec2, Vec2) {
+        let (_, a, b) = CONTOUR[k];
+        let ab = points[b] - points[a];
+        let u = ab / ab.length().max(1e-6);
+        let n = u.perp();
+        let on = points[a] + self.0[k] * ab;
+        (on + (current - on).dot(n) * n, n)
+    }
+}
+
+fn contour_index(i: usize) -> Option<usize> {
+    CONTOUR.iter().position(|&(c, _, _)| c == i)
+}
+
+/// A 2D similarity transform `p ↦ to + scale · R(angle) · (p − from)`: how the face moved
+/// between two frames as its two pupils show it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Similarity {
+    /// Origin in the source frame.
+    pub from: Vec2,
+    /// Where it goes.
+    pub to: Vec2,
+    /// Scale factor.
+    pub scale: f32,
+    /// Rotation, radians (clockwise on screen, y being down).
+    pub angle: f32,
+}
+
+impl Similarity {
+    /// The identity.
+    pub const IDENTITY: Similarity = Similarity {
+        from: Vec2::ZERO,
+        to: Vec2::ZERO,
+        scale: 1.0,
+        angle: 0.0,
+    };
+
+    /// The transform taking segment `a0 → a1` onto `b0 → b1`.
+    pub fn between(a: [Vec2; 2], b: [Vec2; 2]) -> Similarity {
+        let (da, db) = (a[1] - a[0], b[1] - b[0]);
+        let la = da.length().max(1e-3);
+        Similarity {
+            from: (a[0] + a[1]) / 2.0,
+            to: (b[0] + b[1]) / 2.0,
+            scale: db.length() / la,
+            angle: db.y.atan2(db.x) - da.y.atan2(da.x),
+        }
+    }
+
+    /// Apply to a point.
+    pub fn apply(&self, p: Vec2) -> Vec2 {
+        self.to + self.scale * Vec2::from_angle(self.angle).rotate(p - self.from)
+    }
+}
+
+/// Where the 22 points should be for pupils at `pupils`: the layout's front view mapped
+/// by the similarity that puts its pupils there (the "anthropometric ratios" are those of
+/// the layout, the generic one before calibration).
+pub fn layout_guess(pupils: [Vec2; 2], layout: &Calibration) -> [Vec2; NUM_POINTS] {
+    let lp = |i: usize| Vec2::new(layout.points[i][0], layout.points[i][1]);
+    let t = Similarity::between([lp(10), lp(11)], pupils);
+    std::array::from_fn(|i| t.apply(lp(i)))
+}
+
+/// The bunch of model jets: for each of several training faces, the jets at its 22
+/// points, on a face normalised to [`NORM_IPD`].
+///
+/// It is learned from simulated subjects that no test script uses and kept as a data
+/// file (`track/data/model_jets.json`); the sender's `learn-jets` command rebuilds it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelJets {
+    /// The normalised face size the jets were taken at.
+    pub norm_ipd: f32,
+    /// One entry per training face: its 22 jets (pupil entries are kept but unused).
+    pub faces: Vec<Vec<Jet>>,
+    /// The training faces' mean contour parameters.
+    pub contour: ContourParams,
+    /// The training faces' mean depth pattern: each point's depth (`z`, away from the
+    /// camera) relative to the eye corners' mean, in inter-pupil distances. It stands
+    /// in for the subject's unknown depth at calibration (a frontal view shows none).
+    pub depth: Option<[f32; NUM_POINTS]>,
+    /// The training faces' mean front view, in inter-pupil distances with the pupils at
+    /// `(−½, 0)` and `(½, 0)`: the anthropometric ratios the face is located by.
+    pub layout: [[f32; 2]; NUM_POINTS],
+}
+
+/// One training face for [`ModelJets::learn`]: a frame, its 22 points, and optionally
+/// their 3D neutral front view (`x` right, `y` down, `z` away from the camera) from
+/// which the depth pattern is learned.
+pub type TrainingFace<'a> = (
+    &'a GrayFrame,
+    [[f32; 2]; NUM_POINTS],
+    Option<[[f32; 3]; NUM_POINTS]>,
+);
+
+impl ModelJets {
+    /// Learn the bunch from frames with known points (the sender passes simulated
+    /// frames and their truth; the tracker itself never sees truth while tracking).
+    ///
+    /// # Errors
+    /// [`TrackError::FrameSize`] for a frame that cannot be split into fields.
+    pub fn learn<'a>(samples: impl IntoIterator<Item = TrainingFace<'a>>) -> Result<ModelJets, TrackError> {
+        let mut fields = Fields::default();
+        let mut pyr = Pyramid::default();
+        let mut faces = Vec::new();
+        let mut params = Vec::new();
+        let mut depths = Vec::new();
+        let mut layouts: Vec<[Vec2; NUM_POINTS]> = Vec::new();
+        for (frame, pts, front) in samples {
+            if let Some(f) = front {
+                let zc = (f[6][2] + f[7][2] + f[8][2] + f[9][2]) / 4.0;
+                let ipd = glam::Vec3::from(f[10])
+                    .distance(glam::Vec3::from(f[11]))
+                    .max(1e-3);
+                depths.push(f.map(|p| (p[2] - zc) / ipd));
+            }
+            fields.split(frame)?;
+            pyr.build(&fields);
+            let ipd = Vec2::from(pts[10]).distance(Vec2::from(pts[11]));
+            let bank = Bank::for_ipd(ipd);
+            faces.push(
+                pts.iter()
+                    .map(|&p| jet::compute(&pyr, &bank, Vec2::from(p)))
+                    .collect(),
+            );
+            params.push(ContourParams::of(&pts.map(Vec2::from)));
+            let canon = Similarity::between(
+                [Vec2::from(pts[10]), Vec2::from(pts[11])],
+                [Vec2::new(-0.5, 0.0), Vec2::new(0.5, 0.0)],
+            );
+            layouts.push(pts.map(|p| canon.apply(Vec2::from(p))));
+        }
+        Ok(ModelJets {
+            norm_ipd: NORM_IPD,
+            faces,
+            contour: ContourParams::mean(&params),
+            layout: std::array::from_fn(|i| {
+                (layouts.iter().map(|l| l[i]).sum::<Vec2>() / layouts.len().max(1) as f32).to_array()
+            }),
+            depth: (!depths.is_empty()).then(|| {
+                std::array::from_fn(|i| depths.iter().map(|d| d[i]).sum::<f32>() / depths.len() as f32)
+            }),
+        })
+    }
+
+    /// The learned front view as a layout for [`layout_guess`] (depth from the learned
+    /// pattern, or zero).
+    pub fn mean_layout(&self) -> Calibration {
+        let z = self.depth.unwrap_or([0.0; NUM_POINTS]);
+        Calibration::new(
+            0,
+            std::array::from_fn(|i| [self.layout[i][0], self.layout[i][1], z[i]]),
+        )
+    }
+
+    /// The bunch shipped with the tracker (`track/data/model_jets.json`, learned from
+    /// simulated training subjects by `facecast-sender learn-jets`).
+    ///
+    /// # Errors
+    /// [`TrackError::ModelJets`] if the embedded file is not a valid bunch.
+    pub fn builtin() -> Result<ModelJets, TrackError> {
+        ModelJets::from_json(include_str!("../data/model_jets.json"))
+    }
+
+    /// Parse the JSON data file.
+    ///
+    /// # Errors
+    /// [`TrackError::ModelJets`] when it is not a bunch of 22-point jets for this bank.
+    pub fn from_json(text: &str) -> Result<ModelJets, TrackError> {
+        let m: ModelJets = serde_json::from_str(text).map_err(|e| TrackError::ModelJets(e.to_string()))?;
+        if (m.norm_ipd - NORM_IPD).abs() > 1e-3 {
+            return Err(TrackError::ModelJets(format!(
+                "learned at normalised IPD {} but this tracker uses {NORM_IPD}",
+                m.norm_ipd
+            )));
+        }
+        if m.faces.is_empty() || m.faces.iter().any(|f| f.len() != NUM_POINTS) {
+            return Err(TrackError::ModelJets("every face needs 22 jets".into()));
+        }
+        Ok(m)
+    }
+
+    /// The JSON data file.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("jets serialise")
+    }
+}
+
+/// Find each jet point near its guess by similarity against the bunch: from a few
+/// starts around the guess, every model jet is located by phase displacement, and the
+/// best-matching result wins (Wiskott's bunch graph search, one node at a time). Points
+/// are limited to `reach` pixels from their guess.
+pub fn detect(
+    pyr: &Pyramid,
+    bank: &Bank,
+    guess: &[Vec2; NUM_POINTS],
+    model: &ModelJets,
+    reach: f32,
+) -> ([Vec2; NUM_POINTS], [f32; NUM_POINTS]) {
+    let mut out = *guess;
+    let mut sims = [1.0; NUM_POINTS];
+    let step = reach / 2.0;
+    // End points and fixed spots first, then the contour points between them.
+    let order = (0..NUM_POINTS)
+        .filter(|&i| is_jet_point(i) && contour_index(i).is_none())
+        .chain(CONTOUR.iter().map(|&(c, _, _)| c));
+    for i in order {
+        let mut best = (f32::MIN, guess[i]);
+        match contour_index(i) {
+            None => {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
+                        for face in &model.faces {
+                            let (p, s) = jet::locate(pyr, bank, &face[i], start);
+                            let score = s - prior(p.distance(guess[i]), reach);
+                            if p.distance(guess[i]) <= reach && score > best.0 {
+                                best = (score, p);
+                            }
+                        }
+                    }
+                }
+            }
+            Some(k) => {
+                let (on, n) = model.contour.start(k, &out, guess[i]);
+                for off in [-1.0f32, 0.0, 1.0] {
+                    let start = on + off * step * n;
+                    for face in &model.faces {
+                        let (p, s) = jet::locate_across(pyr, bank, &face[i], start, Some(n));
+                        let score = s - prior(p.distance(on), reach);
+                        if p.distance(on) <= reach && score > best.0 {
+                            best = (score, p);
+                        }
+                    }
+                }
+            }
+        }
+        if best.0 > f32::MIN {
+            out[i] = best.1;
+            sims[i] = best.0 + prior(best.1.distance(guess[i]), reach);
+        } else {
+            sims[i] = 0.0;
+        }
+    }
+    (out, sims)
+}
+
+/// The detection's geometric prior: a match far from where the face's proportions put
+/// the point must be that much more similar to win (the elastic term of a bunch graph).
+fn prior(distance: f32, reach: f32) -> f32 {
+    0.3 * (distance / reach.max(1e-3)).powi(2)
+}
+
+/// Noise models of the feature filters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeatureConfig {
+    /// The points' own (non-rigid) motion model.
+    pub kalman: KalmanConfig,
+    /// Below this similarity to the calibrated jet, the frame-to-frame measurement
+    /// stands alone.
+    pub min_ref_similarity: f32,
+    /// How far (in inter-pupil distances) the calibrated jet may move the frame-to-frame
+    /// measurement; further means it matched something else (the head turned).
+    pub anchor_reach: f32,
+    /// Below this similarity to its calibrated jet, a point is also searched for from
+    /// the neutral model's position.
+    pub recover_below: f32,
+    /// The mouth points' own acceleration noise, px/s²: lower than the others', because
+    /// along the lips a jet's measurement slides (the aperture problem) and a lively
+    /// velocity would carry the slide on from frame to frame.
+    pub mouth_accel_std: f32,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        FeatureConfig {
+            kalman: KalmanConfig {
+                accel_std: 3000.0,
+                meas_std: 0.5,
+            },
+            min_ref_similarity: 0.75,
+            anchor_reach: 0.03,
+            recover_below: 0.8,
+            mouth_accel_std: 300.0,
+        }
+    }
+}
+
+/// One measurement of a feature point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    /// Where the jet matched.
+    pub pos: Vec2,
+    /// Amplitude similarity of the jet there to its reference.
+    pub similarity: f32,
+}
+
+/// The evolving state of the jet-tracked points.
+#[derive(Clone, Debug)]
+pub struct FeatureTracks {
+    /// One filter per point (pupil entries unused).
+    pub filters: [Kalman; NUM_POINTS],
+    /// The calibrated (or first-detected) jet of each point: drift-free reference.
+    pub reference: [Jet; NUM_POINTS],
+    /// The jet at each point's estimate in the last frame.
+    pub last: [Jet; NUM_POINTS],
+    /// Where the contour points sit along their edges.
+    pub contour: ContourParams,
+}
+
+impl FeatureTracks {
+    /// Start tracks at detected points, whose jets become the references.
+    pub fn start(
+        pyr: &Pyramid,
+        bank: &Bank,
+        points: &[Vec2; NUM_POINTS],
+        contour: ContourParams,
+        cfg: &FeatureConfig,
+    ) -> FeatureTracks {
+        let reference = std::array::from_fn(|i| jet::compute(pyr, bank, points[i]));
+        FeatureTracks {
+            filters: std::array::from_fn(|i| {
+                let k = if i >= 14 {
+                    KalmanConfig {
+                        accel_std: cfg.mouth_accel_std,
+                        ..cfg.kalman
+                    }
+                } else {
+                    cfg.kalman
+                };
+                Kalman::new(points[i], k)
+            }),
+            reference,
+            last: reference,
+            contour,
+        }
+    }
+
+    /// Equation 2 for every point: its own (non-rigid) velocity plus the head motion
+    /// `head`, the 2D similarity the pupils show.
+    pub fn predict(&mut self, dt: f32, head: &Similarity) {
+        let control: [Vec2; NUM_POINTS] =
+            std::array::from_fn(|i| head.apply(self.filters[i].pos) - self.filters[i].pos);
+        self.predict_with(dt, &control);
+    }
+
+    /// Equation 2 with a known displacement per point (the rigid head motion the pose
+    /// predicts, which moves the nose more than the eyes when the head turns).
+    pub fn predict_with(&mut self, dt: f32, control: &[Vec2; NUM_POINTS]) {
+        for (f, c) in self.filters.iter_mut().zip(control) {
+            f.predict(dt, *c);
+        }
+    }
+
+    /// Measure every jet point from its prediction: against the calibrated jet, or the
+    /// previous frame's where the calibrated one no longer fits (an expression changed
+    /// the patch); contour points only across their edge, from where the measured end
+    /// points and their contour parameters put them. Returns the measurements without
+    /// folding them in.
+    pub fn measure(
+        &self,
+        pyr: &Pyramid,
+        bank: &Bank,
+        neutral: &[Vec2; NUM_POINTS],
+        cfg: &FeatureConfig,
+    ) -> [Option<Measured>; NUM_POINTS] {
+        let mut out: [Option<Measured>; NUM_POINTS] = [None; NUM_POINTS];
+        // Frame to frame first (the last jet looks most like this frame's patch, whatever
+        // the pose or expression), then anchored to the calibrated jet where that agrees
+        // nearby, so that frame-to-frame drift does not accumulate. A point that matches
+        // its calibrated jet poorly is also looked for from where the neutral face model
+        // puts it, which recovers a point that slid off its feature.
+        let anchor = cfg.anchor_reach * bank.scale * crate::gabor::NORM_IPD;
+        let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
+            let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
+            let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
+            if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
+                return Measured {
+                    pos: p,
+                    similarity: s,
+                };
+            }
+            let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
+            if s_ref < cfg.recover_below {
+                let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
+                if sr > s_ref + 0.05 && sr >= cfg.min_ref_similarity {
+                    return Measured {
+                        pos: r,
+                        similarity: sr,
+                    };
+                }
+            }
+            Measured {
+                pos: q,
+                similarity: s_ref,
+            }
+        };
+        for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && contour_index(i).is_none()) {
+            out[i] = Some(one(i, self.filters[i].pos, None, neutral[i]));
+        }
+        let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
+        for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {
+            let (start, n) = self.contour.start(k, &ends, self.filters[c].pos);
+            let (fallback, _) = self.contour.start(k, &ends, neutral[c]);
+            out[c] = Some(one(c, start, Some(n), fallback));
+        }
+        out
+    }
+
+    /// Equation 3: fold accepted measurements in; points without one keep their
+    /// prediction, or take `inferred` (the face model's make-up) when given.
+    pub fn update(
+        &mut self,
+        pyr: &Pyramid,
+        bank: &Bank,
+        measured: &[Option<Measured>; NUM_POINTS],
+        accepted: &[bool; NUM_POINTS],
+        inferred: &[Vec2; NUM_POINTS],
+    ) {
+        for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i)) {
+            match measured[i] {
+                Some(m) if accepted[i] => self.filters[i].update(m.pos, 1.0),
+                _ => self.filters[i].reset_to(inferred[i]),
+            }
+            // An inferred point's patch is not the feature (it is covered or changed):
+            // it is matched against its calibrated jet again next frame.
+            self.last[i] = if accepted[i] {
+                jet::compute(pyr, bank, self.filters[i].pos)
+            } else {
+                self.reference[i]
+            };
+        }
+    }
+
+    /// Current estimates.
+    pub fn positions(&self) -> [Vec2; NUM_POINTS] {
+        std::array::from_fn(|i| self.filters[i].pos)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pattern::{Pattern, render};
+
+    fn pyramid(p: &Pattern, seed: u64) -> Pyramid {
+        let mut fields = Fields::default();
+        fields.split(&render(p, seed)).unwrap();
+        let mut pyr = Pyramid::default();
+        pyr.build(&fields);
+        pyr
+    }
+
+    #[test]
+    fn the_builtin_bunch_loads() {
+        let m = ModelJets::builtin().unwrap();
+        assert!(m.faces.len() >= 4);
+        assert!(m.depth.is_some());
+        // Its mean layout has the pupils where the canonical frame puts them.
+        assert!((m.layout[10][0] + 0.5).abs() < 1e-3 && (m.layout[11][0] - 0.5).abs() < 1e-3);
+    }
+
+    #[test]
+    fn similarity_maps_the_segment() {
+        let a = [Vec2::new(0.0, 0.0), Vec2::new(10.0, 0.0)];
+        let b = [Vec2::new(5.0, 5.0), Vec2::new(5.0, 25.0)];
+        let t = Similarity::between(a, b);
+        assert!(t.apply(a[0]).distance(b[0]) < 1e-4);
+        assert!(t.apply(a[1]).distance(b[1]) < 1e-4);
+        assert!((t.scale - 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_generic_layout_guess_puts_the_pupils_where_asked() {
+        let g = layout_guess(
+            [Vec2::new(280.0, 200.0), Vec2::new(390.0, 210.0)],
+            &Calibration::generic(),
+        );
+        assert!(g[10].distance(Vec2::new(280.0, 200.0)) < 1e-3);
+        assert!(g[11].distance(Vec2::new(390.0, 210.0)) < 1e-3);
+        assert!(g[20].y > g[12].y && g[12].y > g[7].y && g[1].y < g[10].y);
+    }
+
+    #[test]
+    fn the_bunch_finds_the_features_of_another_face() {
+        // Learn from two drawn faces, detect on a third of another size and position
+        // whose points are off the generic layout.
+        let faces = [
+            Pattern::frontal(300.0, 220.0, 100.0),
+            Pattern::frontal(340.0, 230.0, 116.0),
+        ];
+        let frames: Vec<_> = faces
+            .iter()
+            .enumerate()
+            .map(|(k, f)| render(f, k as u64))
+            .collect();
+        let model = ModelJets::learn(
+            frames
+                .iter()
+                .zip(&faces)
+                .map(|(fr, f)| (fr, f.points.map(|p| p.to_array()), None)),
+        )
+        .unwrap();
+        let model = ModelJets::from_json(&model.to_json()).unwrap();
+        let mut target = Pattern::frontal(320.0, 210.0, 108.0);
+        target.points[14].x -= 5.0;
+        target.points[18].x += 5.0;
+        target.points[1].y -= 4.0;
+        target.points[4].y -= 4.0;
+        let pyr = pyramid(&target, 9);
+        let bank = Bank::for_ipd(108.0);
+        let guess = layout_guess(target.pupils, &Calibration::generic());
+        let (found, sims) = detect(&pyr, &bank, &guess, &model, 0.15 * 108.0);
+        for i in [0usize, 2, 3, 5, 6, 7, 8, 9, 12, 13, 14, 18] {
+            assert!(
+                found[i].distance(target.points[i]) < 1.0,
+                "point {i}: {} vs {}",
+                found[i],
+                target.points[i]
+            );
+            assert!(sims[i] > 0.8);
+        }
+    }
+
+    #[test]
+    fn tracks_follow_a_moving_face() {
+        let a = Pattern::frontal(320.0, 220.0, 110.0);
+        let cfg = FeatureConfig::default();
+        let bank = Bank::for_ipd(110.0);
+        let mut tracks = FeatureTracks::start(
+            &pyramid(&a, 0),
+            &bank,
+            &a.points,
+            ContourParams::of(&a.points),
+            &cfg,
+        );
+        let mut face = a.clone();
+        for k in 1..8 {
+            let prev = face.pupils;
+            face = face.shifted(Vec2::new(3.0, -1.5));
+            let pyr = pyramid(&face, k);
+            tracks.predict(1.0 / 30.0, &Similarity::between(prev, face.pupils));
+            let neutral = tracks.positions();
+            let m = tracks.measure(&pyr, &bank, &neutral, &cfg);
+            let inferred = tracks.positions();
+            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
+        }
+        let pos = tracks.positions();
+        for i in [0usize, 6, 7, 8, 9, 12, 13, 14, 18] {
+            assert!(
+                pos[i].distance(face.points[i]) < 0.7,
+                "point {i}: {} vs {}",
+                pos[i],
+                face.points[i]
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod contour_tests {
+    use super::*;
+
+    #[test]
+    fn contour_parameters_round_trip_through_the_start() {
+        let g = Calibration::generic();
+        let pts: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(g.points[i][0], g.points[i][1]));
+        let c = ContourParams::of(&pts);
+        assert!(
+            (c.0[3] - 0.5).abs() < 1e-5,
+            "the upper lip centre is midway: {:?}",
+            c
+        );
+        for (k, &(i, _, _)) in CONTOUR.iter().enumerate() {
+            let (on, n) = c.start(k, &pts, pts[i]);
+            assert!(on.distance(pts[i]) < 1e-3);
+            assert!((n.length() - 1.0).abs() < 1e-5);
+        }
+    }
+}
