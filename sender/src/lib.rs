@@ -5,12 +5,14 @@
 //!   file (`file:VIDEO.y4m`) or a V4L2 camera (`v4l:/dev/videoN`, not built yet) —
 //!   behind one [`source::Source`] trait;
 //! - [`track`]: the tracker (`facecast-track`) run offline over a source;
+//! - [`daemon`]: `facecast-sender send`, the call from the sender's side, as a library;
 //! - [`learn`]: the tracker's model jets learned from simulated training subjects.
 //!
 //! The tracker will depend only on [`source::Source`] and `facecast-protocol`, never on
 //! the simulator; the simulator is reached only through [`source::sim`].
 #![warn(missing_docs)]
 
+pub mod daemon;
 pub mod learn;
 pub mod simulate;
 pub mod source;

@@ -8,8 +8,10 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use facecast_protocol::y4m::Chroma;
+use facecast_sender::daemon::{self, Capture, SendOptions};
 use facecast_sender::simulate::simulate;
 use facecast_sender::source::sim::load_script;
+use facecast_session::{Fingerprint, ServerTrust};
 
 /// facecast's sender: camera sources, the simulated camera and the tracker.
 #[derive(Parser, Debug)]
@@ -47,6 +49,35 @@ enum Command {
         /// Stop after this many frames.
         #[arg(long)]
         frames: Option<u64>,
+    },
+    /// Call a receiver and send the tracked face: 64 bytes per frame over QUIC.
+    #[command(group(clap::ArgGroup::new("trust").required(true).args(["pin", "known_hosts"])))]
+    Send {
+        /// The receiver, HOST:PORT.
+        #[arg(long, value_name = "HOST:PORT")]
+        connect: String,
+        /// Frame source: `sim[:SCRIPT.toml]`, `file:VIDEO.y4m` or `v4l:/dev/videoN`.
+        #[arg(long, default_value = "sim")]
+        source: String,
+        /// The receiver's certificate fingerprint (`sha256:…`, as the receiver prints it).
+        #[arg(long, value_name = "FINGERPRINT")]
+        pin: Option<String>,
+        /// Trust receivers through this file of `HOST:PORT sha256:…` lines; an unknown
+        /// receiver is trusted on first use and recorded.
+        #[arg(long, value_name = "FILE")]
+        known_hosts: Option<PathBuf>,
+        /// The call token, when the receiver requires one.
+        #[arg(long)]
+        token: Option<String>,
+        /// The avatar you would like to be shown as.
+        #[arg(long)]
+        avatar: Option<String>,
+        /// Stop after this many frames (default: until the source ends or Ctrl-C).
+        #[arg(long)]
+        frames: Option<u64>,
+        /// Frame rate of a simulated or file source (a camera runs at its own).
+        #[arg(long)]
+        fps: Option<f64>,
     },
     /// Rebuild the tracker's model jets from simulated training subjects.
     LearnJets {
@@ -135,6 +166,50 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Send {
+            connect,
+            source,
+            pin,
+            known_hosts,
+            token,
+            avatar,
+            frames,
+            fps,
+        } => {
+            let spec: facecast_sender::source::SourceSpec = source.parse()?;
+            if let Some(f) = fps
+                && !(f.is_finite() && (1.0..=240.0).contains(&f))
+            {
+                anyhow::bail!("--fps {f}: give a rate from 1 to 240 frames per second");
+            }
+            let trust = match (pin, known_hosts) {
+                (Some(p), _) => ServerTrust::Pin(Fingerprint::parse(&p).context(
+                    "--pin takes the fingerprint the receiver prints at start (sha256: and 64 hex digits)",
+                )?),
+                (None, Some(file)) => ServerTrust::KnownHosts(file),
+                (None, None) => anyhow::bail!("give --pin FINGERPRINT or --known-hosts FILE"),
+            };
+            let mut opts = SendOptions::new(connect.clone(), trust);
+            opts.token = token;
+            opts.avatar = avatar;
+            opts.frames = frames;
+            let capture = Capture::from_spec(&spec, fps);
+            let runtime = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()
+                .context("starting the async runtime")?;
+            let report = runtime
+                .block_on(daemon::run(opts, capture, shutdown_signal()))
+                .with_context(|| format!("calling {connect}"))?;
+            if report.frames_sent == 0 && report.end != daemon::End::Shutdown {
+                anyhow::bail!("no frame was sent to {connect}");
+            }
+            if let Some(advice) = report.last_status.and_then(|s| s.advice()) {
+                eprintln!("note: {advice}");
+            }
+            Ok(())
+        }
         Command::LearnJets { out } => {
             let model = facecast_sender::learn::learn_model_jets(facecast_sender::learn::TRAINING_SEEDS)?;
             std::fs::write(&out, model.to_json()).with_context(|| format!("writing {}", out.display()))?;
@@ -194,6 +269,30 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 truth.display()
             );
             Ok(())
+        }
+    }
+}
+
+/// Completes on SIGINT (Ctrl-C) or SIGTERM; if the handlers cannot be installed, never
+/// (the call then ends with its source or `--frames`).
+async fn shutdown_signal() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        match (signal(SignalKind::interrupt()), signal(SignalKind::terminate())) {
+            (Ok(mut int), Ok(mut term)) => {
+                tokio::select! {
+                    _ = int.recv() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            _ => std::future::pending().await,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
         }
     }
 }

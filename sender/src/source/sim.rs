@@ -65,6 +65,22 @@ impl SimSource {
         })
     }
 
+    /// The simulator on a script already loaded (for example with its `fps` changed);
+    /// `label` names it in errors.
+    ///
+    /// # Errors
+    /// [`SourceError::Script`] when the subject cannot be built.
+    pub fn from_script(script: Script, label: &Path) -> Result<SimSource, SourceError> {
+        let sim = Simulator::new(script).map_err(|source| SourceError::Script {
+            path: label.to_path_buf(),
+            source,
+        })?;
+        Ok(SimSource {
+            sim,
+            last_truth: None,
+        })
+    }
+
     /// The truth of the frame last returned.
     pub fn last_truth(&self) -> Option<&FrameRecord> {
         self.last_truth.as_ref()

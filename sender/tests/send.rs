@@ -1,0 +1,253 @@
+//! `facecast-sender send` over real QUIC on 127.0.0.1 against an acceptor built from
+//! `facecast_session` in the test: Hello, the Calibration before the first frame, N
+//! frames that decode to what the tracker produced, Pong to a Ping, Bye with the count;
+//! a reconnection after the receiver is dropped and bound again on the same port; a
+//! refusal and a wrong pin as clear errors.
+
+mod send_common;
+
+use std::time::Duration;
+
+use facecast_protocol::codec::Reference;
+use facecast_protocol::control::{Control, RefuseReason};
+use facecast_sender::daemon::{self, End, SendError};
+use facecast_session::{Acceptor, AdmissionPolicy, Error, Identity};
+use send_common::{bind, options, rebind, receive_one, sim_capture};
+
+const EIGHTH: f32 = 0.125 / 2.0 + 1e-3;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn n_frames_follow_hello_and_calibration_and_end_with_bye() {
+    const N: u64 = 75;
+    let identity = Identity::generate().unwrap();
+    let acceptor = bind(&identity, 0);
+    let addr = acceptor.local_addr().unwrap();
+    let mut opts = options(addr, &acceptor, N);
+    opts.token = Some("tea".into());
+    opts.avatar = Some("male".into());
+    let clock = opts.clock;
+    let (capture, tracked) = sim_capture(None);
+    let receiver = tokio::spawn(async move { receive_one(&acceptor, None).await });
+    let report = daemon::run(opts, capture, std::future::pending()).await.unwrap();
+    let seen = receiver.await.unwrap();
+
+    // Hello: the simulated camera's rate and size, the token and the avatar wish.
+    let hello = seen.hello.as_ref().unwrap();
+    assert_eq!(
+        (hello.fps, hello.frame_width, hello.frame_height),
+        (30.0, 640, 480)
+    );
+    assert_eq!(hello.call_token.as_deref(), Some("tea"));
+    assert_eq!(hello.avatar.as_deref(), Some("male"));
+
+    // The first control message is a Calibration; Bye is the last, with the count.
+    assert!(
+        matches!(seen.controls.first(), Some(Control::Calibration(_))),
+        "{:?}",
+        seen.controls.first()
+    );
+    let bye = seen.bye().expect("a Bye");
+    assert_eq!(bye.frames_sent, N);
+    assert!(matches!(seen.controls.last(), Some(Control::Bye(_))));
+    assert_eq!(report.end, End::FramesDone);
+    assert_eq!(
+        (report.frames_captured, report.frames_sent, report.connections),
+        (N, N, 1)
+    );
+    assert_eq!(report.calibrations_sent as usize, seen.calibrations().len());
+
+    // Every frame decodes against the calibration of its epoch, in sequence, carrying
+    // what the tracker produced (to the wire's resolution).
+    let decoded = seen.decoded(Reference::default());
+    assert!(
+        decoded.len() as u64 >= N - 3,
+        "{} of {N} frames arrived",
+        decoded.len()
+    );
+    let tracked = tracked.lock().unwrap();
+    assert_eq!(tracked.len() as u64, N);
+    let mut faces = 0;
+    for (i, d) in decoded.iter().enumerate() {
+        if i > 0 {
+            assert!(d.sequence > decoded[i - 1].sequence, "sequence must count up");
+        }
+        let t = &tracked[d.sequence as usize];
+        assert_eq!(d.sequence, t.sequence);
+        assert_eq!(d.capture_time_us, t.capture_time_us / 1000 * 1000);
+        assert_eq!((d.face, d.epoch), (t.face, t.epoch));
+        if d.face {
+            faces += 1;
+            assert!(
+                (d.pose.yaw_deg - t.pose.yaw_deg).abs() <= EIGHTH,
+                "{d:?} vs {t:?}"
+            );
+            assert!((d.translation[0] - t.translation[0]).abs() <= EIGHTH);
+            assert!((d.translation[1] - t.translation[1]).abs() <= EIGHTH);
+        }
+    }
+    assert!(faces > 0, "the tracker found no face in the built-in performance");
+    assert!(
+        decoded.iter().any(|d| d.face && d.epoch > 0),
+        "no frame against a subject calibration"
+    );
+    // Capture times are the sender's clock, spaced by the pacing (about 33 ms).
+    let span = tracked.last().unwrap().capture_time_us - tracked[0].capture_time_us;
+    assert!(
+        span >= (N - 1) * 30_000,
+        "{N} frames paced at 30 fps took only {span} us"
+    );
+    assert!(tracked.last().unwrap().capture_time_us <= clock.now_us());
+
+    // The Ping got its Pong on the sender's clock.
+    let (id, origin, receive, transmit) = seen.pong.expect("a Pong");
+    assert_eq!((id, origin), (7, seen.ping_t_us.unwrap()));
+    assert!(receive <= transmit && transmit <= clock.now_us());
+    assert_eq!(report.pings_answered, 1);
+
+    let (payload, wire) = report.kbps();
+    assert!(payload > 10.0 && payload < 16.0, "payload {payload} kbit/s");
+    assert!(wire > payload, "wire {wire} kbit/s");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_sender_comes_back_to_a_receiver_bound_again_on_the_same_port() {
+    const N: u64 = 150;
+    let identity = Identity::generate().unwrap();
+    let first = bind(&identity, 0);
+    let addr = first.local_addr().unwrap();
+    let opts = options(addr, &first, N);
+    let (capture, _tracked) = sim_capture(None);
+    let sender = tokio::spawn(daemon::run(opts, capture, std::future::pending()));
+
+    // The first receiver hangs up after 20 frames and goes away entirely.
+    let one = receive_one(&first, Some(20)).await;
+    drop(first);
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let second = rebind(&identity, addr.port()).await;
+    let two = receive_one(&second, None).await;
+    let report = sender.await.unwrap().unwrap();
+
+    assert!(matches!(one.controls.first(), Some(Control::Calibration(_))));
+    // The new connection gets the calibration again before its first frame.
+    assert!(
+        matches!(two.controls.first(), Some(Control::Calibration(_))),
+        "{:?}",
+        two.controls
+    );
+    let a = one.decoded(Reference::default());
+    let last_one = a.last().unwrap().sequence;
+    let b = two.decoded(Reference {
+        sequence: last_one,
+        capture_time_us: a.last().unwrap().capture_time_us,
+    });
+    assert!(b.len() > 10, "only {} frames after reconnecting", b.len());
+    // Sequence numbers kept counting over the gap: the frames captured while the
+    // receiver was away are missing, not renumbered.
+    assert!(b[0].sequence > last_one + 1, "{} after {last_one}", b[0].sequence);
+    assert_eq!(b.last().unwrap().sequence, N - 1);
+    let bye = two.bye().expect("a Bye").frames_sent as usize;
+    assert!(
+        bye >= b.len() && bye <= b.len() + 3,
+        "Bye says {bye}, {} arrived",
+        b.len()
+    );
+    assert_eq!(report.connections, 2);
+    assert_eq!(report.frames_captured, N);
+    assert!(report.frames_sent < N);
+    assert!(report.calibrations_sent >= 2);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_refusal_ends_the_call_with_its_reason() {
+    let identity = Identity::generate().unwrap();
+    let acceptor = Acceptor::bind(
+        "127.0.0.1:0".parse().unwrap(),
+        &identity,
+        AdmissionPolicy::open().with_token("right"),
+    )
+    .unwrap();
+    let addr = acceptor.local_addr().unwrap();
+    let mut opts = options(addr, &acceptor, 30);
+    opts.token = Some("wrong".into());
+    let server = tokio::spawn(async move {
+        let r = acceptor.accept().await.unwrap().handshake().await;
+        assert!(r.is_err());
+        acceptor
+    });
+    let (capture, tracked) = sim_capture(None);
+    let err = daemon::run(opts, capture, std::future::pending())
+        .await
+        .unwrap_err();
+    assert!(
+        matches!(err, SendError::Session(Error::Refused(RefuseReason::BadToken))),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains("--token"), "{err}");
+    // Nothing was captured for a call that never started.
+    assert!(tracked.lock().unwrap().is_empty());
+    drop(server.await.unwrap());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_binary_exits_with_a_clear_error_on_a_wrong_pin() {
+    let identity = Identity::generate().unwrap();
+    let acceptor = bind(&identity, 0);
+    let addr = acceptor.local_addr().unwrap();
+    let wrong = format!("sha256:{}", "ab".repeat(32));
+    // The handshake runs only for callers the acceptor takes.
+    let server = tokio::spawn(async move {
+        while let Some(incoming) = acceptor.accept().await {
+            let _ = incoming.handshake().await;
+        }
+    });
+    let out = tokio::task::spawn_blocking(move || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_facecast-sender"))
+            .args([
+                "send",
+                "--connect",
+                &addr.to_string(),
+                "--pin",
+                &wrong,
+                "--frames",
+                "5",
+            ])
+            .output()
+            .unwrap()
+    })
+    .await
+    .unwrap();
+    server.abort();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("not the pinned"), "{stderr}");
+    assert!(stderr.contains("fingerprint the receiver prints"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn the_binary_explains_bad_trust_arguments() {
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_facecast-sender"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let e = run(&["send", "--connect", "127.0.0.1:9", "--pin", "deadbeef"]);
+    assert!(e.contains("64 hex digits"), "{e}");
+    let e = run(&["send", "--connect", "127.0.0.1:9"]);
+    assert!(e.contains("--pin") && e.contains("--known-hosts"), "{e}");
+    let e = run(&["send", "--connect", "127.0.0.1:9", "--pin", "x", "--fps", "0"]);
+    assert!(e.contains("--fps"), "{e}");
+    let e = run(&[
+        "send",
+        "--connect",
+        "127.0.0.1:9",
+        "--pin",
+        "x",
+        "--source",
+        "rtsp://cam",
+    ]);
+    assert!(e.contains("unknown source"), "{e}");
+}
