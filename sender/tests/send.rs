@@ -251,3 +251,117 @@ fn the_binary_explains_bad_trust_arguments() {
     ]);
     assert!(e.contains("unknown source"), "{e}");
 }
+
+/// A camera built on the simulator that delivers at 30 fps by itself, stalls once and
+/// fails once, and whose first attempt at reopening fails too.
+struct FlakyCamera {
+    inner: facecast_sender::source::sim::SimSource,
+    n: u64,
+}
+
+const STALL_AT: u64 = 15;
+const FAIL_AT: u64 = 30;
+
+impl facecast_sender::source::Source for FlakyCamera {
+    fn next_frame(
+        &mut self,
+    ) -> Result<Option<facecast_protocol::GrayFrame>, facecast_sender::source::SourceError> {
+        self.n += 1;
+        std::thread::sleep(Duration::from_millis(33));
+        if self.n == STALL_AT {
+            std::thread::sleep(Duration::from_millis(1600));
+        }
+        if self.n == FAIL_AT {
+            return Err(facecast_sender::source::SourceError::Io {
+                path: "/dev/video9".into(),
+                source: std::io::Error::other("device unplugged"),
+            });
+        }
+        self.inner.next_frame()
+    }
+    fn fps(&self) -> f64 {
+        30.0
+    }
+    fn size(&self) -> (usize, usize) {
+        self.inner.size()
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stalling_and_vanishing_camera_is_reported_and_the_call_goes_on() {
+    const N: u64 = 60;
+    let identity = Identity::generate().unwrap();
+    let acceptor = bind(&identity, 0);
+    let addr = acceptor.local_addr().unwrap();
+    let opts = options(addr, &acceptor, N);
+    let opens = std::sync::Arc::new(std::sync::atomic::AtomicU32::new(0));
+    let o = opens.clone();
+    let capture = facecast_sender::daemon::Capture::live(move || {
+        // Opened at start; after the failure the first look finds nothing.
+        match o.fetch_add(1, std::sync::atomic::Ordering::SeqCst) {
+            1 => Err(facecast_sender::source::SourceError::Io {
+                path: "/dev/video9".into(),
+                source: std::io::Error::from(std::io::ErrorKind::NotFound),
+            }),
+            k => Ok(FlakyCamera {
+                inner: send_common::sim_source(),
+                n: if k == 0 { 0 } else { FAIL_AT },
+            }),
+        }
+    });
+    let receiver = tokio::spawn(async move { receive_one(&acceptor, None).await });
+    let report = daemon::run(opts, capture, std::future::pending()).await.unwrap();
+    let seen = receiver.await.unwrap();
+
+    assert_eq!(report.camera_stalls, 2, "{report:?}");
+    assert_eq!(opens.load(std::sync::atomic::Ordering::SeqCst), 3);
+    assert_eq!(
+        (report.end, report.frames_captured, report.connections),
+        (End::FramesDone, N, 1)
+    );
+    assert_eq!(seen.bye().unwrap().frames_sent, N);
+    // Over the stall and the reopened camera (whose own clock starts again at zero),
+    // sequence numbers count on and capture times on the sender's clock never go back.
+    let headers: Vec<_> = seen
+        .frames
+        .iter()
+        .map(|f| facecast_protocol::codec::peek(f).unwrap())
+        .collect();
+    assert!(headers.len() as u64 >= N - 3);
+    for w in headers.windows(2) {
+        assert!(w[1].sequence > w[0].sequence);
+        assert!(w[1].time_ms >= w[0].time_ms, "{:?}", w);
+    }
+    let gap = headers
+        .windows(2)
+        .map(|w| w[1].time_ms - w[0].time_ms)
+        .max()
+        .unwrap();
+    assert!(
+        gap >= 1500,
+        "the stall does not show in the capture times ({gap} ms)"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_shutdown_signal_ends_the_call_with_bye() {
+    let identity = Identity::generate().unwrap();
+    let acceptor = bind(&identity, 0);
+    let addr = acceptor.local_addr().unwrap();
+    let mut opts = options(addr, &acceptor, 0);
+    opts.frames = None;
+    let (capture, tracked) = sim_capture(Some(15.0));
+    let receiver = tokio::spawn(async move { receive_one(&acceptor, None).await });
+    let stop = tokio::time::sleep(Duration::from_millis(1500));
+    let report = daemon::run(opts, capture, stop).await.unwrap();
+    let seen = receiver.await.unwrap();
+    assert_eq!(report.end, End::Shutdown);
+    assert_eq!(seen.hello.as_ref().unwrap().fps, 15.0);
+    let bye = seen.bye().expect("a Bye");
+    assert_eq!(bye.frames_sent, report.frames_sent);
+    assert_eq!(bye.reason, "the sender was stopped");
+    let captured = tracked.lock().unwrap().len() as u64;
+    assert_eq!(captured, report.frames_captured);
+    // 1.5 s at 15 fps, whatever the connection set-up took of it.
+    assert!((5..=24).contains(&captured), "{captured} frames");
+}
