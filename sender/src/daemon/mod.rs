@@ -348,8 +348,10 @@ pub async fn run<S: Source + 'static>(
     let mut stalled = false;
     let mut tick = tokio::time::interval(Duration::from_secs(1));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    // Frames and their capture times since the last status update.
     let mut tick_frames = 0u64;
-    let mut tick_at = Instant::now();
+    let mut tick_first_us: Option<u64> = None;
+    let mut tick_last_us = 0u64;
 
     let end = loop {
         let step = tokio::select! {
@@ -369,6 +371,8 @@ pub async fn run<S: Source + 'static>(
             Step::Event(Some(Event::Frame(t))) => {
                 report.frames_captured += 1;
                 tick_frames += 1;
+                tick_first_us.get_or_insert(t.params.capture_time_us);
+                tick_last_us = t.params.capture_time_us;
                 report.frames_with_face += u64::from(t.params.face);
                 report.last_status = Some(t.status);
                 if stalled {
@@ -530,15 +534,16 @@ pub async fn run<S: Source + 'static>(
                 ));
             }
             Step::Tick => {
-                let now = Instant::now();
-                let secs = now.duration_since(tick_at).as_secs_f64();
-                let rate = if secs > 0.0 {
-                    tick_frames as f64 / secs
+                // The rate of the frames' own capture times, not of when they reached
+                // this loop: a one-second window holds 14 or 15 frames at 15 fps.
+                let span_s = tick_first_us.map_or(0.0, |f| tick_last_us.saturating_sub(f) as f64 * 1e-6);
+                let rate = if tick_frames >= 2 && span_s > 0.0 {
+                    (tick_frames - 1) as f64 / span_s
                 } else {
-                    0.0
+                    tick_frames as f64
                 };
                 tick_frames = 0;
-                tick_at = now;
+                tick_first_us = None;
                 let mut snap = Snapshot {
                     target: opts.connect.clone(),
                     connected: link.is_some(),
