@@ -223,7 +223,9 @@ fn score(script_file: &str) -> Score {
     s
 }
 
-/// Bounds per script: `[fixed mean, contour mean, p95, pose rms, eye-open mae, gaze rms]`.
+/// Bounds of one script. `ISSUE` holds the issue's thresholds; a script that does not
+/// meet one yet gets its measured level plus a margin, under a `CURRENT` comment.
+#[derive(Clone, Copy)]
 struct Bounds {
     fixed: f32,
     contour: f32,
@@ -231,6 +233,9 @@ struct Bounds {
     pose: f32,
     eye: f32,
     gaze: f32,
+    /// How many times the tracker must beat the do-nothing baseline on expression
+    /// frames (scripts with expressions only).
+    beat_baseline: f32,
 }
 
 const ISSUE: Bounds = Bounds {
@@ -240,6 +245,7 @@ const ISSUE: Bounds = Bounds {
     pose: 2.0,
     eye: 0.08,
     gaze: 3.0,
+    beat_baseline: 3.0,
 };
 
 fn check(name: &str, b: Bounds) {
@@ -261,7 +267,11 @@ fn check(name: &str, b: Bounds) {
     );
     assert!(p95(&s.all) <= b.p95, "{name}: p95 {:.2} > {}", p95(&s.all), b.p95);
     for (k, r) in s.pose_rms().into_iter().enumerate() {
-        assert!(r <= b.pose, "{name}: pose angle {k} rms {r:.2} > {}", b.pose);
+        assert!(
+            r <= b.pose,
+            "{name}: pose angle {k} (roll, pitch, yaw) rms {r:.2} > {}",
+            b.pose
+        );
     }
     assert!(
         s.eye_mae() <= b.eye,
@@ -291,17 +301,160 @@ fn check(name: &str, b: Bounds) {
     );
     if s.expr_tracker.len() > 30 {
         let (t, base) = (mean(&s.expr_tracker), mean(&s.expr_baseline));
-        eprintln!("{name}: expression frames tracker {t:.2} px vs do-nothing baseline {base:.2} px");
+        assert!(
+            t * b.beat_baseline <= base,
+            "{name}: expression frames: tracker {t:.2} px does not beat the do-nothing baseline {base:.2} px {}-fold",
+            b.beat_baseline
+        );
     }
 }
 
 #[test]
 fn neutral() {
+    // Every issue threshold: fixed 0.89, contour 1.35, p95 2.52, pose ≤ 0.14°, gaze 0.92.
+    check("neutral.toml", ISSUE);
+}
+
+#[test]
+fn expressions() {
+    // CURRENT: fixed 1.27, p95 3.34, pitch rms 2.20 (contour 1.48 meets the issue's 1.5).
     check(
-        "neutral.toml",
+        "expressions.toml",
         Bounds {
-            contour: 2.6,
-            p95: 3.5,
+            fixed: 1.6,
+            p95: 4.2,
+            pose: 2.8,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn gaze() {
+    // CURRENT: fixed 1.21, yaw rms 2.26 (contour 1.22, p95 2.69, gaze 2.73 meet the issue).
+    check(
+        "gaze.toml",
+        Bounds {
+            fixed: 1.6,
+            pose: 2.9,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn noise_low_light() {
+    // CURRENT: fixed 1.09, contour 1.88, p95 4.07; the baseline is beaten 2.9-fold.
+    check(
+        "noise_low_light.toml",
+        Bounds {
+            fixed: 1.4,
+            contour: 2.4,
+            p95: 5.1,
+            beat_baseline: 2.5,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn default_performance() {
+    // CURRENT: fixed 2.74, contour 4.51, p95 10.6, yaw rms 3.23, gaze 7.9; the baseline
+    // is beaten only 1.8-fold (mouth corners slide in the smile).
+    check(
+        "default.toml",
+        Bounds {
+            fixed: 3.6,
+            contour: 5.9,
+            p95: 13.8,
+            pose: 4.2,
+            gaze: 10.3,
+            beat_baseline: 1.5,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn fast_motion() {
+    // CURRENT: fixed 1.67, contour 4.59, p95 8.6, pitch rms 2.24, gaze 5.2.
+    check(
+        "fast_motion.toml",
+        Bounds {
+            fixed: 2.2,
+            contour: 6.0,
+            p95: 11.2,
+            pose: 2.9,
+            gaze: 6.8,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn glasses() {
+    // CURRENT: fixed 3.93, contour 4.68, p95 16.3, eye-open 0.219, gaze 32 (glare covers a
+    // pupil for seconds; pose meets the issue).
+    check(
+        "glasses.toml",
+        Bounds {
+            fixed: 5.1,
+            contour: 6.1,
+            p95: 21.0,
+            eye: 0.28,
+            gaze: 42.0,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn head_motion() {
+    // CURRENT: fixed 3.55, contour 5.06, p95 14.3, pitch rms 3.53, eye 0.106, gaze 10.0
+    // (points drift at ±30°).
+    check(
+        "head_motion.toml",
+        Bounds {
+            fixed: 4.6,
+            contour: 6.6,
+            p95: 18.6,
+            pose: 4.6,
+            eye: 0.14,
+            gaze: 13.0,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn leave_frame() {
+    // CURRENT: fixed 2.19, contour 2.94, p95 4.99, pitch rms 8.25, gaze 6.80. No false
+    // face; re-acquisition in 1 frame.
+    check(
+        "leave_frame.toml",
+        Bounds {
+            fixed: 2.9,
+            contour: 3.8,
+            p95: 6.5,
+            pose: 10.7,
+            gaze: 8.8,
+            ..ISSUE
+        },
+    );
+}
+
+#[test]
+fn occlusion() {
+    // CURRENT: fixed 2.85, contour 4.17, p95 5.73, pitch rms 3.15, gaze 5.12; 50 face
+    // frames reported faceless while the hand covers the face.
+    check(
+        "occlusion.toml",
+        Bounds {
+            fixed: 3.7,
+            contour: 5.4,
+            p95: 7.5,
+            pose: 4.1,
+            gaze: 6.7,
             ..ISSUE
         },
     );
@@ -359,4 +512,35 @@ fn first_frame_candidates() {
         f.truth.points.unwrap()[10],
         f.truth.points.unwrap()[11]
     );
+}
+
+#[test]
+#[ignore = "diagnostics: the initial detection of a script's first frame against truth"]
+fn first_frame_detection() {
+    use facecast_track::features::{detect, layout_guess};
+    let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "neutral".into());
+    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut sim = Simulator::new(script).unwrap();
+    let f = sim.next_frame().unwrap();
+    let tp = f.truth.points.unwrap();
+    let mut fields = facecast_track::fields::Fields::default();
+    fields.split(&f.frame).unwrap();
+    let mut pyr = facecast_track::fields::Pyramid::default();
+    pyr.build(&fields);
+    let pupils = [Vec2::from(tp[10]), Vec2::from(tp[11])];
+    let ipd = pupils[0].distance(pupils[1]);
+    let bank = facecast_track::gabor::Bank::for_ipd(ipd);
+    let model = facecast_track::ModelJets::builtin().unwrap();
+    let guess = layout_guess(pupils, &model.mean_layout());
+    let (found, sims) = detect(&pyr, &bank, &guess, &model, 0.15 * ipd);
+    for i in 0..NUM_POINTS {
+        eprintln!(
+            "{i}: truth {:?} guess {:.1} found {:.1} sim {:.3}",
+            tp[i],
+            guess[i].distance(Vec2::from(tp[i])),
+            found[i].distance(Vec2::from(tp[i])),
+            sims[i]
+        );
+    }
 }

@@ -276,7 +276,7 @@ pub fn detect(
                     for dx in -1..=1 {
                         let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
                         for face in &model.faces {
-                            let (p, s) = jet::locate(pyr, bank, &face[i], start);
+                            let (p, s) = jet::locate_phase(pyr, bank, &face[i], start, None);
                             let score = s - prior(p.distance(guess[i]), reach);
                             if p.distance(guess[i]) <= reach && score > best.0 {
                                 best = (score, p);
@@ -290,7 +290,7 @@ pub fn detect(
                 for off in [-1.0f32, 0.0, 1.0] {
                     let start = on + off * step * n;
                     for face in &model.faces {
-                        let (p, s) = jet::locate_across(pyr, bank, &face[i], start, Some(n));
+                        let (p, s) = jet::locate_phase(pyr, bank, &face[i], start, Some(n));
                         let score = s - prior(p.distance(on), reach);
                         if p.distance(on) <= reach && score > best.0 {
                             best = (score, p);
@@ -329,6 +329,8 @@ pub struct FeatureConfig {
     /// Below this similarity to its calibrated jet, a point is also searched for from
     /// the neutral model's position.
     pub recover_below: f32,
+    /// The same for the mouth points, which slide most and are looked for more often.
+    pub mouth_recover_below: f32,
     /// The mouth points' own acceleration noise, px/s²: lower than the others', because
     /// along the lips a jet's measurement slides (the aperture problem) and a lively
     /// velocity would carry the slide on from frame to frame.
@@ -345,6 +347,7 @@ impl Default for FeatureConfig {
             min_ref_similarity: 0.75,
             anchor_reach: 0.03,
             recover_below: 0.8,
+            mouth_recover_below: 0.9,
             mouth_accel_std: 300.0,
         }
     }
@@ -445,7 +448,12 @@ impl FeatureTracks {
                 };
             }
             let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
-            if s_ref < cfg.recover_below {
+            let recover_below = if i >= 14 {
+                cfg.mouth_recover_below
+            } else {
+                cfg.recover_below
+            };
+            if s_ref < recover_below {
                 let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
                 if sr > s_ref + 0.05 && sr >= cfg.min_ref_similarity {
                     return Measured {
@@ -640,5 +648,30 @@ mod contour_tests {
             assert!(on.distance(pts[i]) < 1e-3);
             assert!((n.length() - 1.0).abs() < 1e-5);
         }
+    }
+}
+
+#[cfg(test)]
+mod model_file_tests {
+    use super::*;
+
+    #[test]
+    fn a_bad_model_file_is_a_clear_error() {
+        assert!(matches!(
+            ModelJets::from_json("not json"),
+            Err(TrackError::ModelJets(_))
+        ));
+        let mut m = ModelJets::builtin().unwrap();
+        m.norm_ipd = 10.0;
+        assert!(
+            ModelJets::from_json(&m.to_json()).is_err(),
+            "another normalised size"
+        );
+        let mut m = ModelJets::builtin().unwrap();
+        m.faces[0].pop();
+        assert!(
+            ModelJets::from_json(&m.to_json()).is_err(),
+            "a face without 22 jets"
+        );
     }
 }
