@@ -115,7 +115,10 @@ async fn the_sender_comes_back_to_a_receiver_bound_again_on_the_same_port() {
     let identity = Identity::generate().unwrap();
     let first = bind(&identity, 0);
     let addr = first.local_addr().unwrap();
-    let opts = options(addr, &first, N);
+    let mut opts = options(addr, &first, N);
+    let (sessions, mut sessions_rx) = tokio::sync::mpsc::unbounded_channel();
+    let (control, _control_rx) = tokio::sync::mpsc::unbounded_channel();
+    opts.peer = Some(facecast_sender::daemon::PeerTap { sessions, control });
     let (capture, _tracked) = sim_capture(None);
     let sender = tokio::spawn(daemon::run(opts, capture, std::future::pending()));
 
@@ -152,6 +155,7 @@ async fn the_sender_comes_back_to_a_receiver_bound_again_on_the_same_port() {
         b.len()
     );
     assert_eq!(report.connections, 2);
+    assert!(sessions_rx.try_recv().is_ok() && sessions_rx.try_recv().is_ok());
     assert_eq!(report.frames_captured, N);
     assert!(report.frames_sent < N);
     assert!(report.calibrations_sent >= 2);
@@ -364,4 +368,75 @@ async fn the_shutdown_signal_ends_the_call_with_bye() {
     assert_eq!(captured, report.frames_captured);
     // 1.5 s at 15 fps, whatever the connection set-up took of it.
     assert!((5..=24).contains(&captured), "{captured} frames");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_listening_end_of_a_call_sends_on_the_session_it_accepted() {
+    use facecast_protocol::Calibration;
+    use facecast_protocol::control::Hello;
+    use facecast_sender::daemon::PeerTap;
+    use facecast_session::ServerTrust;
+    use std::sync::Arc;
+    use tokio::sync::mpsc;
+
+    const N: u64 = 40;
+    let identity = Identity::generate().unwrap();
+    let acceptor = bind(&identity, 0);
+    let addr = acceptor.local_addr().unwrap();
+    let fp = acceptor.fingerprint();
+    let (control_tx, mut control_rx) = mpsc::unbounded_channel();
+    let (sessions_tx, mut sessions_rx) = mpsc::unbounded_channel();
+    let mut opts = options(addr, &acceptor, N);
+    opts.peer = Some(PeerTap {
+        sessions: sessions_tx,
+        control: control_tx,
+    });
+    let listener = tokio::spawn(async move {
+        let pending = acceptor.accept().await.unwrap().handshake().await.unwrap();
+        let session = Arc::new(pending.welcome("female").await.unwrap());
+        daemon::run_accepted(opts, session, sim_capture(None).0, std::future::pending()).await
+    });
+
+    // The caller sends its own calibration and reads what the listening end sends.
+    let caller = facecast_session::connect(addr, ServerTrust::Pin(fp), Hello::new(15.0, 320, 240))
+        .await
+        .unwrap();
+    caller
+        .send_control(&Control::Calibration(Calibration::generic()))
+        .await
+        .unwrap();
+    let (mut controls, mut frames) = (Vec::new(), 0u64);
+    loop {
+        tokio::select! {
+            f = caller.recv_frame() => { f.unwrap(); frames += 1; }
+            m = caller.recv_control() => match m.unwrap() {
+                Some(Control::Bye(b)) => { controls.push(Control::Bye(b)); break; }
+                Some(other) => controls.push(other),
+                None => break,
+            }
+        }
+    }
+    drop(caller);
+    let report = listener.await.unwrap().unwrap();
+
+    let Some(Control::Hello(h)) = controls.first() else {
+        panic!("the listening end must send its Hello first: {controls:?}")
+    };
+    assert_eq!((h.fps, h.frame_width, h.frame_height), (30.0, 640, 480));
+    assert!(
+        matches!(controls.get(1), Some(Control::Calibration(_))),
+        "{controls:?}"
+    );
+    let Some(Control::Bye(bye)) = controls.last() else {
+        panic!()
+    };
+    assert_eq!(bye.frames_sent, N);
+    assert!(frames >= N - 3);
+    assert_eq!((report.end, report.frames_sent), (End::FramesDone, N));
+    // The receiving half got the session and the caller's calibration.
+    assert!(sessions_rx.try_recv().is_ok());
+    assert_eq!(
+        control_rx.try_recv().unwrap(),
+        Control::Calibration(Calibration::generic())
+    );
 }

@@ -81,6 +81,22 @@ pub struct SendOptions {
     /// The clock frames are stamped with (share it with an in-process receiver to
     /// measure latency from capture).
     pub clock: SenderClock,
+    /// For a two-way call in-process: each new session and the peer's control
+    /// messages the sender does not handle itself.
+    pub peer: Option<PeerTap>,
+}
+
+/// What a two-way call's receiving half needs from the sending half, which owns the
+/// session and its control stream: each session as it is established (to read the
+/// peer's frames with [`Session::recv_frame`]) and every control message the sender
+/// does not answer itself (the peer's Hello, Calibration and Bye; Ping is answered
+/// here).
+#[derive(Clone, Debug)]
+pub struct PeerTap {
+    /// Each session, when it is up.
+    pub sessions: mpsc::UnboundedSender<Arc<Session>>,
+    /// The peer's control messages other than Ping.
+    pub control: mpsc::UnboundedSender<Control>,
 }
 
 impl SendOptions {
@@ -96,6 +112,7 @@ impl SendOptions {
             tracker: TrackerConfig::default(),
             output: StatusOutput::Auto,
             clock: SenderClock::start(),
+            peer: None,
         }
     }
 }
@@ -109,6 +126,9 @@ pub enum End {
     SourceEnded,
     /// The shutdown signal came.
     Shutdown,
+    /// The session given to [`run_accepted`] ended (there is no reconnecting to a
+    /// caller).
+    PeerGone,
 }
 
 impl End {
@@ -117,6 +137,7 @@ impl End {
             End::FramesDone => "all requested frames sent",
             End::SourceEnded => "the source ended",
             End::Shutdown => "the sender was stopped",
+            End::PeerGone => "the peer ended the call",
         }
     }
 }
@@ -196,7 +217,7 @@ pub enum SendError {
 
 /// One established session and what was sent on it.
 struct Link {
-    session: Session,
+    session: Arc<Session>,
     /// The calibration last sent on this session.
     calibration: Option<Arc<Calibration>>,
     /// Counters at the last status update.
@@ -218,7 +239,7 @@ enum Step {
     Shutdown,
     Event(Option<Event>),
     Control(facecast_session::Result<Option<Control>>),
-    Attempt(Result<facecast_session::Result<Session>, tokio::task::JoinError>),
+    Attempt(Result<facecast_session::Result<Arc<Session>>, tokio::task::JoinError>),
     Retry,
     Stall,
     Tick,
@@ -277,6 +298,33 @@ pub async fn run<S: Source + 'static>(
     capture: Capture<S>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<SendReport, SendError> {
+    run_inner(opts, None, capture, shutdown).await
+}
+
+/// [`run`] on a session this side accepted (the listening end of `facecast call`):
+/// the same loop, but it first sends its own Hello on the control stream (the first
+/// message of each side that sends frames), and when the session ends the call ends
+/// ([`End::PeerGone`]) instead of reconnecting. `opts.connect` only names the peer in
+/// messages; `opts.trust`, `token` and `identity` are not used.
+///
+/// # Errors
+/// As [`run`].
+pub async fn run_accepted<S: Source + 'static>(
+    opts: SendOptions,
+    session: Arc<Session>,
+    capture: Capture<S>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<SendReport, SendError> {
+    run_inner(opts, Some(session), capture, shutdown).await
+}
+
+async fn run_inner<S: Source + 'static>(
+    opts: SendOptions,
+    mut accepted: Option<Arc<Session>>,
+    capture: Capture<S>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<SendReport, SendError> {
+    let is_accepted = accepted.is_some();
     let mut out = Printer::new(opts.output);
     let (events_tx, mut events) = mpsc::channel(64);
     let (go, go_rx) = std::sync::mpsc::channel();
@@ -311,9 +359,15 @@ pub async fn run<S: Source + 'static>(
     if let Some(id) = &opts.identity {
         connector = connector.identity(id.clone());
     }
-    let connect = || {
+    let mut connect = || {
         let (c, target, hello) = (connector.clone(), opts.connect.clone(), hello.clone());
-        tokio::spawn(async move { c.connect_to(&target, hello).await })
+        match accepted.take() {
+            Some(session) => tokio::spawn(async move {
+                session.send_control(&Control::Hello(hello)).await?;
+                Ok(session)
+            }),
+            None => tokio::spawn(async move { c.connect_to(&target, hello).await.map(Arc::new) }),
+        }
     };
     out.event(&format!(
         "source open: {}x{} at {fps:.2} fps{}; calling {}",
@@ -354,6 +408,9 @@ pub async fn run<S: Source + 'static>(
     let mut tick_last_us = 0u64;
 
     let end = loop {
+        if is_accepted && link.is_none() && attempt.is_none() {
+            break End::PeerGone;
+        }
         let step = tokio::select! {
             _ = &mut shutdown => Step::Shutdown,
             e = events.recv() => Step::Event(e),
@@ -435,13 +492,20 @@ pub async fn run<S: Source + 'static>(
                 }
             }
             Step::Control(Ok(Some(Control::Bye(b)))) => {
+                if let Some(p) = &opts.peer {
+                    let _ = p.control.send(Control::Bye(b.clone()));
+                }
                 let why = format!("the receiver ended the call ({})", b.reason);
                 lose(&mut link, &mut report, &mut out, &opts.connect, &why);
                 retry_at = Some(Instant::now() + backoff.next_delay());
             }
-            // Other messages (a Pong to nobody's Ping, a peer's Calibration in a
-            // two-way call handled elsewhere) are not the sender's business.
-            Step::Control(Ok(Some(_))) => {}
+            // Other messages (the peer's Hello and Calibration in a two-way call, a
+            // Pong) are the receiving half's business.
+            Step::Control(Ok(Some(other))) => {
+                if let Some(p) = &opts.peer {
+                    let _ = p.control.send(other);
+                }
+            }
             Step::Control(Ok(None)) => {
                 lose(
                     &mut link,
@@ -485,6 +549,9 @@ pub async fn run<S: Source + 'static>(
                         ));
                         backoff.reset();
                         failures.reset();
+                        if let Some(p) = &opts.peer {
+                            let _ = p.sessions.send(session.clone());
+                        }
                         link = Some(Link {
                             last: session.stats(),
                             session,
