@@ -13,7 +13,8 @@ use facecast_sender::simulate::simulate;
 use facecast_sender::source::sim::load_script;
 use facecast_session::{Fingerprint, ServerTrust};
 
-/// facecast's sender: camera sources, the simulated camera and the tracker.
+/// facecast's sender: camera sources, the simulated camera, the tracker, and `send`, the
+/// call to a receiver.
 #[derive(Parser, Debug)]
 #[command(name = "facecast-sender", version, about)]
 struct Cli {
@@ -193,6 +194,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             opts.token = token;
             opts.avatar = avatar;
             opts.frames = frames;
+            if fps.is_some() && matches!(spec, facecast_sender::source::SourceSpec::V4l(_)) {
+                eprintln!("note: --fps paces simulated and file sources; a camera runs at its own rate");
+            }
             let capture = Capture::from_spec(&spec, fps);
             let runtime = tokio::runtime::Builder::new_multi_thread()
                 .worker_threads(2)
