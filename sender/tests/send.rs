@@ -222,6 +222,7 @@ async fn the_binary_exits_with_a_clear_error_on_a_wrong_pin() {
     .unwrap();
     server.abort();
     let stderr = String::from_utf8_lossy(&out.stderr);
+    eprintln!("{stderr}");
     assert!(!out.status.success(), "{stderr}");
     assert!(stderr.contains("not the pinned"), "{stderr}");
     assert!(stderr.contains("fingerprint the receiver prints"), "{stderr}");

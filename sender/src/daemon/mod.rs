@@ -19,6 +19,40 @@
 //!
 //! Errors are [`SendError`]; only what the user must fix ends the call (a wrong pin, a
 //! refusal other than Busy, a broken source).
+//!
+//! # Example
+//!
+//! Five frames of the simulated camera to a receiver on loopback:
+//!
+//! ```
+//! use facecast_protocol::control::Control;
+//! use facecast_sender::daemon::{self, Capture, End, SendOptions, StatusOutput};
+//! use facecast_sender::source::SourceSpec;
+//! use facecast_session::{Acceptor, AdmissionPolicy, Identity, ServerTrust};
+//!
+//! # #[tokio::main]
+//! # async fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let identity = Identity::generate()?;
+//! let acceptor = Acceptor::bind("127.0.0.1:0".parse()?, &identity, AdmissionPolicy::open())?;
+//! let addr = acceptor.local_addr()?;
+//! let receiver = tokio::spawn(async move {
+//!     let session = acceptor.accept().await?.handshake().await.ok()?.welcome("female").await.ok()?;
+//!     loop {
+//!         if let Ok(Some(Control::Bye(bye))) = session.recv_control().await {
+//!             return Some(bye.frames_sent);
+//!         }
+//!     }
+//! });
+//! let mut opts = SendOptions::new(addr.to_string(), ServerTrust::Pin(identity.fingerprint()));
+//! opts.frames = Some(5);
+//! opts.output = StatusOutput::Quiet;
+//! let capture = Capture::from_spec(&SourceSpec::Sim(None), None);
+//! let report = daemon::run(opts, capture, std::future::pending()).await?;
+//! assert_eq!((report.end, report.frames_sent), (End::FramesDone, 5));
+//! assert_eq!(receiver.await?, Some(5));
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod capture;
 pub mod clock;
