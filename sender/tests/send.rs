@@ -441,3 +441,26 @@ async fn the_listening_end_of_a_call_sends_on_the_session_it_accepted() {
         Control::Calibration(Calibration::generic())
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unknown_receiver_is_learned_into_the_known_hosts_file() {
+    let identity = Identity::generate().unwrap();
+    let acceptor = bind(&identity, 0);
+    let addr = acceptor.local_addr().unwrap();
+    let file = std::env::temp_dir().join(format!("facecast-send-known-hosts-{}", std::process::id()));
+    let _ = std::fs::remove_file(&file);
+    let mut opts = options(addr, &acceptor, 5);
+    opts.trust = facecast_session::ServerTrust::KnownHosts(file.clone());
+    let receiver = tokio::spawn(async move { receive_one(&acceptor, None).await });
+    let report = daemon::run(opts, sim_capture(None).0, std::future::pending())
+        .await
+        .unwrap();
+    assert_eq!(receiver.await.unwrap().bye().unwrap().frames_sent, 5);
+    assert_eq!(report.frames_sent, 5);
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(
+        text.contains(&format!("{addr} {}", identity.fingerprint())),
+        "{text}"
+    );
+    let _ = std::fs::remove_file(&file);
+}
