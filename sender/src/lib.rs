@@ -15,6 +15,7 @@
 pub mod daemon;
 #[cfg(feature = "sim")]
 pub mod learn;
+pub mod overlay;
 #[cfg(feature = "sim")]
 pub mod simulate;
 pub mod source;
