@@ -42,21 +42,9 @@ pub struct EyeModel {
     pub pupil_vertex: u32,
 }
 
-/// The expression channels the rig takes, neutral at zero.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[allow(missing_docs)]
-pub struct Expression {
-    pub jaw_open: f32,
-    pub smile: f32,
-    pub lip_stretch: f32,
-    pub pucker: f32,
-    pub brow_raise: f32,
-    pub brow_frown: f32,
-    /// Lid closure per eye `[right, left]`, 0 open, 1 shut.
-    pub blink: [f32; 2],
-    /// Gaze per eye `[right, left]`, `[yaw, pitch]` degrees, signs of BRIEF.md.
-    pub gaze_deg: [[f32; 2]; 2],
-}
+/// The expression channels the rig takes, neutral at zero: the face crate's own, so the
+/// simulator drives the same rig the receiver's avatars are built from.
+pub use facecast_face::Expression;
 
 /// The rig: writes the deformed positions of an expression (all of them, starting
 /// from the neutral ones).

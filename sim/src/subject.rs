@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use facecast_face::{Expression as FaceExpression, Head, Material, ShapeParams};
+use facecast_face::{Head, Material, ShapeParams};
 use glam::Vec3;
 
 use crate::head::{Expression, EyeAlbedo, EyeModel, HeadModel, TriKind};
@@ -136,19 +136,7 @@ pub fn head_model(head: Head) -> Result<HeadModel, String> {
             iris: refl.iris,
             pupil: refl.pupil,
         },
-        rig: Box::new(move |e: &Expression, out: &mut [Vec3]| {
-            let fe = FaceExpression {
-                jaw_open: e.jaw_open,
-                smile: e.smile,
-                lip_stretch: e.lip_stretch,
-                pucker: e.pucker,
-                brow_raise: e.brow_raise,
-                brow_frown: e.brow_frown,
-                blink: e.blink,
-                gaze_deg: e.gaze_deg,
-            };
-            rig_head.deform(&fe, out);
-        }),
+        rig: Box::new(move |e: &Expression, out: &mut [Vec3]| rig_head.deform(e, out)),
         eye_open: Some(Box::new(move |pos: &[Vec3]| head.eye_open(pos))),
     })
 }
