@@ -23,6 +23,7 @@ pub mod builtin;
 pub mod conceal;
 pub mod eval;
 pub mod pipeline;
+pub mod render;
 
 pub use avatar::{Animator, Avatar, AvatarFrame, AvatarParts};
 pub use pipeline::{Pipeline, PipelineStats};

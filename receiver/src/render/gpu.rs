@@ -1,0 +1,83 @@
+//! The GPU device: a wgpu adapter, device and queue.
+//!
+//! On machines without a GPU, wgpu finds Mesa's llvmpipe through GL (EGL, no display
+//! needed). The adapter is requested with `force_fallback_adapter` false over the
+//! primary backends plus GL, and a software adapter is accepted: the render tests run
+//! on it and must not skip.
+
+use super::RenderError;
+
+/// A device and queue to render with, and what adapter they run on.
+#[derive(Debug)]
+pub struct Gpu {
+    /// The adapter.
+    pub adapter: wgpu::Adapter,
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+}
+
+impl Gpu {
+    /// A device for offscreen rendering on whatever adapter the machine has,
+    /// software included.
+    ///
+    /// # Errors
+    /// [`RenderError::NoAdapter`] when no backend offers an adapter (on Linux without a
+    /// GPU: install Mesa's EGL and GL drivers, `libegl1 libegl-mesa0 libgl1-mesa-dri`),
+    /// [`RenderError::Device`] when the device cannot be created.
+    pub fn headless() -> Result<Gpu, RenderError> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = (wgpu::Backends::PRIMARY | wgpu::Backends::GL).with_env();
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+        Gpu::on(adapter)
+    }
+
+    /// A device on a chosen adapter (a window layer picks one compatible with its
+    /// surface).
+    ///
+    /// # Errors
+    /// [`RenderError::Device`] when the device cannot be created.
+    pub fn on(adapter: wgpu::Adapter) -> Result<Gpu, RenderError> {
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("facecast"),
+            required_features: wgpu::Features::empty(),
+            required_limits: wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        Ok(Gpu {
+            adapter,
+            device,
+            queue,
+        })
+    }
+
+    /// A one-line description of the adapter, for logs and reports.
+    pub fn describe(&self) -> String {
+        let i = self.adapter.get_info();
+        format!("{} ({:?}, {:?})", i.name, i.backend, i.device_type)
+    }
+
+    /// The MSAA sample count to use for `format`: 4 where the adapter supports it,
+    /// else 1.
+    pub fn samples_for(&self, format: wgpu::TextureFormat) -> u32 {
+        let flags = self.adapter.get_texture_format_features(format).flags;
+        let depth = self
+            .adapter
+            .get_texture_format_features(super::renderer::DEPTH_FORMAT)
+            .flags;
+        if flags.sample_count_supported(4) && depth.sample_count_supported(4) {
+            4
+        } else {
+            1
+        }
+    }
+}
