@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod calibration;
+pub mod calibration_file;
 pub mod codec;
 pub mod control;
 pub mod frame;

@@ -8,7 +8,7 @@
 use super::RenderError;
 
 /// A device and queue to render with, and what adapter they run on.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct Gpu {
     /// The adapter.
     pub adapter: wgpu::Adapter,

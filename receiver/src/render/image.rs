@@ -234,12 +234,20 @@ impl<W: Write> ColorY4mWriter<W> {
         Ok(())
     }
 
+    /// Flush what is written so far, so the file is a valid stream at any time.
+    ///
+    /// # Errors
+    /// [`RenderError::Io`] when flushing fails.
+    pub fn flush(&mut self) -> Result<(), RenderError> {
+        self.inner.flush().map_err(|e| RenderError::Io(e.to_string()))
+    }
+
     /// Flush and hand back the writer.
     ///
     /// # Errors
     /// [`RenderError::Io`] when flushing fails.
     pub fn finish(mut self) -> Result<W, RenderError> {
-        self.inner.flush().map_err(|e| RenderError::Io(e.to_string()))?;
+        self.flush()?;
         Ok(self.inner)
     }
 }

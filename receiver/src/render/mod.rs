@@ -141,7 +141,20 @@ impl Headless {
     /// # Errors
     /// [`RenderError`] when no adapter or device is available or the size is wrong.
     pub fn new(mesh: RenderMesh, framing: Framing, width: u32, height: u32) -> Result<Headless, RenderError> {
-        let gpu = Gpu::headless()?;
+        Headless::on(Gpu::headless()?, mesh, framing, width, height)
+    }
+
+    /// [`Headless::new`] on a device already made (wgpu devices are shared handles).
+    ///
+    /// # Errors
+    /// [`RenderError::Size`] for a wrong size.
+    pub fn on(
+        gpu: Gpu,
+        mesh: RenderMesh,
+        framing: Framing,
+        width: u32,
+        height: u32,
+    ) -> Result<Headless, RenderError> {
         let target = Offscreen::new(&gpu, width, height)?;
         let renderer = AvatarRenderer::new(&gpu, offscreen::OFFSCREEN_FORMAT, mesh, framing);
         Ok(Headless {

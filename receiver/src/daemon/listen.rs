@@ -1,0 +1,370 @@
+//! `facecast-receiver listen`: the receiver daemon. One caller at a time (a second is
+//! refused as busy); Hello, Welcome, then datagrams and control messages into the
+//! receiver's pipeline, each delivered frame rendered headless (and recorded), a live
+//! status line, and the stats file when a call ends or the daemon stops.
+
+use std::io::{IsTerminal, Write};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use facecast_protocol::codec::peek;
+use facecast_protocol::control::{Bye, Control, RefuseReason};
+use facecast_receiver::Pipeline;
+use facecast_receiver::conceal::ConcealConfig;
+use facecast_receiver::render::{ColorY4mWriter, Gpu, LoadedAvatar, load_avatar};
+use facecast_session::{Acceptor, AdmissionPolicy, Identity, Incoming, Session, default_state_dir};
+use tokio::sync::watch;
+
+use super::stats::{Latency, StatsFile};
+use super::worker::{Recording, Worker};
+
+/// The avatar shown when neither `--avatar` nor the caller's Hello names one.
+pub const DEFAULT_AVATAR: &str = "female";
+
+/// How long to keep reading datagrams after the caller's Bye: datagrams and the
+/// control stream are not ordered with each other, so the last frames may trail it.
+const AFTER_BYE: Duration = Duration::from_millis(250);
+
+/// What `listen` was asked to do.
+#[derive(Clone, Debug)]
+pub struct ListenArgs {
+    /// Address to bind.
+    pub bind: SocketAddr,
+    /// Avatar overriding the caller's wish.
+    pub avatar: Option<String>,
+    /// Render headless (no window).
+    pub headless: bool,
+    /// Y4M recording path.
+    pub record: Option<PathBuf>,
+    /// Stats file path.
+    pub stats: Option<PathBuf>,
+    /// Identity directory.
+    pub state_dir: Option<PathBuf>,
+    /// Required call token.
+    pub token: Option<String>,
+    /// Render size.
+    pub size: (u32, u32),
+}
+
+/// Shared by the accept loop and the call.
+#[derive(Clone)]
+struct Context_ {
+    args: ListenArgs,
+    gpu: Gpu,
+    recording: Recording,
+    stop: watch::Receiver<bool>,
+}
+
+/// Run the daemon until SIGINT or SIGTERM.
+pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
+    if !args.headless {
+        eprintln!(
+            "facecast-receiver: the window layer is not built yet; rendering headless (pass --headless to silence this)"
+        );
+    }
+    if let Some(a) = &args.avatar {
+        load_avatar(a).with_context(|| format!("--avatar {a}"))?;
+    }
+    let dir = match &args.state_dir {
+        Some(d) => d.clone(),
+        None => default_state_dir().context("finding the state directory; pass --state-dir DIR")?,
+    };
+    let identity = Identity::load_or_create(&dir)
+        .with_context(|| format!("loading the receiver's identity from {}", dir.display()))?;
+    let mut policy = AdmissionPolicy::open();
+    if let Some(t) = &args.token {
+        policy = policy.with_token(t.clone());
+    }
+    let acceptor = Acceptor::bind(args.bind, &identity, policy)
+        .with_context(|| format!("listening on {}; is another receiver using that port?", args.bind))?;
+    let addr = acceptor.local_addr()?;
+    let gpu = tokio::task::spawn_blocking(Gpu::headless)
+        .await?
+        .context("setting up the renderer")?;
+    let fp = acceptor.fingerprint();
+    println!("facecast-receiver listening on {addr}");
+    println!("fingerprint {fp}");
+    println!("call with: facecast-sender send --connect {addr} --pin {fp}");
+    println!("renderer: {}", gpu.describe());
+    std::io::stdout().flush()?;
+
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let ctx = Context_ {
+        args: args.clone(),
+        gpu,
+        recording: Arc::new(Mutex::new(None)),
+        stop: stop_rx,
+    };
+    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .context("installing the SIGTERM handler")?;
+    let mut call: Option<tokio::task::JoinHandle<anyhow::Result<StatsFile>>> = None;
+    let mut last = StatsFile::default();
+    loop {
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => break,
+            _ = sigterm.recv() => break,
+            r = async { call.as_mut().expect("guarded").await }, if call.is_some() => {
+                call = None;
+                last = finish_call(r, &args, last)?;
+            }
+            inc = acceptor.accept() => {
+                let Some(inc) = inc else { break };
+                if call.is_some() {
+                    tokio::spawn(refuse_busy(inc));
+                } else {
+                    call = Some(tokio::spawn(run_call(inc, ctx.clone())));
+                }
+            }
+        }
+    }
+    let _ = stop_tx.send(true);
+    if let Some(h) = call.take() {
+        last = finish_call(h.await, &args, last)?;
+    } else if let Some(p) = &args.stats {
+        last.write(p)?;
+    }
+    let _ = last;
+    let writer = ctx
+        .recording
+        .lock()
+        .map_err(|_| anyhow::anyhow!("the recording's lock was poisoned"))?
+        .take();
+    if let Some(w) = writer {
+        w.finish()?;
+    }
+    acceptor.close();
+    eprintln!("facecast-receiver: stopped");
+    Ok(())
+}
+
+fn finish_call(
+    r: Result<anyhow::Result<StatsFile>, tokio::task::JoinError>,
+    args: &ListenArgs,
+    last: StatsFile,
+) -> anyhow::Result<StatsFile> {
+    match r {
+        Ok(Ok(s)) => {
+            if let Some(p) = &args.stats {
+                s.write(p)?;
+            }
+            eprintln!(
+                "\ncall ended: {} frames received, {} concealed, {} lost (sender sent {})",
+                s.frames_received,
+                s.frames_concealed,
+                s.frames_lost,
+                s.frames_sent.map_or("?".into(), |n| n.to_string())
+            );
+            Ok(s)
+        }
+        Ok(Err(e)) => {
+            eprintln!("\nfacecast-receiver: call failed: {e:#}");
+            Ok(last)
+        }
+        Err(e) => bail!("the call task failed: {e}"),
+    }
+}
+
+async fn refuse_busy(inc: Incoming) {
+    let from = inc.remote_address();
+    match inc.handshake().await {
+        Ok(p) => {
+            eprintln!("\nfacecast-receiver: refused a second caller from {from}: busy");
+            p.refuse(RefuseReason::Busy).await;
+        }
+        Err(e) => eprintln!("\nfacecast-receiver: a second caller from {from} failed its handshake: {e}"),
+    }
+}
+
+fn choose_avatar(args: &ListenArgs, wish: Option<&str>) -> anyhow::Result<LoadedAvatar> {
+    if let Some(a) = &args.avatar {
+        return Ok(load_avatar(a)?);
+    }
+    if let Some(w) = wish {
+        match load_avatar(w) {
+            Ok(l) => return Ok(l),
+            Err(e) => eprintln!(
+                "facecast-receiver: the caller asked for avatar `{w}` ({e}); showing {DEFAULT_AVATAR}"
+            ),
+        }
+    }
+    Ok(load_avatar(DEFAULT_AVATAR)?)
+}
+
+fn open_recording(ctx: &Context_, fps: f32) -> anyhow::Result<()> {
+    let Some(path) = &ctx.args.record else {
+        return Ok(());
+    };
+    let mut guard = ctx
+        .recording
+        .lock()
+        .map_err(|_| anyhow::anyhow!("the recording's lock was poisoned"))?;
+    if guard.is_none() {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("creating the recording {}", path.display()))?;
+        let fps_milli = if fps.is_finite() && fps > 0.0 {
+            (fps * 1000.0).round() as u32
+        } else {
+            30_000
+        };
+        let (w, h) = ctx.args.size;
+        *guard = Some(ColorY4mWriter::new(
+            std::io::BufWriter::new(file),
+            w,
+            h,
+            fps_milli,
+            1000,
+        )?);
+    }
+    Ok(())
+}
+
+async fn run_call(inc: Incoming, mut ctx: Context_) -> anyhow::Result<StatsFile> {
+    let from = inc.remote_address();
+    let pending = inc
+        .handshake()
+        .await
+        .with_context(|| format!("handshake with {from}"))?;
+    let hello = pending.hello().clone();
+    let loaded = choose_avatar(&ctx.args, hello.avatar.as_deref())?;
+    let session = pending.welcome(loaded.avatar.name()).await?;
+    eprintln!(
+        "call from {from}: {} fps, avatar {}",
+        hello.fps,
+        loaded.avatar.name()
+    );
+    open_recording(&ctx, hello.fps)?;
+    let worker = Worker::start(
+        ctx.gpu.clone(),
+        loaded.mesh.clone(),
+        loaded.framing,
+        ctx.args.size,
+        ctx.recording.clone(),
+    )?;
+    let mut stats = StatsFile {
+        avatar: loaded.avatar.name().to_string(),
+        ..StatsFile::default()
+    };
+    let mut pipeline = Pipeline::new(loaded.avatar, ConcealConfig::default());
+    let t0 = Instant::now();
+    let base = session.stats();
+    let mut latency = Latency::default();
+    let mut status = Status::new();
+    let mut tick = tokio::time::interval(Duration::from_millis(500));
+    let mut bye = false;
+    let on_frame = |bytes: [u8; 64], pipeline: &mut Pipeline, latency: &mut Latency| {
+        let now = Instant::now();
+        if let Ok(h) = peek(&bytes) {
+            latency.push(h.time_ms, now.duration_since(t0).as_secs_f64() * 1e3);
+        }
+        let before = pipeline.stats().order.delivered;
+        pipeline.push_datagram(&bytes, now);
+        if pipeline.stats().order.delivered > before {
+            worker.submit(pipeline.frame_at(now).posed);
+        }
+    };
+    loop {
+        tokio::select! {
+            _ = ctx.stop.changed() => {
+                let _ = session
+                    .send_control(&Control::Bye(Bye { reason: "the receiver is stopping".into(), frames_sent: 0 }))
+                    .await;
+                break;
+            }
+            f = session.recv_frame() => match f {
+                Ok(bytes) => on_frame(bytes, &mut pipeline, &mut latency),
+                Err(e) => {
+                    eprintln!("\ncall from {from} ended: {e}");
+                    break;
+                }
+            },
+            c = session.recv_control() => match c {
+                Ok(Some(Control::Calibration(c))) => {
+                    let epoch = c.epoch;
+                    if let Err(why) = pipeline.push_calibration(c, Instant::now()) {
+                        eprintln!("\nignored the calibration of epoch {epoch}: {why}");
+                    }
+                }
+                Ok(Some(Control::Bye(b))) => {
+                    stats.frames_sent = Some(b.frames_sent);
+                    bye = true;
+                    break;
+                }
+                Ok(Some(Control::Ping { id, t_us })) => {
+                    let us = t0.elapsed().as_micros() as u64;
+                    let pong = Control::Pong { id, origin_us: t_us, receive_us: us, transmit_us: us };
+                    let _ = session.send_control(&pong).await;
+                }
+                Ok(Some(_)) => {}
+                Ok(None) => break,
+                Err(e) => {
+                    eprintln!("\ncall from {from}: control stream: {e}");
+                    break;
+                }
+            },
+            _ = tick.tick() => status.show(&session, &pipeline, &latency),
+        }
+    }
+    if bye {
+        while let Ok(Ok(bytes)) = tokio::time::timeout(AFTER_BYE, session.recv_frame()).await {
+            on_frame(bytes, &mut pipeline, &mut latency);
+        }
+    }
+    let s = session.stats();
+    let rate = s.since(&base).bitrate();
+    let rtt_ms = s.rtt.as_secs_f64() * 1e3;
+    session.close("bye");
+    let counters = worker.counters.clone();
+    tokio::task::spawn_blocking(move || worker.finish()).await??;
+    stats.set_pipeline(&pipeline.stats());
+    stats.payload_kbps_up = rate.payload_kbps_rx;
+    stats.wire_kbps_up = rate.wire_kbps_rx;
+    stats.wire_kbps_down = rate.wire_kbps_tx;
+    stats.latency_ms_p50 = latency.quantile(0.5, rtt_ms);
+    stats.latency_ms_p99 = latency.quantile(0.99, rtt_ms);
+    stats.frames_rendered = counters.rendered.load(std::sync::atomic::Ordering::Relaxed);
+    stats.frames_recorded = counters.recorded.load(std::sync::atomic::Ordering::Relaxed);
+    stats.duration_s = t0.elapsed().as_secs_f64();
+    Ok(stats)
+}
+
+/// The live status line on a terminal (stderr), rates over the last interval.
+struct Status {
+    tty: bool,
+    last: Option<facecast_session::SessionStats>,
+}
+
+impl Status {
+    fn new() -> Status {
+        Status {
+            tty: std::io::stderr().is_terminal(),
+            last: None,
+        }
+    }
+
+    fn show(&mut self, session: &Session, pipeline: &Pipeline, latency: &Latency) {
+        let now = session.stats();
+        let rate = self.last.map(|l| now.since(&l).bitrate()).unwrap_or_default();
+        self.last = Some(now);
+        if !self.tty {
+            return;
+        }
+        let mut s = StatsFile::default();
+        s.set_pipeline(&pipeline.stats());
+        let lat = latency
+            .quantile(0.5, now.rtt.as_secs_f64() * 1e3)
+            .map_or("–".into(), |l| format!("{l:.0} ms"));
+        eprint!(
+            "\r\x1b[K{:?}  up {:.2} kbit/s payload, {:.2} wire; down {:.2} wire | frames {} received, {} concealed, {} lost | latency {lat}",
+            pipeline.status(),
+            rate.payload_kbps_rx,
+            rate.wire_kbps_rx,
+            rate.wire_kbps_tx,
+            s.frames_received,
+            s.frames_concealed,
+            s.frames_lost,
+        );
+    }
+}

@@ -1,0 +1,125 @@
+//! The stats file of BRIEF.md ("Machine-readable reports") and the latency estimate.
+
+use std::path::Path;
+
+use anyhow::Context;
+use facecast_receiver::PipelineStats;
+use serde::Serialize;
+
+/// One call's figures, written as JSON when the daemon stops or the caller says Bye.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct StatsFile {
+    /// Frames the sender says it sent (its Bye); `null` when no Bye came.
+    pub frames_sent: Option<u64>,
+    /// Frames delivered in sequence order.
+    pub frames_received: u64,
+    /// Frames the concealment stood in for: lost, late, malformed and held poses.
+    pub frames_concealed: u64,
+    /// Sequence numbers that never arrived.
+    pub frames_lost: u64,
+    /// Frame payload, sender to receiver, kbit/s (1000 bit/s).
+    pub payload_kbps_up: f64,
+    /// UDP bytes with UDP/IP headers, sender to receiver, kbit/s.
+    pub wire_kbps_up: f64,
+    /// UDP bytes with UDP/IP headers, receiver to sender, kbit/s.
+    pub wire_kbps_down: f64,
+    /// Median capture-to-arrival latency estimate, ms.
+    pub latency_ms_p50: Option<f64>,
+    /// 99th percentile of the same.
+    pub latency_ms_p99: Option<f64>,
+    /// Frames rendered.
+    pub frames_rendered: u64,
+    /// Frames written to the recording.
+    pub frames_recorded: u64,
+    /// Datagrams that did not decode.
+    pub frames_malformed: u64,
+    /// Seconds the call lasted.
+    pub duration_s: f64,
+    /// The avatar shown.
+    pub avatar: String,
+}
+
+impl StatsFile {
+    /// Fill the frame counts from the pipeline's counters.
+    pub fn set_pipeline(&mut self, s: &PipelineStats) {
+        self.frames_received = s.order.delivered;
+        self.frames_lost = s.order.lost;
+        self.frames_malformed = s.order.malformed;
+        self.frames_concealed = s.order.lost + s.order.late + s.order.malformed + s.monitor.outlier_poses;
+    }
+
+    /// Write as pretty JSON.
+    pub fn write(&self, path: &Path) -> anyhow::Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        std::fs::write(path, text + "\n").with_context(|| {
+            format!(
+                "writing the stats file {}; check the directory exists",
+                path.display()
+            )
+        })
+    }
+}
+
+/// Capture-to-arrival latency without synchronised clocks: each frame's
+/// `arrival − capture` on the two clocks is the latency plus a constant offset. The
+/// smallest such value is taken as the path's one-way delay, half the RTT (a frame
+/// with no queueing), so each frame's latency is `(arrival − capture) − min + RTT/2`.
+#[derive(Clone, Debug, Default)]
+pub struct Latency {
+    offsets_ms: Vec<f64>,
+    last_capture_ms: Option<u64>,
+}
+
+impl Latency {
+    /// A frame captured at `capture_ms_wire` (the packet's 20-bit wrapped milliseconds)
+    /// arrived at `arrival_ms` on the receiver's clock.
+    pub fn push(&mut self, capture_ms_wire: u32, arrival_ms: f64) {
+        let capture = match self.last_capture_ms {
+            Some(r) => facecast_protocol::codec::extend(r, capture_ms_wire as u64, 20),
+            None => capture_ms_wire as u64,
+        };
+        self.last_capture_ms = Some(capture);
+        if self.offsets_ms.len() < 1_000_000 {
+            self.offsets_ms.push(arrival_ms - capture as f64);
+        }
+    }
+
+    /// The `p`-quantile (0..1) of the estimate with round-trip time `rtt_ms`.
+    pub fn quantile(&self, p: f64, rtt_ms: f64) -> Option<f64> {
+        if self.offsets_ms.is_empty() {
+            return None;
+        }
+        let mut v = self.offsets_ms.clone();
+        v.sort_by(f64::total_cmp);
+        let min = v[0];
+        let k = ((v.len() - 1) as f64 * p.clamp(0.0, 1.0)).round() as usize;
+        Some(v[k] - min + rtt_ms / 2.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latency_is_relative_to_the_fastest_frame_plus_half_the_rtt() {
+        let mut l = Latency::default();
+        assert!(l.quantile(0.5, 10.0).is_none());
+        // Clocks 5000 ms apart; delays 20, 20, 30, 60 ms.
+        for (k, d) in [20.0, 20.0, 30.0, 60.0].iter().enumerate() {
+            let cap = (k as u32) * 33;
+            l.push(cap, 5000.0 + cap as f64 + d);
+        }
+        assert_eq!(l.quantile(0.0, 10.0), Some(5.0));
+        assert_eq!(l.quantile(1.0, 10.0), Some(45.0));
+    }
+
+    #[test]
+    fn the_wire_clock_wrap_is_followed() {
+        let mut l = Latency::default();
+        let wrap = 1u32 << 20;
+        l.push(wrap - 10, 0.0);
+        l.push(5, 15.0);
+        assert_eq!(l.quantile(1.0, 0.0), Some(0.0));
+    }
+}

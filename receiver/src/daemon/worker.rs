@@ -1,0 +1,112 @@
+//! The render thread: wgpu calls block, so the daemon hands each frame's vertices to
+//! a thread that renders them headless and appends them to the recording.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use glam::Vec3;
+
+use facecast_receiver::render::{ColorY4mWriter, Framing, Gpu, Headless, RenderMesh};
+
+/// The recording, shared by the calls of one daemon run.
+pub type Recording = Arc<Mutex<Option<ColorY4mWriter<BufWriter<File>>>>>;
+
+/// Frames waiting when not recording; more are dropped, the display wants new ones.
+const QUEUE_WITHOUT_RECORDING: usize = 2;
+
+/// Counters of a render thread.
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// Frames rendered.
+    pub rendered: AtomicU64,
+    /// Frames appended to the recording.
+    pub recorded: AtomicU64,
+    /// Frames dropped because the renderer was behind (only when not recording).
+    pub dropped: AtomicU64,
+}
+
+/// A render thread for one call.
+pub struct Worker {
+    tx: Option<mpsc::Sender<Vec<Vec3>>>,
+    queued: Arc<AtomicUsize>,
+    recording: bool,
+    handle: Option<JoinHandle<anyhow::Result<()>>>,
+    /// What it did.
+    pub counters: Arc<Counters>,
+}
+
+impl Worker {
+    /// Start a thread rendering `mesh` at `width × height` on `gpu`, recording into
+    /// `record` when it holds a writer.
+    pub fn start(
+        gpu: Gpu,
+        mesh: RenderMesh,
+        framing: Framing,
+        (width, height): (u32, u32),
+        record: Recording,
+    ) -> anyhow::Result<Worker> {
+        let mut headless = Headless::on(gpu, mesh, framing, width, height)?;
+        let recording = record.lock().map(|r| r.is_some()).unwrap_or(false);
+        let (tx, rx) = mpsc::channel::<Vec<Vec3>>();
+        let queued = Arc::new(AtomicUsize::new(0));
+        let counters = Arc::new(Counters::default());
+        let (q, c) = (queued.clone(), counters.clone());
+        let handle = std::thread::Builder::new().name("render".into()).spawn(move || {
+            for positions in rx {
+                let img = headless.render(&positions);
+                q.fetch_sub(1, Ordering::Relaxed);
+                let img = img?;
+                c.rendered.fetch_add(1, Ordering::Relaxed);
+                let mut guard = record
+                    .lock()
+                    .map_err(|_| anyhow::anyhow!("the recording's lock was poisoned"))?;
+                if let Some(w) = guard.as_mut() {
+                    w.write(&img)?;
+                    c.recorded.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            let mut guard = record
+                .lock()
+                .map_err(|_| anyhow::anyhow!("the recording's lock was poisoned"))?;
+            if let Some(w) = guard.as_mut() {
+                w.flush()?;
+            }
+            Ok(())
+        })?;
+        Ok(Worker {
+            tx: Some(tx),
+            queued,
+            recording,
+            handle: Some(handle),
+            counters,
+        })
+    }
+
+    /// Hand over one frame; without a recording, dropped when the renderer is behind.
+    pub fn submit(&self, positions: &[Vec3]) {
+        if !self.recording && self.queued.load(Ordering::Relaxed) >= QUEUE_WITHOUT_RECORDING {
+            self.counters.dropped.fetch_add(1, Ordering::Relaxed);
+            return;
+        }
+        if let Some(tx) = &self.tx {
+            self.queued.fetch_add(1, Ordering::Relaxed);
+            if tx.send(positions.to_vec()).is_err() {
+                self.queued.fetch_sub(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Render what is queued, stop the thread and report its error, if any.
+    pub fn finish(mut self) -> anyhow::Result<()> {
+        drop(self.tx.take());
+        match self.handle.take().map(|h| h.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(anyhow::anyhow!("the render thread panicked")),
+            None => Ok(()),
+        }
+    }
+}

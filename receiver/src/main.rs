@@ -1,0 +1,146 @@
+//! `facecast-receiver`: the receiver daemon (`listen`) and the offline renderer
+//! (`render`). See BRIEF.md "Commands" and `docs/receiver.md`.
+
+mod daemon;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use daemon::listen::{ListenArgs, listen};
+use daemon::offline::{RenderArgs, render};
+use daemon::parse_size;
+
+#[derive(Parser)]
+#[command(
+    name = "facecast-receiver",
+    version,
+    about = "facecast's receiver: animate and render the caller's avatar"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Wait for a caller over QUIC and animate their avatar.
+    Listen {
+        /// Address to listen on, e.g. 0.0.0.0:4433.
+        #[arg(long)]
+        bind: SocketAddr,
+        /// Avatar to show instead of the caller's wish: "male", "female" or an OBJ path.
+        #[arg(long)]
+        avatar: Option<String>,
+        /// Render without a window.
+        #[arg(long)]
+        headless: bool,
+        /// Open a window (not built yet: an error says so).
+        #[arg(long, conflicts_with = "headless")]
+        window: bool,
+        /// Record the rendered avatar to this Y4M file.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Write the call's stats (BRIEF.md) to this JSON file when a call ends or the daemon stops.
+        #[arg(long)]
+        stats: Option<PathBuf>,
+        /// Directory of the receiver's identity (default $XDG_STATE_HOME/facecast).
+        #[arg(long)]
+        state_dir: Option<PathBuf>,
+        /// Admit only callers with this call token.
+        #[arg(long)]
+        token: Option<String>,
+        /// Render size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "640x480", value_parser = parse_size)]
+        size: (u32, u32),
+    },
+    /// Render a packet file offline to PNG frames or a Y4M.
+    Render {
+        /// The packet file (64-byte packets back to back).
+        #[arg(long)]
+        packets: PathBuf,
+        /// The calibration file (JSON Lines of calibrations, see docs/receiver.md).
+        #[arg(long)]
+        calibration: PathBuf,
+        /// "male", "female" or an OBJ path.
+        #[arg(long, default_value = "female")]
+        avatar: String,
+        /// A directory for PNG frames, or a .y4m path.
+        #[arg(long)]
+        out: PathBuf,
+        /// Render size, WIDTHxHEIGHT.
+        #[arg(long, default_value = "640x480", value_parser = parse_size)]
+        size: (u32, u32),
+        /// Frame rate written into a Y4M.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f32,
+    },
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Listen {
+            bind,
+            avatar,
+            headless,
+            window,
+            record,
+            stats,
+            state_dir,
+            token,
+            size,
+        } => {
+            if window {
+                anyhow::bail!(
+                    "--window: the window layer is not built yet; use --headless, and --record out.y4m to watch the avatar in a video player"
+                );
+            }
+            let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+            rt.block_on(listen(ListenArgs {
+                bind,
+                avatar,
+                headless,
+                record,
+                stats,
+                state_dir,
+                token,
+                size,
+            }))
+        }
+        Command::Render {
+            packets,
+            calibration,
+            avatar,
+            out,
+            size,
+            fps,
+        } => render(&RenderArgs {
+            packets,
+            calibration,
+            avatar,
+            out,
+            size,
+            fps,
+        }),
+    }
+}
+
+fn main() -> ExitCode {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = std::env::temp_dir().join(format!("facecast-xdg-{}", std::process::id()));
+        if std::fs::create_dir_all(&dir).is_ok() {
+            // SAFETY: no other thread exists yet; Mesa reads it later, to stay quiet.
+            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+        }
+    }
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("facecast-receiver: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
