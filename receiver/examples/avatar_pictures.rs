@@ -30,7 +30,12 @@ fn main() -> anyhow::Result<()> {
             println!("adapter: {}", headless.gpu().describe());
         }
     }
-    let s = render_frame_s(640, 480, 60)?;
-    println!("render_frame_s (640x480, draw + read-back): {:.2} ms", s * 1e3);
+    for samples in [1, 4] {
+        let s = render_frame_s(640, 480, 60, Some(samples))?;
+        println!(
+            "render_frame_s (640x480, {samples}x MSAA, draw + read-back): {:.2} ms",
+            s * 1e3
+        );
+    }
     Ok(())
 }

@@ -49,7 +49,8 @@ impl Worker {
         (width, height): (u32, u32),
         record: Recording,
     ) -> anyhow::Result<Worker> {
-        let mut headless = Headless::on(gpu, mesh, framing, width, height)?;
+        let samples = gpu.live_samples();
+        let mut headless = Headless::on(gpu, mesh, framing, width, height, samples)?;
         let recording = record.lock().map(|r| r.is_some()).unwrap_or(false);
         let (tx, rx) = mpsc::channel::<Vec<Vec3>>();
         let queued = Arc::new(AtomicUsize::new(0));

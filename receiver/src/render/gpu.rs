@@ -66,18 +66,29 @@ impl Gpu {
         format!("{} ({:?}, {:?})", i.name, i.backend, i.device_type)
     }
 
-    /// The MSAA sample count to use for `format`: 4 where the adapter supports it,
-    /// else 1.
-    pub fn samples_for(&self, format: wgpu::TextureFormat) -> u32 {
+    /// The MSAA sample count to use for `format`: `wanted` (1 or 4) where the adapter
+    /// supports it for colour and depth, else 1.
+    pub fn samples_for(&self, format: wgpu::TextureFormat, wanted: u32) -> u32 {
         let flags = self.adapter.get_texture_format_features(format).flags;
         let depth = self
             .adapter
             .get_texture_format_features(super::renderer::DEPTH_FORMAT)
             .flags;
-        if flags.sample_count_supported(4) && depth.sample_count_supported(4) {
-            4
+        if wanted > 1 && flags.sample_count_supported(wanted) && depth.sample_count_supported(wanted) {
+            wanted
         } else {
             1
+        }
+    }
+
+    /// The sample count for live rendering: 4× MSAA on a hardware adapter; none on a
+    /// software one (llvmpipe), where 4× MSAA costs about three times the frame time
+    /// (measured 70 ms against 20 ms at 640×480 on this machine's two cores).
+    pub fn live_samples(&self) -> u32 {
+        if self.adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+            1
+        } else {
+            4
         }
     }
 }

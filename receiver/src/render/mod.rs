@@ -136,15 +136,17 @@ pub struct Headless {
 }
 
 impl Headless {
-    /// A `width × height` headless renderer of `mesh` framed by `framing`.
+    /// A `width × height` headless renderer of `mesh` framed by `framing`, with 4×
+    /// MSAA where the adapter has it (the pictures and the golden tests).
     ///
     /// # Errors
     /// [`RenderError`] when no adapter or device is available or the size is wrong.
     pub fn new(mesh: RenderMesh, framing: Framing, width: u32, height: u32) -> Result<Headless, RenderError> {
-        Headless::on(Gpu::headless()?, mesh, framing, width, height)
+        Headless::on(Gpu::headless()?, mesh, framing, width, height, 4)
     }
 
-    /// [`Headless::new`] on a device already made (wgpu devices are shared handles).
+    /// [`Headless::new`] on a device already made (wgpu devices are shared handles),
+    /// with `samples`× MSAA (1 or 4).
     ///
     /// # Errors
     /// [`RenderError::Size`] for a wrong size.
@@ -154,9 +156,10 @@ impl Headless {
         framing: Framing,
         width: u32,
         height: u32,
+        samples: u32,
     ) -> Result<Headless, RenderError> {
         let target = Offscreen::new(&gpu, width, height)?;
-        let renderer = AvatarRenderer::new(&gpu, offscreen::OFFSCREEN_FORMAT, mesh, framing);
+        let renderer = AvatarRenderer::new(&gpu, offscreen::OFFSCREEN_FORMAT, mesh, framing, samples);
         Ok(Headless {
             gpu,
             renderer,
@@ -186,17 +189,26 @@ impl Headless {
     }
 }
 
-/// Seconds per headless frame: the male avatar animated through a jaw opening, a smile
-/// and a head turn, rendered at `width × height` and read back, over `frames` frames
-/// after 3 warm-up frames. What `facecast bench` reports as `render_frame_s` (640×480).
+/// Seconds per headless frame: the male avatar animated through the showcase looks
+/// (smile, jaw, blink, head turn), rendered at `width × height` with `samples`× MSAA
+/// and read back, over `frames` frames after 3 warm-up frames. `facecast bench`
+/// reports it as `render_frame_s` at 640×480 with [`Gpu::live_samples`], what the
+/// daemon renders with.
 ///
 /// # Errors
 /// [`RenderError`] when no device is available.
-pub fn render_frame_s(width: u32, height: u32, frames: u32) -> Result<f64, RenderError> {
+pub fn render_frame_s(
+    width: u32,
+    height: u32,
+    frames: u32,
+    samples: Option<u32>,
+) -> Result<f64, RenderError> {
     let loaded = load_avatar("male")?;
     let source = showcase::source(&loaded.head);
     let mut anim = crate::Animator::new(loaded.avatar.clone(), &source);
-    let mut headless = Headless::new(loaded.mesh.clone(), loaded.framing, width, height)?;
+    let gpu = Gpu::headless()?;
+    let samples = samples.unwrap_or_else(|| gpu.live_samples());
+    let mut headless = Headless::on(gpu, loaded.mesh.clone(), loaded.framing, width, height, samples)?;
     let looks = showcase::Look::ALL;
     let states: Vec<_> = looks.iter().map(|&l| showcase::state(&loaded.head, l)).collect();
     for s in states.iter().take(3) {

@@ -96,10 +96,17 @@ pub struct AvatarRenderer {
 }
 
 impl AvatarRenderer {
-    /// A renderer of `mesh` framed by `framing`, drawing into views of `format`.
-    pub fn new(gpu: &Gpu, format: wgpu::TextureFormat, mesh: RenderMesh, framing: Framing) -> AvatarRenderer {
+    /// A renderer of `mesh` framed by `framing`, drawing into views of `format` with
+    /// `samples`× MSAA (1 or 4; 1 where the adapter cannot).
+    pub fn new(
+        gpu: &Gpu,
+        format: wgpu::TextureFormat,
+        mesh: RenderMesh,
+        framing: Framing,
+        samples: u32,
+    ) -> AvatarRenderer {
         let device = &gpu.device;
-        let samples = gpu.samples_for(format);
+        let samples = gpu.samples_for(format, samples);
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("avatar shader"),
             source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
