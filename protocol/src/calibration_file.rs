@@ -2,7 +2,7 @@
 //! --calibration calib.json`, read by `facecast-receiver render --calibration`):
 //! every calibration epoch issued during a run, so the packet file decodes on its own.
 //!
-//! Format (`docs/receiver.md`, "Calibration file"): JSON Lines, one [`Calibration`]
+//! Format (`docs/render.md`, "Calibration file"): JSON Lines, one [`Calibration`]
 //! object per line in the order the epochs were issued,
 //! `{"epoch":1,"points":[[x,y,z],...22],"ipd":63.0}`. A reader also takes one JSON
 //! array of the same objects. Blank lines are ignored. Every calibration is validated
