@@ -14,7 +14,8 @@
 //!    inferred from a precomputed table ([`animate::inference`], section 4.2), then the
 //!    head turned to the current view.
 //!
-//! It is not a renderer and not a daemon: those sit on top of it.
+//! The renderer ([`render`], wgpu) and the daemon (the `facecast-receiver` binary)
+//! sit on top of these stages.
 #![warn(missing_docs)]
 
 pub mod animate;
