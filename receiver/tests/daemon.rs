@@ -177,14 +177,17 @@ fn listen_takes_one_call_over_quic_records_it_and_writes_the_stats() {
             .await
             .expect("the pinned call");
         assert_eq!(s.welcome().avatar, "male");
-        s.send_control(&Control::Calibration(calib.clone()))
-            .await
-            .unwrap();
         let t0 = Instant::now();
         for (k, p) in packets.iter().enumerate() {
             let at = t0 + Duration::from_micros(times[k] - times[0]);
             tokio::time::sleep_until(at.into()).await;
             s.send_frame(p).unwrap();
+            if k == 2 {
+                // The first frames overtake their calibration: held, then rendered.
+                s.send_control(&Control::Calibration(calib.clone()))
+                    .await
+                    .unwrap();
+            }
             if k == 10 {
                 // A second caller while the first is live is refused, and says why.
                 let second = connect(addr, ServerTrust::Pin(fp), Hello::new(30.0, 640, 480)).await;
@@ -366,4 +369,64 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         assert!(err.contains(says), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");
     }
+}
+
+#[test]
+fn sigterm_during_a_call_says_bye_to_the_caller_and_writes_the_stats() {
+    let dir = temp_dir("sigterm");
+    let (packets, calib, _) = recorded();
+    let stats_path = dir.join("stats.json");
+    let daemon = spawn_listen(
+        &dir,
+        &["--stats", stats_path.to_str().unwrap(), "--avatar", "female"],
+    );
+    let addr: std::net::SocketAddr = daemon
+        .line_with("listening on")
+        .rsplit(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let fp = Fingerprint::parse(daemon.line_with("fingerprint").rsplit(' ').next().unwrap()).unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let told = rt.block_on(async {
+        let mut hello = Hello::new(30.0, 640, 480);
+        hello.avatar = Some("male".into()); // overridden by --avatar
+        let s = connect(addr, ServerTrust::Pin(fp), hello).await.unwrap();
+        assert_eq!(s.welcome().avatar, "female");
+        s.send_control(&Control::Calibration(calib)).await.unwrap();
+        for p in &packets[..15] {
+            s.send_frame(p).unwrap();
+            tokio::time::sleep(Duration::from_millis(33)).await;
+        }
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        // Listen for the receiver's Bye while it is stopped, as a sender does.
+        tokio::spawn(async move {
+            let got = loop {
+                match tokio::time::timeout(Duration::from_secs(30), s.recv_control()).await {
+                    Ok(Ok(Some(Control::Bye(b)))) => break Some(b.reason),
+                    Ok(Ok(Some(_))) => continue,
+                    _ => break None,
+                }
+            };
+            s.close("bye");
+            got
+        })
+    });
+    let status = daemon.stop();
+    assert!(status.success(), "{status}");
+    let told = rt.block_on(told).unwrap();
+    assert!(
+        told.as_deref().is_some_and(|r| r.contains("stopping")),
+        "{told:?}"
+    );
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats_path).unwrap()).unwrap();
+    assert!(stats["frames_sent"].is_null(), "{stats}");
+    let received = stats["frames_received"].as_u64().unwrap();
+    assert!((12..=15).contains(&received), "{stats}");
+    assert_eq!(stats["avatar"], "female");
 }

@@ -28,6 +28,9 @@ pub const DEFAULT_AVATAR: &str = "female";
 /// control stream are not ordered with each other, so the last frames may trail it.
 const AFTER_BYE: Duration = Duration::from_millis(250);
 
+/// How long a stopping receiver waits for the caller to close after its Bye.
+const BYE_GRACE: Duration = Duration::from_secs(1);
+
 /// What `listen` was asked to do.
 #[derive(Clone, Debug)]
 pub struct ListenArgs {
@@ -261,16 +264,17 @@ async fn run_call(inc: Incoming, mut ctx: Context_) -> anyhow::Result<StatsFile>
         }
         let before = pipeline.stats().order.delivered;
         pipeline.push_datagram(&bytes, now);
-        if pipeline.stats().order.delivered > before {
-            worker.submit(pipeline.frame_at(now).posed);
-        }
+        render_delivered(pipeline, &worker, before, now);
     };
     loop {
         tokio::select! {
             _ = ctx.stop.changed() => {
-                let _ = session
-                    .send_control(&Control::Bye(Bye { reason: "the receiver is stopping".into(), frames_sent: 0 }))
-                    .await;
+                let bye = Control::Bye(Bye { reason: "the receiver is stopping".into(), frames_sent: 0 });
+                if session.send_control(&bye).await.is_ok() {
+                    // Closing at once would abandon the Bye unsent; a caller closes when
+                    // it reads it.
+                    let _ = tokio::time::timeout(BYE_GRACE, session.closed()).await;
+                }
                 break;
             }
             f = session.recv_frame() => match f {
@@ -283,8 +287,11 @@ async fn run_call(inc: Incoming, mut ctx: Context_) -> anyhow::Result<StatsFile>
             c = session.recv_control() => match c {
                 Ok(Some(Control::Calibration(c))) => {
                     let epoch = c.epoch;
-                    if let Err(why) = pipeline.push_calibration(c, Instant::now()) {
-                        eprintln!("\nignored the calibration of epoch {epoch}: {why}");
+                    let (now, before) = (Instant::now(), pipeline.stats().order.delivered);
+                    match pipeline.push_calibration(c, now) {
+                        // Datagrams that overtook it are delivered now.
+                        Ok(()) => render_delivered(&mut pipeline, &worker, before, now),
+                        Err(why) => eprintln!("\nignored the calibration of epoch {epoch}: {why}"),
                     }
                 }
                 Ok(Some(Control::Bye(b))) => {
@@ -328,6 +335,19 @@ async fn run_call(inc: Incoming, mut ctx: Context_) -> anyhow::Result<StatsFile>
     stats.frames_recorded = counters.recorded.load(std::sync::atomic::Ordering::Relaxed);
     stats.duration_s = t0.elapsed().as_secs_f64();
     Ok(stats)
+}
+
+/// Render one picture per frame the pipeline delivered since `before` (several at
+/// once when held datagrams are released), so a recording keeps one picture per
+/// frame received and its frame rate stays the sender's.
+fn render_delivered(pipeline: &mut Pipeline, worker: &Worker, before: u64, now: Instant) {
+    let delivered = pipeline.stats().order.delivered.saturating_sub(before);
+    if delivered > 0 {
+        let posed = pipeline.frame_at(now).posed;
+        for _ in 0..delivered {
+            worker.submit(posed);
+        }
+    }
 }
 
 /// The live status line on a terminal (stderr), rates over the last interval.
