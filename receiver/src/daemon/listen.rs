@@ -54,7 +54,7 @@ pub struct ListenArgs {
 
 /// Shared by the accept loop and the call.
 #[derive(Clone)]
-struct Context_ {
+struct Shared {
     args: ListenArgs,
     gpu: Gpu,
     recording: Recording,
@@ -95,7 +95,7 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
     std::io::stdout().flush()?;
 
     let (stop_tx, stop_rx) = watch::channel(false);
-    let ctx = Context_ {
+    let ctx = Shared {
         args: args.clone(),
         gpu,
         recording: Arc::new(Mutex::new(None)),
@@ -125,11 +125,10 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
     }
     let _ = stop_tx.send(true);
     if let Some(h) = call.take() {
-        last = finish_call(h.await, &args, last)?;
+        finish_call(h.await, &args, last)?;
     } else if let Some(p) = &args.stats {
         last.write(p)?;
     }
-    let _ = last;
     let writer = ctx
         .recording
         .lock()
@@ -196,7 +195,7 @@ fn choose_avatar(args: &ListenArgs, wish: Option<&str>) -> anyhow::Result<Loaded
     Ok(load_avatar(DEFAULT_AVATAR)?)
 }
 
-fn open_recording(ctx: &Context_, fps: f32) -> anyhow::Result<()> {
+fn open_recording(ctx: &Shared, fps: f32) -> anyhow::Result<()> {
     let Some(path) = &ctx.args.record else {
         return Ok(());
     };
@@ -224,7 +223,7 @@ fn open_recording(ctx: &Context_, fps: f32) -> anyhow::Result<()> {
     Ok(())
 }
 
-async fn run_call(inc: Incoming, mut ctx: Context_) -> anyhow::Result<StatsFile> {
+async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
     let from = inc.remote_address();
     let pending = inc
         .handshake()

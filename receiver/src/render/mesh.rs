@@ -58,6 +58,14 @@ pub enum MeshError {
         /// Vertices.
         len: usize,
     },
+    /// The positions given are not the mesh's vertices (another avatar's).
+    #[error("{got} positions given for a mesh of {expected} vertices")]
+    PositionCount {
+        /// The mesh's vertex count.
+        expected: usize,
+        /// Positions given.
+        got: usize,
+    },
 }
 
 impl RenderMesh {
@@ -132,13 +140,13 @@ impl RenderMesh {
     /// then one vertex per triangle corner.
     ///
     /// # Errors
-    /// [`MeshError::BadVertex`] when `positions` is shorter than the mesh (an avatar
-    /// and a mesh that do not belong together).
+    /// [`MeshError::PositionCount`] when `positions` is not one per mesh vertex (an
+    /// avatar and a mesh that do not belong together).
     pub fn corners_into(&mut self, positions: &[Vec3], out: &mut Vec<CornerVertex>) -> Result<(), MeshError> {
         if positions.len() != self.vertex_count {
-            return Err(MeshError::BadVertex {
-                vertex: self.vertex_count.saturating_sub(1) as u32,
-                len: positions.len(),
+            return Err(MeshError::PositionCount {
+                expected: self.vertex_count,
+                got: positions.len(),
             });
         }
         vertex_normals_into(positions, &self.triangles, &mut self.normals);
@@ -227,6 +235,9 @@ mod tests {
             Err(MeshError::BadVertex { vertex: 3, .. })
         ));
         let mut m = RenderMesh::new(4, &t, &[Material::Skin; 2], &pal).unwrap();
-        assert!(m.corners_into(&p[..3], &mut Vec::new()).is_err());
+        assert_eq!(
+            m.corners_into(&p[..3], &mut Vec::new()),
+            Err(MeshError::PositionCount { expected: 4, got: 3 })
+        );
     }
 }
