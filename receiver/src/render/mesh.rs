@@ -112,14 +112,40 @@ impl RenderMesh {
     /// # Errors
     /// [`MeshError`] when the head's annotations are inconsistent.
     pub fn from_head(head: &Head, palette: &Palette) -> Result<RenderMesh, MeshError> {
-        RenderMesh::new(
+        let mut m = RenderMesh::new(
             head.vertex_count(),
             head.triangles(),
             head.triangle_materials(),
             palette,
-        )
+        )?;
+        m.soften(head.triangle_materials(), head.vertex_materials(), palette);
+        Ok(m)
     }
 
+    /// Soften the hairline: a skin or hair triangle takes each corner's colour from
+    /// its vertex's material when that is skin or hair, so the colour blends across
+    /// the triangle instead of stepping along the mesh's edges. Brows, eyes, lips and
+    /// mouth stay crisp (blended brows smear over the lids: the mesh is coarse there).
+    pub fn soften(
+        &mut self,
+        triangle_materials: &[Material],
+        vertex_materials: &[Material],
+        palette: &Palette,
+    ) {
+        let soft = |m: Material| matches!(m, Material::Skin | Material::Hair);
+        for (k, (t, &tm)) in self.triangles.iter().zip(triangle_materials).enumerate() {
+            if !soft(tm) {
+                continue;
+            }
+            for (j, &v) in t.iter().enumerate() {
+                if let Some(&vm) = vertex_materials.get(v as usize)
+                    && soft(vm)
+                {
+                    self.surfaces[3 * k + j] = surface(palette.shade(vm));
+                }
+            }
+        }
+    }
     /// Number of triangle corners (three per triangle): the draw's vertex count.
     pub fn corner_count(&self) -> usize {
         self.triangles.len() * 3
@@ -220,6 +246,26 @@ mod tests {
         m.corners_into(&p, &mut b).unwrap();
         assert_ne!(a[5].normal, b[5].normal);
         assert_eq!(b[5].position, [1.0, 0.0, -0.5]);
+    }
+
+    #[test]
+    fn hair_and_skin_blend_but_the_pupil_stays_crisp() {
+        let (_, t) = quad();
+        let pal = Palette::for_avatar("male");
+        let tm = [Material::Skin, Material::Pupil];
+        let mut m = RenderMesh::new(4, &t, &tm, &pal).unwrap();
+        let vm = [Material::Hair, Material::Skin, Material::Skin, Material::Hair];
+        m.soften(&tm, &vm, &pal);
+        let hair = surface(pal.shade(Material::Hair));
+        let skin = surface(pal.shade(Material::Skin));
+        // Triangle 0 (skin) over vertices 0 (hair), 1, 2 (skin).
+        assert_eq!(&m.surfaces()[..3], &[hair, skin, skin]);
+        // Triangle 1 is a pupil: untouched.
+        assert!(
+            m.surfaces()[3..]
+                .iter()
+                .all(|&s| s == surface(pal.shade(Material::Pupil)))
+        );
     }
 
     #[test]
