@@ -392,7 +392,7 @@ fn sigterm_during_a_call_says_bye_to_the_caller_and_writes_the_stats() {
         .enable_all()
         .build()
         .unwrap();
-    let told = rt.block_on(async {
+    let s = rt.block_on(async {
         let mut hello = Hello::new(30.0, 640, 480);
         hello.avatar = Some("male".into()); // overridden by --avatar
         let s = connect(addr, ServerTrust::Pin(fp), hello).await.unwrap();
@@ -403,18 +403,19 @@ fn sigterm_during_a_call_says_bye_to_the_caller_and_writes_the_stats() {
             tokio::time::sleep(Duration::from_millis(33)).await;
         }
         tokio::time::sleep(Duration::from_millis(300)).await;
-        // Listen for the receiver's Bye while it is stopped, as a sender does.
-        tokio::spawn(async move {
-            let got = loop {
-                match tokio::time::timeout(Duration::from_secs(30), s.recv_control()).await {
-                    Ok(Ok(Some(Control::Bye(b)))) => break Some(b.reason),
-                    Ok(Ok(Some(_))) => continue,
-                    _ => break None,
-                }
-            };
-            s.close("bye");
-            got
-        })
+        s
+    });
+    // Listen for the receiver's Bye while it is stopped, as a sender does.
+    let told = rt.spawn(async move {
+        let got = loop {
+            match tokio::time::timeout(Duration::from_secs(30), s.recv_control()).await {
+                Ok(Ok(Some(Control::Bye(b)))) => break Some(b.reason),
+                Ok(Ok(Some(_))) => continue,
+                _ => break None,
+            }
+        };
+        s.close("bye");
+        got
     });
     let status = daemon.stop();
     assert!(status.success(), "{status}");
