@@ -17,7 +17,8 @@
 //! [`Pipeline`] joins them; [`builtin`] makes the avatars "male", "female" and any
 //! OBJ with its landmark file; [`eval`] scores the APs against 3D ground truth.
 //!
-//! It is not a renderer and not a daemon: those sit on top of it.
+//! The renderer ([`render`], wgpu) and the daemon (the `facecast-receiver` binary)
+//! sit on top of these stages.
 //!
 //! # Example
 //! ```
@@ -54,6 +55,7 @@ pub mod builtin;
 pub mod conceal;
 pub mod eval;
 pub mod pipeline;
+pub mod render;
 
 pub use avatar::{Animator, Avatar, AvatarFrame, AvatarParts};
 pub use pipeline::{Pipeline, PipelineStats};
