@@ -53,6 +53,7 @@ pub mod avatar;
 pub mod bench;
 pub mod builtin;
 pub mod conceal;
+pub mod daemon;
 pub mod eval;
 pub mod pipeline;
 pub mod render;

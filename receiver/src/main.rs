@@ -1,17 +1,15 @@
 //! `facecast-receiver`: the receiver daemon (`listen`) and the offline renderer
 //! (`render`). See BRIEF.md "Commands" and `docs/receiver.md`.
 
-mod daemon;
-
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use daemon::listen::{ListenArgs, listen};
-use daemon::offline::{RenderArgs, render};
-use daemon::parse_size;
+use facecast_receiver::daemon::listen::{ListenArgs, listen};
+use facecast_receiver::daemon::offline::{RenderArgs, render};
+use facecast_receiver::daemon::parse_size;
 
 #[derive(Parser)]
 #[command(
@@ -55,6 +53,9 @@ enum Command {
         /// Render size, WIDTHxHEIGHT.
         #[arg(long, default_value = "640x480", value_parser = parse_size)]
         size: (u32, u32),
+        /// Stop after the first call ends.
+        #[arg(long)]
+        once: bool,
     },
     /// Render a packet file offline to PNG frames or a Y4M.
     Render {
@@ -91,6 +92,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             state_dir,
             token,
             size,
+            once,
         } => {
             if window {
                 anyhow::bail!(
@@ -107,7 +109,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 state_dir,
                 token,
                 size,
+                once,
+                quiet: false,
             }))
+            .map(|_| ())
         }
         Command::Render {
             packets,

@@ -9,12 +9,12 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use crate::Pipeline;
+use crate::conceal::ConcealConfig;
+use crate::render::{ColorY4mWriter, Gpu, LoadedAvatar, load_avatar};
 use anyhow::{Context, bail};
 use facecast_protocol::codec::peek;
 use facecast_protocol::control::{Bye, Control, RefuseReason};
-use facecast_receiver::Pipeline;
-use facecast_receiver::conceal::ConcealConfig;
-use facecast_receiver::render::{ColorY4mWriter, Gpu, LoadedAvatar, load_avatar};
 use facecast_session::{Acceptor, AdmissionPolicy, Identity, Incoming, Session, default_state_dir};
 use tokio::sync::watch;
 
@@ -50,6 +50,10 @@ pub struct ListenArgs {
     pub token: Option<String>,
     /// Render size.
     pub size: (u32, u32),
+    /// Stop after the first call ends (scripts, `facecast demo`).
+    pub once: bool,
+    /// Print nothing but errors: no banner, no status line (the caller reports).
+    pub quiet: bool,
 }
 
 /// Shared by the accept loop and the call.
@@ -61,8 +65,13 @@ struct Shared {
     stop: watch::Receiver<bool>,
 }
 
-/// Run the daemon until SIGINT or SIGTERM.
-pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
+/// Run the daemon until SIGINT or SIGTERM (or, with `once`, until the first call ends);
+/// returns the last call's figures, which are also written to the stats file.
+///
+/// # Errors
+/// Set-up failures (state directory, identity, port, renderer) and a failed stats or
+/// recording write; a failed call is reported and the daemon goes on.
+pub async fn listen(args: ListenArgs) -> anyhow::Result<Option<StatsFile>> {
     if !args.headless {
         eprintln!(
             "facecast-receiver: the window layer is not built yet; rendering headless (pass --headless to silence this)"
@@ -88,11 +97,13 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
         .await?
         .context("setting up the renderer")?;
     let fp = acceptor.fingerprint();
-    println!("facecast-receiver listening on {addr}");
-    println!("fingerprint {fp}");
-    println!("call with: facecast-sender send --connect {addr} --pin {fp}");
-    println!("renderer: {}", gpu.describe());
-    std::io::stdout().flush()?;
+    if !args.quiet {
+        println!("facecast-receiver listening on {addr}");
+        println!("fingerprint {fp}");
+        println!("call with: facecast-sender send --connect {addr} --pin {fp}");
+        println!("renderer: {}", gpu.describe());
+        std::io::stdout().flush()?;
+    }
 
     let (stop_tx, stop_rx) = watch::channel(false);
     let ctx = Shared {
@@ -105,6 +116,7 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
         .context("installing the SIGTERM handler")?;
     let mut call: Option<tokio::task::JoinHandle<anyhow::Result<StatsFile>>> = None;
     let mut last = StatsFile::default();
+    let mut calls = 0u64;
     loop {
         tokio::select! {
             _ = tokio::signal::ctrl_c() => break,
@@ -112,6 +124,10 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
             r = async { call.as_mut().expect("guarded").await }, if call.is_some() => {
                 call = None;
                 last = finish_call(r, &args, last)?;
+                calls += 1;
+                if args.once {
+                    break;
+                }
             }
             inc = acceptor.accept() => {
                 let Some(inc) = inc else { break };
@@ -125,7 +141,8 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
     }
     let _ = stop_tx.send(true);
     if let Some(h) = call.take() {
-        finish_call(h.await, &args, last)?;
+        last = finish_call(h.await, &args, last)?;
+        calls += 1;
     } else if let Some(p) = &args.stats {
         last.write(p)?;
     }
@@ -138,8 +155,10 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<()> {
         w.finish()?;
     }
     acceptor.close();
-    eprintln!("facecast-receiver: stopped");
-    Ok(())
+    if !args.quiet {
+        eprintln!("facecast-receiver: stopped");
+    }
+    Ok((calls > 0).then_some(last))
 }
 
 fn finish_call(
@@ -152,13 +171,15 @@ fn finish_call(
             if let Some(p) = &args.stats {
                 s.write(p)?;
             }
-            eprintln!(
-                "\ncall ended: {} frames received, {} concealed, {} lost (sender sent {})",
-                s.frames_received,
-                s.frames_concealed,
-                s.frames_lost,
-                s.frames_sent.map_or("?".into(), |n| n.to_string())
-            );
+            if !args.quiet {
+                eprintln!(
+                    "\ncall ended: {} frames received, {} concealed, {} lost (sender sent {})",
+                    s.frames_received,
+                    s.frames_concealed,
+                    s.frames_lost,
+                    s.frames_sent.map_or("?".into(), |n| n.to_string())
+                );
+            }
             Ok(s)
         }
         Ok(Err(e)) => {
@@ -232,11 +253,13 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
     let hello = pending.hello().clone();
     let loaded = choose_avatar(&ctx.args, hello.avatar.as_deref())?;
     let session = pending.welcome(loaded.avatar.name()).await?;
-    eprintln!(
-        "call from {from}: {} fps, avatar {}",
-        hello.fps,
-        loaded.avatar.name()
-    );
+    if !ctx.args.quiet {
+        eprintln!(
+            "call from {from}: {} fps, avatar {}",
+            hello.fps,
+            loaded.avatar.name()
+        );
+    }
     open_recording(&ctx, hello.fps)?;
     let worker = Worker::start(
         ctx.gpu.clone(),
@@ -253,7 +276,7 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
     let t0 = Instant::now();
     let base = session.stats();
     let mut latency = Latency::default();
-    let mut status = Status::new();
+    let mut status = Status::new(!ctx.args.quiet);
     let mut tick = tokio::time::interval(Duration::from_millis(500));
     let mut bye = false;
     let on_frame = |bytes: [u8; 64], pipeline: &mut Pipeline, latency: &mut Latency| {
@@ -356,9 +379,9 @@ struct Status {
 }
 
 impl Status {
-    fn new() -> Status {
+    fn new(show: bool) -> Status {
         Status {
-            tty: std::io::stderr().is_terminal(),
+            tty: show && std::io::stderr().is_terminal(),
             last: None,
         }
     }

@@ -1,4 +1,7 @@
-//! The `facecast-receiver` binary's commands (not part of the library).
+//! The receiver daemons as library functions: `listen` (a call over QUIC) and `render`
+//! (a packet file offline). The `facecast-receiver` binary parses flags and calls them;
+//! `facecast demo` and `facecast call` call them in-process. This is application code:
+//! it reads the clock and owns sockets and threads, and reports with `anyhow`.
 
 pub mod listen;
 pub mod offline;

@@ -7,12 +7,12 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use crate::Pipeline;
+use crate::conceal::ConcealConfig;
+use crate::render::{ColorY4mWriter, Headless, load_avatar};
 use anyhow::{Context, bail};
 use facecast_protocol::calibration_file::read_calibrations;
 use facecast_protocol::codec::{extend, packets, peek};
-use facecast_receiver::Pipeline;
-use facecast_receiver::conceal::ConcealConfig;
-use facecast_receiver::render::{ColorY4mWriter, Headless, load_avatar};
 
 /// What `render` was asked to do.
 #[derive(Clone, Debug)]

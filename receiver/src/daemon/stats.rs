@@ -2,8 +2,8 @@
 
 use std::path::Path;
 
+use crate::PipelineStats;
 use anyhow::Context;
-use facecast_receiver::PipelineStats;
 use serde::Serialize;
 
 /// One call's figures, written as JSON when the daemon stops or the caller says Bye.

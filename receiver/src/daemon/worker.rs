@@ -10,7 +10,7 @@ use std::thread::JoinHandle;
 
 use glam::Vec3;
 
-use facecast_receiver::render::{ColorY4mWriter, Framing, Gpu, Headless, RenderMesh};
+use crate::render::{ColorY4mWriter, Framing, Gpu, Headless, RenderMesh};
 
 /// The recording, shared by the calls of one daemon run.
 pub type Recording = Arc<Mutex<Option<ColorY4mWriter<BufWriter<File>>>>>;
