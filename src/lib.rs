@@ -4,5 +4,6 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod eval;
 
 pub use facecast_protocol as protocol;

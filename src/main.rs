@@ -23,6 +23,22 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Score the whole pipeline (simulator, tracker, 64-byte codec, receiver) against
+    /// the simulator's ground truth; every shipped script when none is named.
+    Eval {
+        /// A performance script (TOML); repeat for several. Default: every shipped one.
+        #[arg(long = "script", value_name = "SCRIPT.toml")]
+        scripts: Vec<std::path::PathBuf>,
+        /// The receiver avatar: "male", "female" or an OBJ with its landmark file.
+        #[arg(long, default_value = "male")]
+        avatar: String,
+        /// Write the machine-readable report (JSON) here.
+        #[arg(long, value_name = "report.json")]
+        report: Option<std::path::PathBuf>,
+        /// Evaluate at most this many frames of each script.
+        #[arg(long, value_name = "N")]
+        frames: Option<u64>,
+    },
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -39,7 +55,55 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 .write_all(text.as_bytes())
                 .context("writing to stdout")?;
         }
+        Command::Eval {
+            scripts,
+            avatar,
+            report,
+            frames,
+        } => eval(&scripts, &avatar, report.as_deref(), frames)?,
     }
+    Ok(())
+}
+
+fn eval(
+    scripts: &[std::path::PathBuf],
+    avatar: &str,
+    report: Option<&std::path::Path>,
+    frames: Option<u64>,
+) -> anyhow::Result<()> {
+    // The AP error is scored in the source subject's front view and needs no avatar;
+    // the name is still checked so that a typo is an error, not a silent default.
+    facecast_receiver::builtin::avatar(avatar)
+        .with_context(|| format!("the avatar `{avatar}` (use \"male\", \"female\" or an OBJ path)"))?;
+    let named = if scripts.is_empty() {
+        facecast::eval::shipped()?
+    } else {
+        facecast::eval::load(scripts)?
+    };
+    let mut reports = Vec::with_capacity(named.len());
+    for (k, s) in named.iter().enumerate() {
+        let total = frames.map_or(s.script.frame_count(), |n| n.min(s.script.frame_count()));
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg:<24} {bar:40} {pos}/{len} frames {per_sec} eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar.set_message(format!("[{}/{}] {}", k + 1, named.len(), s.name));
+        let r = facecast::eval::evaluate(s, frames, |n| bar.set_position(n));
+        bar.finish_and_clear();
+        reports.push(r?);
+    }
+    let summary = facecast::eval::summarize(reports, avatar);
+    if let Some(path) = report {
+        let json = serde_json::to_string_pretty(&summary).context("serializing the report")? + "\n";
+        std::fs::write(path, json).with_context(|| format!("writing the report {}", path.display()))?;
+    }
+    std::io::stdout()
+        .lock()
+        .write_all(summary.to_string().as_bytes())
+        .context("writing to stdout")?;
     Ok(())
 }
 

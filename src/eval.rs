@@ -1,0 +1,653 @@
+//! `facecast eval`: the whole pipeline against the simulator's ground truth (issue 4,
+//! item 8; the reporting part of issue 5; brief, "Machine-readable reports").
+//!
+//! Per script: the simulated camera renders each frame with its truth record, the
+//! tracker (default configuration) tracks it, the result is encoded into the 64-byte
+//! packet against the tracker's calibration of its epoch and decoded again, as the
+//! receiver sees it. Then:
+//! - the **points** of the decoded packets are scored against the truth here, from the
+//!   truth records alone (none of the tracker's code): every point the truth marks
+//!   visible, whatever the packet's `valid` says, on frames where both have a face;
+//! - the **do-nothing baseline** is the tracker's calibrated neutral layout moved by the
+//!   TRUE pose, translation and scale ([`Calibration::project`], the paper's equation 4
+//!   with `δv = 0`), on frames whose expression moves some point more than 5 % of the
+//!   inter-pupil distance from neutral (3D truth);
+//! - pose, eye-open, gaze, false faces and re-acquisition from the truth records;
+//! - the **AP error** (issue 5) by `facecast_receiver::eval::ap_error` on the decoded
+//!   frames and by `ap_error_true_points` on the simulator's true 2D points, each with
+//!   its neutral-avatar baseline.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use facecast_protocol::codec::Reference;
+use facecast_protocol::points::{FEATURE_POINTS, PointKind};
+use facecast_protocol::record::FrameRecord;
+use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS, PointId, Pose, decode, encode};
+use facecast_receiver::eval::{ApErrorReport, EvalConfig, EvalError, ap_error, ap_error_true_points};
+use facecast_sim::script::Script;
+use facecast_sim::simulator::Simulator;
+use facecast_track::{Tracker, TrackerConfig};
+use serde::Serialize;
+
+/// The shipped scripts (`sim/scripts/*.toml`), compiled in so that an installed binary
+/// evaluates without the source tree: `(name, TOML text)`.
+pub const SHIPPED_SCRIPTS: [(&str, &str); 10] = [
+    ("default", include_str!("../sim/scripts/default.toml")),
+    ("expressions", include_str!("../sim/scripts/expressions.toml")),
+    ("fast_motion", include_str!("../sim/scripts/fast_motion.toml")),
+    ("gaze", include_str!("../sim/scripts/gaze.toml")),
+    ("glasses", include_str!("../sim/scripts/glasses.toml")),
+    ("head_motion", include_str!("../sim/scripts/head_motion.toml")),
+    ("leave_frame", include_str!("../sim/scripts/leave_frame.toml")),
+    ("neutral", include_str!("../sim/scripts/neutral.toml")),
+    (
+        "noise_low_light",
+        include_str!("../sim/scripts/noise_low_light.toml"),
+    ),
+    ("occlusion", include_str!("../sim/scripts/occlusion.toml")),
+];
+
+/// Frames whose true roll, pitch or yaw is beyond this are left out of the pose RMS
+/// (the paper's tracker works within ±30°).
+pub const POSE_LIMIT_DEG: f32 = 30.0;
+
+/// A frame is expressive when some point moves more than this fraction of the
+/// inter-pupil distance from neutral (issue 4, "Accuracy and speed").
+pub const EXPRESSIVE_IPD: f32 = 0.05;
+
+/// Gaze is scored only on an eye the truth shows at least this open (a closed eye has
+/// no gaze to measure).
+pub const GAZE_MIN_OPEN: f32 = 0.5;
+
+/// A script to evaluate, by name.
+#[derive(Clone, Debug)]
+pub struct NamedScript {
+    /// The script's file stem (or its shipped name).
+    pub name: String,
+    /// The performance.
+    pub script: Script,
+}
+
+/// Every shipped script, parsed.
+///
+/// # Errors
+/// Only if a shipped script does not parse (the test suite would have caught it).
+pub fn shipped() -> anyhow::Result<Vec<NamedScript>> {
+    SHIPPED_SCRIPTS
+        .iter()
+        .map(|(name, text)| {
+            let script = Script::parse(text).with_context(|| format!("the shipped script `{name}`"))?;
+            Ok(NamedScript {
+                name: (*name).to_string(),
+                script,
+            })
+        })
+        .collect()
+}
+
+/// Read and parse the scripts at `paths`.
+///
+/// # Errors
+/// A path that cannot be read or a file that is not a script, with the path and what
+/// to do.
+pub fn load(paths: &[PathBuf]) -> anyhow::Result<Vec<NamedScript>> {
+    paths
+        .iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(p).with_context(|| {
+                format!(
+                    "reading the script {} (give the path of a performance TOML such as \
+                     sim/scripts/expressions.toml, or no --script for every shipped one)",
+                    p.display()
+                )
+            })?;
+            let script = Script::parse(&text).with_context(|| {
+                format!(
+                    "{} is not a performance script (see sim/scripts/*.toml and docs/simulator.md)",
+                    p.display()
+                )
+            })?;
+            Ok(NamedScript {
+                name: stem(p),
+                script,
+            })
+        })
+        .collect()
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("script")
+        .to_string()
+}
+
+/// The AP error of one source of 2D points, with its neutral-avatar baseline.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ApSummary {
+    /// Frames scored.
+    pub frames: usize,
+    /// Point scores.
+    pub points: usize,
+    /// Mean front-view AP error, inter-pupil distances.
+    pub ap_error_iod_mean: f64,
+    /// The neutral avatar's.
+    pub baseline_iod_mean: f64,
+    /// Expressive frames among the scored.
+    pub expressive_frames: usize,
+    /// Mean over expressive frames.
+    pub expressive_iod_mean: f64,
+    /// The neutral avatar's over expressive frames.
+    pub expressive_baseline_iod_mean: f64,
+    /// Per region (`right_brow` … `mouth`).
+    pub per_region: BTreeMap<String, f64>,
+    /// The baseline per region.
+    pub baseline_per_region: BTreeMap<String, f64>,
+}
+
+impl ApSummary {
+    /// Pool reports (epochs, scripts), each weighted by its scored points (the per
+    /// region means by the report's points too, as the receiver's report does not
+    /// count per region) and its expressive figures by expressive frames.
+    fn pool<'a>(reports: impl IntoIterator<Item = &'a ApErrorReport>) -> ApSummary {
+        let mut s = ApSummary::default();
+        let mut region: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
+        for r in reports {
+            if r.points == 0 {
+                continue;
+            }
+            let w = r.points as f64;
+            s.frames += r.frames;
+            s.points += r.points;
+            s.ap_error_iod_mean += r.ap_error_iod_mean * w;
+            s.baseline_iod_mean += r.baseline_iod_mean * w;
+            let we = r.expressive_frames as f64;
+            s.expressive_frames += r.expressive_frames;
+            s.expressive_iod_mean += r.expressive_iod_mean * we;
+            s.expressive_baseline_iod_mean += r.expressive_baseline_iod_mean * we;
+            for (name, e) in &r.per_region {
+                let b = r.baseline_per_region.get(name).copied().unwrap_or(0.0);
+                let acc = region.entry(name.clone()).or_default();
+                acc.0 += e * w;
+                acc.1 += b * w;
+                acc.2 += w;
+            }
+        }
+        let n = s.points.max(1) as f64;
+        s.ap_error_iod_mean /= n;
+        s.baseline_iod_mean /= n;
+        let ne = s.expressive_frames.max(1) as f64;
+        s.expressive_iod_mean /= ne;
+        s.expressive_baseline_iod_mean /= ne;
+        for (name, (e, b, w)) in region {
+            s.per_region.insert(name.clone(), e / w);
+            s.baseline_per_region.insert(name, b / w);
+        }
+        s
+    }
+}
+
+/// The figures of one script.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ScriptReport {
+    /// The script.
+    pub script: String,
+    /// Frames run.
+    pub frames: u64,
+    /// Frames where the truth has a face.
+    pub truth_face_frames: u64,
+    /// Of those, frames where the decoded packet has one too (the points are scored
+    /// on these).
+    pub scored_frames: u64,
+    /// Point scores (truth-visible points on scored frames).
+    pub points: u64,
+    /// Mean point error, pixels: `point_error_px_mean`.
+    pub point_error_px_mean: f64,
+    /// Mean over eye corners, mouth corners, brow ends, pupils and nostrils, pixels.
+    pub fixed_px_mean: f64,
+    /// Mean over contour points (brow middles, mid-lip points), pixels.
+    pub contour_px_mean: f64,
+    /// 95th percentile over all scored points, pixels.
+    pub p95_px: f64,
+    /// Fraction of the scored points the packet marks invalid.
+    pub invalid_fraction: f64,
+    /// Expressive frames with a calibrated packet (the baseline needs the calibration).
+    pub expressive_frames: u64,
+    /// Mean point error on them, pixels.
+    pub expressive_px_mean: f64,
+    /// The do-nothing baseline's mean on them, pixels.
+    pub baseline_px_mean: f64,
+    /// `baseline_px_mean / expressive_px_mean`: how many times the tracker beats the
+    /// baseline (the issue asks for ≥ 3).
+    pub baseline_ratio: Option<f64>,
+    /// Pose RMS error `[roll, pitch, yaw]`, degrees, on scored frames within ±30°.
+    pub pose_rms_deg: [f64; 3],
+    /// Eye-open mean absolute error over both eyes of scored frames.
+    pub eye_open_mae: f64,
+    /// Gaze RMS error over both angles of the open eyes of scored frames, degrees.
+    pub gaze_rms_deg: f64,
+    /// Frames where the packet reports a face and the truth has none.
+    pub false_faces: u64,
+    /// Times the face came back into view (truth face after a frame without).
+    pub returns: u64,
+    /// The longest re-acquisition after a return, frames (`None` without returns).
+    pub reacquire_frames_max: Option<u64>,
+    /// Returns the tracker did not re-acquire before the face left again or the end.
+    pub returns_missed: u64,
+    /// Frames from the first truth face to the first packet with a face.
+    pub first_acquisition_frames: Option<u64>,
+    /// Calibration epochs the tracker issued.
+    pub epochs: usize,
+    /// AP error with the tracked, decoded points.
+    pub ap_tracked: ApSummary,
+    /// AP error with the simulator's true 2D points through the codec.
+    pub ap_true_points: ApSummary,
+    /// `ap_tracked.ap_error_iod_mean`, the brief's key.
+    pub ap_error_iod_mean: f64,
+}
+
+/// The report of a whole evaluation, with the brief's keys at the top level.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct EvalReport {
+    /// Mean point error over every point score of every script, pixels.
+    pub point_error_px_mean: f64,
+    /// Mean AP error of the tracked points over every script, inter-pupil distances.
+    pub ap_error_iod_mean: f64,
+    /// The same with the simulator's true 2D points.
+    pub ap_error_true_points_iod_mean: f64,
+    /// The neutral avatar's, on the tracked frames.
+    pub ap_baseline_iod_mean: f64,
+    /// The avatar named on the command line.
+    pub avatar: String,
+    /// Per region over every script: `tracked`, `true_points`, `baseline`.
+    pub per_region: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Per script.
+    pub scripts: Vec<ScriptReport>,
+}
+
+/// Running sums of point scores.
+#[derive(Default)]
+struct PointSums {
+    all: Vec<f64>,
+    fixed: (f64, u64),
+    contour: (f64, u64),
+    invalid: u64,
+    ex_frames: u64,
+    ex_err: f64,
+    ex_base: f64,
+    ex_n: u64,
+    pose_sq: [f64; 3],
+    pose_n: u64,
+    eye_abs: f64,
+    eye_n: u64,
+    gaze_sq: f64,
+    gaze_n: u64,
+}
+
+fn v3(rec: &FrameRecord, field: &str) -> Option<[[f32; 3]; NUM_POINTS]> {
+    serde_json::from_value(rec.extra.get(field)?.clone()).ok()
+}
+
+fn dist2(a: [f32; 2], b: [f32; 2]) -> f64 {
+    (((a[0] - b[0]) as f64).powi(2) + ((a[1] - b[1]) as f64).powi(2)).sqrt()
+}
+
+fn dist3(a: [f32; 3], b: [f32; 3]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+impl PointSums {
+    /// Score the decoded frame `p` against `truth`; `calib` is the calibration of
+    /// `p`'s epoch when the tracker has issued it.
+    fn score(
+        &mut self,
+        p: &FrameParams,
+        truth: &FrameRecord,
+        calib: Option<&Calibration>,
+    ) -> anyhow::Result<()> {
+        let frame = truth.frame;
+        let need = |f: &str| anyhow::anyhow!("truth frame {frame} has a face but no `{f}`");
+        let tp = truth.points.ok_or_else(|| need("points"))?;
+        let visible = truth.valid.unwrap_or([true; NUM_POINTS]);
+        let mut errs = [0.0f64; NUM_POINTS];
+        for i in 0..NUM_POINTS {
+            if !visible[i] {
+                continue;
+            }
+            let e = dist2(p.points[i], tp[i]);
+            errs[i] = e;
+            self.all.push(e);
+            let bucket = match FEATURE_POINTS[i].kind {
+                PointKind::Contour => &mut self.contour,
+                PointKind::Corner | PointKind::Pupil | PointKind::Nostril => &mut self.fixed,
+            };
+            bucket.0 += e;
+            bucket.1 += 1;
+            if !p.valid[i] {
+                self.invalid += 1;
+            }
+        }
+        // The do-nothing baseline on expressive frames.
+        if let (Some(calib), Some(front), Some(neutral), Some(pose), Some(t), Some(scale)) = (
+            calib,
+            v3(truth, "points3d_front"),
+            v3(truth, "neutral3d_front"),
+            truth.pose_deg,
+            truth.translation_px,
+            truth.extra.get("scale").and_then(|s| s.as_f64()),
+        ) {
+            let ipd_mm = dist3(
+                neutral[PointId::RightPupil.index()],
+                neutral[PointId::LeftPupil.index()],
+            );
+            let expressive = front
+                .iter()
+                .zip(&neutral)
+                .any(|(a, b)| dist3(*a, *b) > EXPRESSIVE_IPD * ipd_mm);
+            if expressive && ipd_mm > 0.0 && calib.ipd > 0.0 {
+                // Pixels per calibration unit: px/mm times mm per unit.
+                let s = scale as f32 * ipd_mm / calib.ipd;
+                let base = calib.project(Pose::from_array(pose), t, s);
+                self.ex_frames += 1;
+                for i in (0..NUM_POINTS).filter(|&i| visible[i]) {
+                    self.ex_err += errs[i];
+                    self.ex_base += dist2(base[i], tp[i]);
+                    self.ex_n += 1;
+                }
+            }
+        }
+        if let Some(pose) = truth.pose_deg
+            && pose.iter().all(|a| a.abs() <= POSE_LIMIT_DEG)
+        {
+            let got = p.pose.to_array();
+            for k in 0..3 {
+                self.pose_sq[k] += ((got[k] - pose[k]) as f64).powi(2);
+            }
+            self.pose_n += 1;
+        }
+        if let Some(open) = truth.eye_open {
+            for e in 0..2 {
+                self.eye_abs += (p.eye_open[e] - open[e]).abs() as f64;
+                self.eye_n += 1;
+                let pupil = [PointId::RightPupil, PointId::LeftPupil][e].index();
+                if let Some(g) = truth.gaze_deg
+                    && open[e] >= GAZE_MIN_OPEN
+                    && visible[pupil]
+                {
+                    for k in 0..2 {
+                        self.gaze_sq += ((p.gaze_deg[e][k] - g[e][k]) as f64).powi(2);
+                        self.gaze_n += 1;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn mean(sum: f64, n: u64) -> f64 {
+    if n == 0 { 0.0 } else { sum / n as f64 }
+}
+
+/// The `q` quantile (0–1) of `v`, nearest rank; 0 for an empty list.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    v[k]
+}
+
+/// Run the pipeline over `script` for at most `max_frames` frames and score it;
+/// `progress` is called with the frame count after each frame.
+///
+/// # Errors
+/// When the script's subject cannot be built, a frame cannot be tracked, or a truth
+/// record lacks what the scoring needs.
+pub fn evaluate(
+    named: &NamedScript,
+    max_frames: Option<u64>,
+    mut progress: impl FnMut(u64),
+) -> anyhow::Result<ScriptReport> {
+    let mut sim = Simulator::new(named.script.clone())
+        .with_context(|| format!("simulating the script `{}`", named.name))?;
+    let frames = max_frames.map_or(sim.frame_count(), |n| n.min(sim.frame_count()));
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut calibs: BTreeMap<Epoch, Calibration> = BTreeMap::new();
+    let generic = Calibration::generic();
+    let mut reference = Reference::default();
+    let mut truth = Vec::with_capacity(frames as usize);
+    let mut decoded: Vec<FrameParams> = Vec::with_capacity(frames as usize);
+    let mut sums = PointSums::default();
+    let mut rep = ScriptReport {
+        script: named.name.clone(),
+        frames,
+        ..ScriptReport::default()
+    };
+    // Re-acquisition: the frame the face last came back at, while not yet re-acquired.
+    let mut pending_return: Option<u64> = None;
+    let mut reacquire: Vec<u64> = Vec::new();
+    let mut prev_truth_face = None;
+    for n in 0..frames {
+        let sf = sim.render(n);
+        let out = tracker
+            .track(&sf.frame)
+            .with_context(|| format!("tracking frame {n} of `{}`", named.name))?;
+        if let Some(c) = &out.calibration {
+            calibs.insert(c.epoch, c.clone());
+        }
+        let calib = calibs.get(&out.params.epoch);
+        let packet = encode(&out.params, calib.unwrap_or(&generic));
+        let p = decode(&packet, calib.unwrap_or(&generic), reference)
+            .with_context(|| format!("decoding the packet of frame {n} of `{}`", named.name))?;
+        reference = Reference::of(&p);
+        let t = &sf.truth;
+        if t.face {
+            rep.truth_face_frames += 1;
+            if p.face {
+                rep.scored_frames += 1;
+                sums.score(&p, t, calib)?;
+                if rep.first_acquisition_frames.is_none() {
+                    let first = truth
+                        .iter()
+                        .position(|r: &FrameRecord| r.face)
+                        .unwrap_or(n as usize);
+                    rep.first_acquisition_frames = Some(n - first as u64);
+                }
+            }
+            if prev_truth_face == Some(false) {
+                rep.returns += 1;
+                if pending_return.is_some() {
+                    rep.returns_missed += 1;
+                }
+                pending_return = Some(n);
+            }
+            if p.face
+                && let Some(k) = pending_return.take()
+            {
+                reacquire.push(n - k);
+            }
+        } else {
+            if p.face {
+                rep.false_faces += 1;
+            }
+            if pending_return.take().is_some() {
+                rep.returns_missed += 1;
+            }
+        }
+        prev_truth_face = Some(t.face);
+        truth.push(sf.truth);
+        decoded.push(p);
+        progress(n + 1);
+    }
+    if pending_return.is_some() {
+        rep.returns_missed += 1;
+    }
+    rep.reacquire_frames_max = reacquire.iter().copied().max();
+    rep.epochs = calibs.len();
+
+    rep.points = sums.all.len() as u64;
+    rep.point_error_px_mean = mean(sums.all.iter().sum(), rep.points);
+    rep.fixed_px_mean = mean(sums.fixed.0, sums.fixed.1);
+    rep.contour_px_mean = mean(sums.contour.0, sums.contour.1);
+    rep.p95_px = quantile(&mut sums.all, 0.95);
+    rep.invalid_fraction = mean(sums.invalid as f64, rep.points);
+    rep.expressive_frames = sums.ex_frames;
+    rep.expressive_px_mean = mean(sums.ex_err, sums.ex_n);
+    rep.baseline_px_mean = mean(sums.ex_base, sums.ex_n);
+    rep.baseline_ratio = (sums.ex_n > 0 && rep.expressive_px_mean > 0.0)
+        .then(|| rep.baseline_px_mean / rep.expressive_px_mean);
+    rep.pose_rms_deg = sums.pose_sq.map(|s| mean(s, sums.pose_n).sqrt());
+    rep.eye_open_mae = mean(sums.eye_abs, sums.eye_n);
+    rep.gaze_rms_deg = mean(sums.gaze_sq, sums.gaze_n).sqrt();
+
+    // AP error: each epoch's frames against its calibration.
+    let cfg = EvalConfig::default();
+    let mut tracked = Vec::new();
+    for (epoch, calib) in &calibs {
+        let of_epoch: Vec<FrameParams> = decoded
+            .iter()
+            .filter(|p| p.face && p.epoch == *epoch)
+            .cloned()
+            .collect();
+        match ap_error(&of_epoch, calib, &truth, &cfg) {
+            Ok(r) => tracked.push(r),
+            Err(EvalError::NoFace) => {}
+            Err(e) => return Err(e).with_context(|| format!("AP error of `{}`", named.name)),
+        }
+    }
+    rep.ap_tracked = ApSummary::pool(&tracked);
+    rep.ap_error_iod_mean = rep.ap_tracked.ap_error_iod_mean;
+    rep.ap_true_points = match ap_error_true_points(&truth, &cfg) {
+        Ok(r) => ApSummary::pool([&r]),
+        Err(EvalError::NoFace) => ApSummary::default(),
+        Err(e) => return Err(e).with_context(|| format!("AP error of `{}`'s true points", named.name)),
+    };
+    Ok(rep)
+}
+
+/// The whole report from the per-script ones: point means pooled over every point
+/// score, AP means over every AP point score.
+pub fn summarize(scripts: Vec<ScriptReport>, avatar: &str) -> EvalReport {
+    let points: u64 = scripts.iter().map(|s| s.points).sum();
+    let point_sum: f64 = scripts
+        .iter()
+        .map(|s| s.point_error_px_mean * s.points as f64)
+        .sum();
+    let tracked = pool_summaries(scripts.iter().map(|s| &s.ap_tracked));
+    let truep = pool_summaries(scripts.iter().map(|s| &s.ap_true_points));
+    let mut per_region: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
+    for (name, e) in &tracked.per_region {
+        let r = per_region.entry(name.clone()).or_default();
+        r.insert("tracked".into(), *e);
+        r.insert(
+            "baseline".into(),
+            tracked.baseline_per_region.get(name).copied().unwrap_or(0.0),
+        );
+    }
+    for (name, e) in &truep.per_region {
+        per_region
+            .entry(name.clone())
+            .or_default()
+            .insert("true_points".into(), *e);
+    }
+    EvalReport {
+        point_error_px_mean: mean(point_sum, points),
+        ap_error_iod_mean: tracked.ap_error_iod_mean,
+        ap_error_true_points_iod_mean: truep.ap_error_iod_mean,
+        ap_baseline_iod_mean: tracked.baseline_iod_mean,
+        avatar: avatar.to_string(),
+        per_region,
+        scripts,
+    }
+}
+
+fn pool_summaries<'a>(s: impl Iterator<Item = &'a ApSummary>) -> ApSummary {
+    let as_reports: Vec<ApErrorReport> = s
+        .map(|a| ApErrorReport {
+            frames: a.frames,
+            points: a.points,
+            ap_error_iod_mean: a.ap_error_iod_mean,
+            baseline_iod_mean: a.baseline_iod_mean,
+            per_region: a.per_region.clone(),
+            baseline_per_region: a.baseline_per_region.clone(),
+            expressive_frames: a.expressive_frames,
+            expressive_iod_mean: a.expressive_iod_mean,
+            expressive_baseline_iod_mean: a.expressive_baseline_iod_mean,
+        })
+        .collect();
+    ApSummary::pool(&as_reports)
+}
+
+impl std::fmt::Display for EvalReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "| script | frames | fixed px | contour px | p95 px | invalid | expr: tracker / baseline px | \
+             pose rms r/p/y ° | eye-open MAE | gaze rms ° | false faces | re-acq max | AP tracked / true / baseline %iod |"
+        )?;
+        writeln!(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        for s in &self.scripts {
+            let expr = if s.expressive_frames > 0 {
+                format!("{:.2} / {:.2}", s.expressive_px_mean, s.baseline_px_mean)
+            } else {
+                "–".into()
+            };
+            let reacq = s.reacquire_frames_max.map_or("–".into(), |k| k.to_string());
+            writeln!(
+                f,
+                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} | {}{} | {:.2} / {:.2} / {:.2} |",
+                s.script,
+                s.frames,
+                s.fixed_px_mean,
+                s.contour_px_mean,
+                s.p95_px,
+                s.invalid_fraction * 100.0,
+                expr,
+                s.pose_rms_deg[0],
+                s.pose_rms_deg[1],
+                s.pose_rms_deg[2],
+                s.eye_open_mae,
+                s.gaze_rms_deg,
+                s.false_faces,
+                reacq,
+                if s.returns_missed > 0 {
+                    format!(" ({} missed)", s.returns_missed)
+                } else {
+                    String::new()
+                },
+                s.ap_tracked.ap_error_iod_mean * 100.0,
+                s.ap_true_points.ap_error_iod_mean * 100.0,
+                s.ap_tracked.baseline_iod_mean * 100.0,
+            )?;
+        }
+        writeln!(f)?;
+        writeln!(
+            f,
+            "| region | AP tracked %iod | AP true points %iod | neutral avatar %iod |"
+        )?;
+        writeln!(f, "|---|---|---|---|")?;
+        for (name, r) in &self.per_region {
+            let g = |k: &str| r.get(k).map_or("–".into(), |v| format!("{:.2}", v * 100.0));
+            writeln!(
+                f,
+                "| {name} | {} | {} | {} |",
+                g("tracked"),
+                g("true_points"),
+                g("baseline")
+            )?;
+        }
+        writeln!(f)?;
+        writeln!(
+            f,
+            "point_error_px_mean {:.3}  ap_error_iod_mean {:.4}  (true points {:.4}, neutral avatar {:.4})",
+            self.point_error_px_mean,
+            self.ap_error_iod_mean,
+            self.ap_error_true_points_iod_mean,
+            self.ap_baseline_iod_mean
+        )
+    }
+}
