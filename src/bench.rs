@@ -12,6 +12,9 @@ use std::time::Instant;
 use anyhow::Context;
 use facecast_protocol::codec::{Reference, sample_frame};
 use facecast_protocol::{Calibration, decode, encode};
+use facecast_sim::script::Script;
+use facecast_sim::simulator::Simulator;
+use facecast_track::{Status, Tracker, TrackerConfig};
 use serde::Serialize;
 
 /// The machine the figures were taken on.
@@ -90,17 +93,63 @@ pub fn run() -> anyhow::Result<BenchReport> {
     });
     let simulate_frame_s =
         facecast_sim::bench::simulate_frame_s(60).context("simulating the built-in performance")?;
+    let track_frame_s = track_frame_s(60, 5)?;
     let animate_frame_s =
         facecast_receiver::bench::animate_frame_s(3000).context("animating the built-in avatar")?;
     Ok(BenchReport {
         simulate_frame_s: Some(simulate_frame_s),
-        track_frame_s: None,
+        track_frame_s: Some(track_frame_s),
         encode_s,
         decode_s,
         animate_frame_s: Some(animate_frame_s),
         render_frame_s: None,
         machine: machine(),
     })
+}
+
+/// Seconds per [`Tracker::track`] of a 640×480 frame of the built-in performance once
+/// the face is acquired and calibrated: the tracker is run up to the first frame it
+/// tracks a calibrated face, then each of `batches` batches tracks the next `frames`
+/// frames (rendered beforehand) from a copy of that state; the median batch's mean.
+///
+/// # Errors
+/// When the built-in performance cannot be simulated, a frame cannot be tracked, or
+/// the tracker never reaches a calibrated face.
+pub fn track_frame_s(frames: u64, batches: usize) -> anyhow::Result<f64> {
+    let script = Script::default_performance();
+    let count = script.frame_count();
+    let mut sim = Simulator::new(script).context("simulating the built-in performance")?;
+    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut n = 0;
+    loop {
+        if n >= count {
+            anyhow::bail!("the tracker never calibrated on the built-in performance");
+        }
+        let out = tracker
+            .track(&sim.render(n).frame)
+            .context("tracking the built-in performance")?;
+        n += 1;
+        if out.status == Status::Tracking {
+            break;
+        }
+    }
+    let run: Vec<_> = (n..(n + frames.max(1)).min(count))
+        .map(|k| sim.render(k).frame)
+        .collect();
+    let mut samples = Vec::with_capacity(batches.max(1));
+    for _ in 0..batches.max(1) {
+        let mut t = tracker.clone();
+        let start = Instant::now();
+        for f in &run {
+            black_box(
+                t.track(black_box(f))
+                    .context("tracking the built-in performance")?,
+            );
+        }
+        samples.push(start.elapsed().as_secs_f64() / run.len().max(1) as f64);
+    }
+    samples.sort_by(f64::total_cmp);
+    Ok(samples[samples.len() / 2])
 }
 
 impl std::fmt::Display for BenchReport {

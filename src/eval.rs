@@ -587,9 +587,9 @@ impl std::fmt::Display for EvalReport {
         writeln!(
             f,
             "| script | frames | fixed px | contour px | p95 px | invalid | expr: tracker / baseline px | \
-             pose rms r/p/y ° | eye-open MAE | gaze rms ° | false faces | re-acq max | AP tracked / true / baseline %iod |"
+             pose rms r/p/y ° | eye-open MAE | gaze rms ° | false faces | re-acq max | AP tracked / true / baseline %iod | AP expr: tracked / true / baseline %iod |"
         )?;
-        writeln!(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        writeln!(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
         for s in &self.scripts {
             let expr = if s.expressive_frames > 0 {
                 format!("{:.2} / {:.2}", s.expressive_px_mean, s.baseline_px_mean)
@@ -599,7 +599,7 @@ impl std::fmt::Display for EvalReport {
             let reacq = s.reacquire_frames_max.map_or("–".into(), |k| k.to_string());
             writeln!(
                 f,
-                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} | {}{} | {:.2} / {:.2} / {:.2} |",
+                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} | {}{} | {:.2} / {:.2} / {:.2} | {} |",
                 s.script,
                 s.frames,
                 s.fixed_px_mean,
@@ -622,6 +622,16 @@ impl std::fmt::Display for EvalReport {
                 s.ap_tracked.ap_error_iod_mean * 100.0,
                 s.ap_true_points.ap_error_iod_mean * 100.0,
                 s.ap_tracked.baseline_iod_mean * 100.0,
+                if s.ap_tracked.expressive_frames > 0 {
+                    format!(
+                        "{:.2} / {:.2} / {:.2}",
+                        s.ap_tracked.expressive_iod_mean * 100.0,
+                        s.ap_true_points.expressive_iod_mean * 100.0,
+                        s.ap_tracked.expressive_baseline_iod_mean * 100.0
+                    )
+                } else {
+                    "–".into()
+                },
             )?;
         }
         writeln!(f)?;

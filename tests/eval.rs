@@ -1,0 +1,151 @@
+//! `facecast eval` as a user runs it: the whole pipeline on a shipped script, and bad
+//! input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn facecast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facecast"))
+        .args(args)
+        .output()
+        .expect("the facecast binary runs")
+}
+
+fn script(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("sim/scripts")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("facecast-eval-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn num(v: &serde_json::Value, key: &str) -> f64 {
+    let x = v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"));
+    assert!(x.is_finite(), "`{key}` = {x}");
+    x
+}
+
+#[test]
+fn eval_of_the_expressions_script_reports_the_brief_keys_and_beats_the_baseline() {
+    let report = temp("expressions.json");
+    let expressions = script("expressions.toml");
+    // The first 150 frames: calibration, a smile and a jaw opening.
+    let out = facecast(&[
+        "eval",
+        "--script",
+        &expressions,
+        "--frames",
+        "150",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("| expressions | 150 |"), "{table}");
+    assert!(table.contains("point_error_px_mean"), "{table}");
+
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let point = num(&v, "point_error_px_mean");
+    let ap = num(&v, "ap_error_iod_mean");
+    assert!(point > 0.0 && point < 3.0, "point error {point} px");
+    assert!(ap > 0.0 && ap < 0.05, "AP error {ap} iod");
+    assert!(num(&v, "ap_error_true_points_iod_mean") < ap, "{v}");
+    assert_eq!(v["avatar"], "male");
+    for region in [
+        "right_brow",
+        "left_brow",
+        "right_eye",
+        "left_eye",
+        "nose",
+        "mouth",
+    ] {
+        let r = &v["per_region"][region];
+        for k in ["tracked", "true_points", "baseline"] {
+            num(r, k);
+        }
+    }
+
+    let scripts = v["scripts"].as_array().unwrap();
+    assert_eq!(scripts.len(), 1);
+    let s = &scripts[0];
+    assert_eq!(s["script"], "expressions");
+    assert_eq!(s["frames"], 150);
+    assert_eq!(num(s, "point_error_px_mean"), point);
+    // Most face frames are scored, with most of their 22 points.
+    let scored = num(s, "scored_frames");
+    assert!(scored >= 0.9 * num(s, "truth_face_frames"), "{s}");
+    assert!(num(s, "points") >= 18.0 * scored, "{s}");
+    assert!(num(s, "p95_px") >= num(s, "point_error_px_mean"), "{s}");
+    assert!(num(s, "invalid_fraction") <= 0.1, "{s}");
+    // Expression moves the points: a tracker that ignored it (the neutral layout moved
+    // by the true pose) would do worse.
+    assert!(num(s, "expressive_frames") >= 30.0, "{s}");
+    let (tracked, baseline) = (num(s, "expressive_px_mean"), num(s, "baseline_px_mean"));
+    assert!(
+        tracked * 1.5 < baseline,
+        "tracker {tracked} px vs baseline {baseline} px"
+    );
+    let ap_t = &s["ap_tracked"];
+    assert!(
+        num(ap_t, "expressive_iod_mean") * 1.5 < num(ap_t, "expressive_baseline_iod_mean"),
+        "{ap_t}"
+    );
+    for k in 0..3 {
+        let e = s["pose_rms_deg"][k].as_f64().unwrap();
+        assert!(e.is_finite() && e < 5.0, "pose rms {e}");
+    }
+    assert!(num(s, "eye_open_mae") < 0.1, "{s}");
+    assert!(num(s, "gaze_rms_deg") < 5.0, "{s}");
+    assert_eq!(s["false_faces"], 0);
+    assert_eq!(s["epochs"], 1);
+}
+
+#[test]
+fn a_missing_script_is_a_clear_error() {
+    let out = facecast(&["eval", "--script", "no/such/script.toml", "--frames", "2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no/such/script.toml"), "{err}");
+    assert!(err.contains("--script"), "the message says what to do: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn a_malformed_script_is_a_clear_error() {
+    let bad = temp("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\nduration_s = [oops\n").unwrap();
+    let out = facecast(&["eval", "--script", bad.to_str().unwrap(), "--frames", "2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("not a performance script"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn an_unknown_avatar_is_an_error() {
+    let out = facecast(&["eval", "--avatar", "mael", "--frames", "2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("mael"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bench_times_the_tracker() {
+    let out = facecast(&["bench", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s = num(&v, "track_frame_s");
+    assert!(s > 0.0 && s < 1.0, "track_frame_s = {s}");
+}
