@@ -376,8 +376,8 @@ impl PointSums {
                     && open[e] >= GAZE_MIN_OPEN
                     && visible[pupil]
                 {
-                    for k in 0..2 {
-                        self.gaze_sq += ((p.gaze_deg[e][k] - g[e][k]) as f64).powi(2);
+                    for (got, want) in p.gaze_deg[e].iter().zip(&g[e]) {
+                        self.gaze_sq += ((got - want) as f64).powi(2);
                         self.gaze_n += 1;
                     }
                 }
@@ -659,5 +659,81 @@ impl std::fmt::Display for EvalReport {
             self.ap_error_true_points_iod_mean,
             self.ap_baseline_iod_mean
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A truth record of the generic subject, frontal, with the lower lip dropped
+    /// `jaw` mm, and the frame a perfect tracker would send for it.
+    fn frame(jaw: f32) -> (FrameRecord, FrameParams, Calibration) {
+        let calib = Calibration::generic();
+        let (t, s) = ([320.0, 240.0], 2.0);
+        let lip = PointId::LowerLipCenter.index();
+        let mut points = calib.project(Pose::FRONTAL, t, s);
+        points[lip][1] += jaw * s;
+        let mut front = calib.points;
+        front[lip][1] += jaw;
+        let mut p = FrameParams::no_face(0, 0, calib.epoch);
+        p.face = true;
+        p.points = points;
+        p.valid = [true; NUM_POINTS];
+        p.translation = t;
+        p.scale = s;
+        p.eye_open = [1.0; 2];
+        let mut rec = FrameRecord::from_params(0, &p);
+        rec.extra.insert("scale".into(), serde_json::json!(s));
+        rec.extra
+            .insert("points3d_front".into(), serde_json::json!(front));
+        rec.extra
+            .insert("neutral3d_front".into(), serde_json::json!(calib.points));
+        (rec, p, calib)
+    }
+
+    #[test]
+    fn exact_points_score_zero_and_the_baseline_misses_the_expression() {
+        let (rec, p, calib) = frame(8.0);
+        let mut sums = PointSums::default();
+        sums.score(&p, &rec, Some(&calib)).unwrap();
+        assert_eq!(sums.all.len(), NUM_POINTS);
+        assert!(sums.all.iter().all(|&e| e < 1e-4), "{:?}", sums.all);
+        assert_eq!(sums.ex_frames, 1);
+        // The baseline misses the lip by the drop, 8 mm at 2 px/mm, on one point of 22.
+        assert!((sums.ex_base - 16.0).abs() < 1e-3, "{}", sums.ex_base);
+        assert_eq!(sums.fixed.1 + sums.contour.1, NUM_POINTS as u64);
+        assert!(sums.contour.1 > 0 && sums.fixed.1 > sums.contour.1);
+    }
+
+    #[test]
+    fn a_small_expression_is_not_expressive_and_invisible_points_are_not_scored() {
+        let (mut rec, mut p, calib) = frame(1.0);
+        let hidden = PointId::LeftPupil.index();
+        rec.valid.as_mut().unwrap()[hidden] = false;
+        p.points[hidden] = [0.0, 0.0];
+        p.valid[PointId::RightPupil.index()] = false;
+        let mut sums = PointSums::default();
+        sums.score(&p, &rec, Some(&calib)).unwrap();
+        assert_eq!(sums.ex_frames, 0);
+        assert_eq!(sums.all.len(), NUM_POINTS - 1);
+        assert!(sums.all.iter().all(|&e| e < 1e-4));
+        // A point the packet marks invalid is still scored, and counted as invalid.
+        assert_eq!(sums.invalid, 1);
+    }
+
+    #[test]
+    fn quantile_is_the_nearest_rank() {
+        let mut v: Vec<f64> = (1..=100).rev().map(f64::from).collect();
+        assert_eq!(quantile(&mut v, 0.95), 95.0);
+        assert_eq!(quantile(&mut v, 0.0), 1.0);
+        assert_eq!(quantile(&mut [], 0.5), 0.0);
+    }
+
+    #[test]
+    fn shipped_scripts_all_parse() {
+        let s = shipped().unwrap();
+        assert_eq!(s.len(), SHIPPED_SCRIPTS.len());
+        assert!(s.iter().all(|n| n.script.frame_count() > 0));
     }
 }
