@@ -103,9 +103,11 @@ pub fn load(paths: &[PathBuf]) -> anyhow::Result<Vec<NamedScript>> {
                     p.display()
                 )
             })?;
-            let script = Script::parse(&text).with_context(|| {
-                format!(
-                    "{} is not a performance script (see sim/scripts/*.toml and docs/simulator.md)",
+            // The script error's message already carries its cause; as a context chain
+            // it would print twice.
+            let script = Script::parse(&text).map_err(|e| {
+                anyhow::anyhow!(
+                    "{} is not a performance script (see sim/scripts/*.toml and docs/simulator.md): {e}",
                     p.display()
                 )
             })?;

@@ -36,7 +36,7 @@ enum Command {
         #[arg(long, value_name = "report.json")]
         report: Option<std::path::PathBuf>,
         /// Evaluate at most this many frames of each script.
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         frames: Option<u64>,
     },
 }
