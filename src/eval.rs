@@ -207,6 +207,9 @@ pub struct ScriptReport {
     pub points: u64,
     /// Mean point error, pixels: `point_error_px_mean`.
     pub point_error_px_mean: f64,
+    /// The same for the tracker's output before the codec (the difference is what the
+    /// 64-byte packet's quantization costs), over the same frames.
+    pub tracker_point_error_px_mean: f64,
     /// Mean over eye corners, mouth corners, brow ends, pupils and nostrils, pixels.
     pub fixed_px_mean: f64,
     /// Mean over contour points (brow middles, mid-lip points), pixels.
@@ -433,6 +436,7 @@ pub fn evaluate(
     let mut pending_return: Option<u64> = None;
     let mut reacquire: Vec<u64> = Vec::new();
     let mut prev_truth_face = None;
+    let (mut raw_sum, mut raw_n) = (0.0f64, 0u64);
     for n in 0..frames {
         let sf = sim.render(n);
         let out = tracker
@@ -452,6 +456,15 @@ pub fn evaluate(
             if p.face {
                 rep.scored_frames += 1;
                 sums.score(&p, t, calib)?;
+                if out.params.face
+                    && let Some(tp) = t.points
+                {
+                    let vis = t.valid.unwrap_or([true; NUM_POINTS]);
+                    for i in (0..NUM_POINTS).filter(|&i| vis[i]) {
+                        raw_sum += dist2(out.params.points[i], tp[i]);
+                        raw_n += 1;
+                    }
+                }
                 if rep.first_acquisition_frames.is_none() {
                     let first = truth
                         .iter()
@@ -493,6 +506,7 @@ pub fn evaluate(
 
     rep.points = sums.all.len() as u64;
     rep.point_error_px_mean = mean(sums.all.iter().sum(), rep.points);
+    rep.tracker_point_error_px_mean = mean(raw_sum, raw_n);
     rep.fixed_px_mean = mean(sums.fixed.0, sums.fixed.1);
     rep.contour_px_mean = mean(sums.contour.0, sums.contour.1);
     rep.p95_px = quantile(&mut sums.all, 0.95);
@@ -588,10 +602,10 @@ impl std::fmt::Display for EvalReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "| script | frames | fixed px | contour px | p95 px | invalid | expr: tracker / baseline px | \
+            "| script | frames | all px (before codec) | fixed px | contour px | p95 px | invalid | expr: tracker / baseline px | \
              pose rms r/p/y ° | eye-open MAE | gaze rms ° | false faces | re-acq max | AP tracked / true / baseline %iod | AP expr: tracked / true / baseline %iod |"
         )?;
-        writeln!(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        writeln!(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
         for s in &self.scripts {
             let expr = if s.expressive_frames > 0 {
                 format!("{:.2} / {:.2}", s.expressive_px_mean, s.baseline_px_mean)
@@ -601,9 +615,11 @@ impl std::fmt::Display for EvalReport {
             let reacq = s.reacquire_frames_max.map_or("–".into(), |k| k.to_string());
             writeln!(
                 f,
-                "| {} | {} | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} | {}{} | {:.2} / {:.2} / {:.2} | {} |",
+                "| {} | {} | {:.2} ({:.2}) | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} | {}{} | {:.2} / {:.2} / {:.2} | {} |",
                 s.script,
                 s.frames,
+                s.point_error_px_mean,
+                s.tracker_point_error_px_mean,
                 s.fixed_px_mean,
                 s.contour_px_mean,
                 s.p95_px,
