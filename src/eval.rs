@@ -61,6 +61,36 @@ pub const EXPRESSIVE_IPD: f32 = 0.05;
 /// no gaze to measure).
 pub const GAZE_MIN_OPEN: f32 = 0.5;
 
+/// An eye counts as closed in the truth below this opening.
+pub const CLOSED_TRUTH: f32 = 0.3;
+
+/// A closure is detected when a packet reads the eye below this opening during it.
+pub const CLOSED_READ: f32 = 0.5;
+
+/// Count per-eye closures of the truth and those no packet saw: `(closures, missed)`.
+fn closures(truth: &[FrameRecord], decoded: &[FrameParams]) -> (u64, u64) {
+    let (mut n, mut missed) = (0, 0);
+    for e in 0..2 {
+        // Within a closure: whether a packet has read it.
+        let mut open_run: Option<bool> = None;
+        for (t, p) in truth.iter().zip(decoded) {
+            let closed = t.face && t.eye_open.is_some_and(|o| o[e] < CLOSED_TRUTH);
+            if closed {
+                let seen = p.face && p.eye_open[e] < CLOSED_READ;
+                open_run = Some(open_run.unwrap_or(false) || seen);
+            } else if let Some(seen) = open_run.take() {
+                n += 1;
+                missed += u64::from(!seen);
+            }
+        }
+        if let Some(seen) = open_run {
+            n += 1;
+            missed += u64::from(!seen);
+        }
+    }
+    (n, missed)
+}
+
 /// A script to evaluate, by name.
 #[derive(Clone, Debug)]
 pub struct NamedScript {
@@ -245,6 +275,11 @@ pub struct ScriptReport {
     pub first_acquisition_frames: Option<u64>,
     /// Calibration epochs the tracker issued.
     pub epochs: usize,
+    /// Eye closures in the truth: per eye, a run of face frames whose true eye-open
+    /// is below [`CLOSED_TRUTH`] (a blink closes both, a wink one).
+    pub closures: u64,
+    /// Closures during which no packet read that eye below [`CLOSED_READ`].
+    pub closures_missed: u64,
     /// AP error with the tracked, decoded points.
     pub ap_tracked: ApSummary,
     /// AP error with the simulator's true 2D points through the codec.
@@ -503,6 +538,7 @@ pub fn evaluate(
     }
     rep.reacquire_frames_max = reacquire.iter().copied().max();
     rep.epochs = calibs.len();
+    (rep.closures, rep.closures_missed) = closures(&truth, &decoded);
 
     rep.points = sums.all.len() as u64;
     rep.point_error_px_mean = mean(sums.all.iter().sum(), rep.points);
@@ -603,9 +639,12 @@ impl std::fmt::Display for EvalReport {
         writeln!(
             f,
             "| script | frames | all px (before codec) | fixed px | contour px | p95 px | invalid | expr: tracker / baseline px | \
-             pose rms r/p/y ° | eye-open MAE | gaze rms ° | false faces | re-acq max | AP tracked / true / baseline %iod | AP expr: tracked / true / baseline %iod |"
+             pose rms r/p/y ° | eye-open MAE | gaze rms ° | closures missed | false faces | re-acq max | AP tracked / true / baseline %iod | AP expr: tracked / true / baseline %iod |"
         )?;
-        writeln!(f, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        writeln!(
+            f,
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        )?;
         for s in &self.scripts {
             let expr = if s.expressive_frames > 0 {
                 format!("{:.2} / {:.2}", s.expressive_px_mean, s.baseline_px_mean)
@@ -615,7 +654,7 @@ impl std::fmt::Display for EvalReport {
             let reacq = s.reacquire_frames_max.map_or("–".into(), |k| k.to_string());
             writeln!(
                 f,
-                "| {} | {} | {:.2} ({:.2}) | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} | {}{} | {:.2} / {:.2} / {:.2} | {} |",
+                "| {} | {} | {:.2} ({:.2}) | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} of {} | {} | {}{} | {:.2} / {:.2} / {:.2} | {} |",
                 s.script,
                 s.frames,
                 s.point_error_px_mean,
@@ -630,6 +669,8 @@ impl std::fmt::Display for EvalReport {
                 s.pose_rms_deg[2],
                 s.eye_open_mae,
                 s.gaze_rms_deg,
+                s.closures_missed,
+                s.closures,
                 s.false_faces,
                 reacq,
                 if s.returns_missed > 0 {
@@ -738,6 +779,30 @@ mod tests {
         assert!(sums.all.iter().all(|&e| e < 1e-4));
         // A point the packet marks invalid is still scored, and counted as invalid.
         assert_eq!(sums.invalid, 1);
+    }
+
+    #[test]
+    fn closures_are_counted_per_eye_and_missed_when_no_packet_reads_them() {
+        let (rec, p, _) = frame(0.0);
+        let open = [[1.0, 1.0], [0.1, 0.1], [0.0, 0.1], [1.0, 1.0], [1.0, 0.0]];
+        let read = [[1.0, 1.0], [0.9, 0.2], [0.2, 0.9], [1.0, 1.0], [1.0, 0.9]];
+        let truth: Vec<FrameRecord> = open
+            .iter()
+            .map(|&o| FrameRecord {
+                eye_open: Some(o),
+                ..rec.clone()
+            })
+            .collect();
+        let decoded: Vec<FrameParams> = read
+            .iter()
+            .map(|&o| FrameParams {
+                eye_open: o,
+                ..p.clone()
+            })
+            .collect();
+        // A blink (frames 1–2, both eyes read closed at some point) and a wink of the
+        // left eye at the end that the packet reads 0.9: three closures, one missed.
+        assert_eq!(closures(&truth, &decoded), (3, 1));
     }
 
     #[test]
