@@ -28,7 +28,7 @@ use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS, PointId, Po
 use facecast_receiver::eval::{ApErrorReport, EvalConfig, EvalError, ap_error, ap_error_true_points};
 use facecast_sim::script::Script;
 use facecast_sim::simulator::Simulator;
-use facecast_track::{Tracker, TrackerConfig};
+use facecast_track::{TrackOutput, Tracker, TrackerConfig};
 use serde::Serialize;
 
 /// The shipped scripts (`sim/scripts/*.toml`), compiled in so that an installed binary
@@ -456,48 +456,103 @@ pub fn evaluate(
         .with_context(|| format!("simulating the script `{}`", named.name))?;
     let frames = max_frames.map_or(sim.frame_count(), |n| n.min(sim.frame_count()));
     let mut tracker = Tracker::new(TrackerConfig::default());
-    let mut calibs: BTreeMap<Epoch, Calibration> = BTreeMap::new();
-    let generic = Calibration::generic();
-    let mut reference = Reference::default();
-    let mut truth = Vec::with_capacity(frames as usize);
-    let mut decoded: Vec<FrameParams> = Vec::with_capacity(frames as usize);
-    let mut sums = PointSums::default();
-    let mut rep = ScriptReport {
-        script: named.name.clone(),
-        frames,
-        ..ScriptReport::default()
-    };
-    // Re-acquisition: the frame the face last came back at, while not yet re-acquired.
-    let mut pending_return: Option<u64> = None;
-    let mut reacquire: Vec<u64> = Vec::new();
-    let mut prev_truth_face = None;
-    let (mut raw_sum, mut raw_n) = (0.0f64, 0u64);
+    let mut scorer = Scorer::new(&named.name);
     for n in 0..frames {
         let sf = sim.render(n);
         let out = tracker
             .track(&sf.frame)
             .with_context(|| format!("tracking frame {n} of `{}`", named.name))?;
+        scorer.push(&out, sf.truth)?;
+        progress(n + 1);
+    }
+    scorer.finish()
+}
+
+/// Scores tracked frames against the simulator's truth one at a time, so that both
+/// `facecast eval` (which drives the simulator and the tracker itself) and `facecast
+/// demo` (which sees them through the sender daemon's tap) score the same way. Each
+/// frame is scored as the receiver sees it: encoded against its epoch's calibration
+/// (the generic layout before the first) and decoded again.
+pub struct Scorer {
+    calibs: BTreeMap<Epoch, Calibration>,
+    generic: Calibration,
+    reference: Reference,
+    truth: Vec<FrameRecord>,
+    decoded: Vec<FrameParams>,
+    sums: PointSums,
+    rep: ScriptReport,
+    // Re-acquisition: the frame the face last came back at, while not yet re-acquired.
+    pending_return: Option<u64>,
+    reacquire: Vec<u64>,
+    prev_truth_face: Option<bool>,
+    raw_sum: f64,
+    raw_n: u64,
+}
+
+impl Scorer {
+    /// A scorer for the script (or run) called `name`.
+    pub fn new(name: &str) -> Scorer {
+        Scorer {
+            calibs: BTreeMap::new(),
+            generic: Calibration::generic(),
+            reference: Reference::default(),
+            truth: Vec::new(),
+            decoded: Vec::new(),
+            sums: PointSums::default(),
+            rep: ScriptReport {
+                script: name.to_string(),
+                ..ScriptReport::default()
+            },
+            pending_return: None,
+            reacquire: Vec::new(),
+            prev_truth_face: None,
+            raw_sum: 0.0,
+            raw_n: 0,
+        }
+    }
+
+    /// Score the next frame: what the tracker made of it and the truth of the same
+    /// instant.
+    ///
+    /// # Errors
+    /// When the packet does not decode or a truth record lacks what the scoring needs.
+    pub fn push(&mut self, out: &TrackOutput, t: FrameRecord) -> anyhow::Result<()> {
+        let n = self.rep.frames;
+        let Scorer {
+            calibs,
+            generic,
+            reference,
+            truth,
+            decoded,
+            sums,
+            rep,
+            pending_return,
+            reacquire,
+            prev_truth_face,
+            raw_sum,
+            raw_n,
+        } = self;
+        let named_name = rep.script.clone();
         if let Some(c) = &out.calibration {
             calibs.insert(c.epoch, c.clone());
         }
         let calib = calibs.get(&out.params.epoch);
-        let packet = encode(&out.params, calib.unwrap_or(&generic));
-        let p = decode(&packet, calib.unwrap_or(&generic), reference)
-            .with_context(|| format!("decoding the packet of frame {n} of `{}`", named.name))?;
-        reference = Reference::of(&p);
-        let t = &sf.truth;
+        let packet = encode(&out.params, calib.unwrap_or(generic));
+        let p = decode(&packet, calib.unwrap_or(generic), *reference)
+            .with_context(|| format!("decoding the packet of frame {n} of `{}`", named_name))?;
+        *reference = Reference::of(&p);
         if t.face {
             rep.truth_face_frames += 1;
             if p.face {
                 rep.scored_frames += 1;
-                sums.score(&p, t, calib)?;
+                sums.score(&p, &t, calib)?;
                 if out.params.face
                     && let Some(tp) = t.points
                 {
                     let vis = t.valid.unwrap_or([true; NUM_POINTS]);
                     for i in (0..NUM_POINTS).filter(|&i| vis[i]) {
-                        raw_sum += dist2(out.params.points[i], tp[i]);
-                        raw_n += 1;
+                        *raw_sum += dist2(out.params.points[i], tp[i]);
+                        *raw_n += 1;
                     }
                 }
                 if rep.first_acquisition_frames.is_none() {
@@ -508,12 +563,12 @@ pub fn evaluate(
                     rep.first_acquisition_frames = Some(n - first as u64);
                 }
             }
-            if prev_truth_face == Some(false) {
+            if *prev_truth_face == Some(false) {
                 rep.returns += 1;
                 if pending_return.is_some() {
                     rep.returns_missed += 1;
                 }
-                pending_return = Some(n);
+                *pending_return = Some(n);
             }
             if p.face
                 && let Some(k) = pending_return.take()
@@ -528,57 +583,78 @@ pub fn evaluate(
                 rep.returns_missed += 1;
             }
         }
-        prev_truth_face = Some(t.face);
-        truth.push(sf.truth);
+        *prev_truth_face = Some(t.face);
+        truth.push(t);
         decoded.push(p);
-        progress(n + 1);
+        rep.frames += 1;
+        Ok(())
     }
-    if pending_return.is_some() {
-        rep.returns_missed += 1;
-    }
-    rep.reacquire_frames_max = reacquire.iter().copied().max();
-    rep.epochs = calibs.len();
-    (rep.closures, rep.closures_missed) = closures(&truth, &decoded);
 
-    rep.points = sums.all.len() as u64;
-    rep.point_error_px_mean = mean(sums.all.iter().sum(), rep.points);
-    rep.tracker_point_error_px_mean = mean(raw_sum, raw_n);
-    rep.fixed_px_mean = mean(sums.fixed.0, sums.fixed.1);
-    rep.contour_px_mean = mean(sums.contour.0, sums.contour.1);
-    rep.p95_px = quantile(&mut sums.all, 0.95);
-    rep.invalid_fraction = mean(sums.invalid as f64, rep.points);
-    rep.expressive_frames = sums.ex_frames;
-    rep.expressive_px_mean = mean(sums.ex_err, sums.ex_n);
-    rep.baseline_px_mean = mean(sums.ex_base, sums.ex_n);
-    rep.baseline_ratio = (sums.ex_n > 0 && rep.expressive_px_mean > 0.0)
-        .then(|| rep.baseline_px_mean / rep.expressive_px_mean);
-    rep.pose_rms_deg = sums.pose_sq.map(|s| mean(s, sums.pose_n).sqrt());
-    rep.eye_open_mae = mean(sums.eye_abs, sums.eye_n);
-    rep.gaze_rms_deg = mean(sums.gaze_sq, sums.gaze_n).sqrt();
-
-    // AP error: each epoch's frames against its calibration.
-    let cfg = EvalConfig::default();
-    let mut tracked = Vec::new();
-    for (epoch, calib) in &calibs {
-        let of_epoch: Vec<FrameParams> = decoded
-            .iter()
-            .filter(|p| p.face && p.epoch == *epoch)
-            .cloned()
-            .collect();
-        match ap_error(&of_epoch, calib, &truth, &cfg) {
-            Ok(r) => tracked.push(r),
-            Err(EvalError::NoFace) => {}
-            Err(e) => return Err(e).with_context(|| format!("AP error of `{}`", named.name)),
+    /// The report of every frame pushed.
+    ///
+    /// # Errors
+    /// When the AP error cannot be computed from the truth records.
+    pub fn finish(self) -> anyhow::Result<ScriptReport> {
+        let Scorer {
+            calibs,
+            truth,
+            decoded,
+            mut sums,
+            mut rep,
+            pending_return,
+            reacquire,
+            raw_sum,
+            raw_n,
+            ..
+        } = self;
+        let named_name = rep.script.clone();
+        if pending_return.is_some() {
+            rep.returns_missed += 1;
         }
+        rep.reacquire_frames_max = reacquire.iter().copied().max();
+        rep.epochs = calibs.len();
+        (rep.closures, rep.closures_missed) = closures(&truth, &decoded);
+
+        rep.points = sums.all.len() as u64;
+        rep.point_error_px_mean = mean(sums.all.iter().sum(), rep.points);
+        rep.tracker_point_error_px_mean = mean(raw_sum, raw_n);
+        rep.fixed_px_mean = mean(sums.fixed.0, sums.fixed.1);
+        rep.contour_px_mean = mean(sums.contour.0, sums.contour.1);
+        rep.p95_px = quantile(&mut sums.all, 0.95);
+        rep.invalid_fraction = mean(sums.invalid as f64, rep.points);
+        rep.expressive_frames = sums.ex_frames;
+        rep.expressive_px_mean = mean(sums.ex_err, sums.ex_n);
+        rep.baseline_px_mean = mean(sums.ex_base, sums.ex_n);
+        rep.baseline_ratio = (sums.ex_n > 0 && rep.expressive_px_mean > 0.0)
+            .then(|| rep.baseline_px_mean / rep.expressive_px_mean);
+        rep.pose_rms_deg = sums.pose_sq.map(|s| mean(s, sums.pose_n).sqrt());
+        rep.eye_open_mae = mean(sums.eye_abs, sums.eye_n);
+        rep.gaze_rms_deg = mean(sums.gaze_sq, sums.gaze_n).sqrt();
+
+        // AP error: each epoch's frames against its calibration.
+        let cfg = EvalConfig::default();
+        let mut tracked = Vec::new();
+        for (epoch, calib) in &calibs {
+            let of_epoch: Vec<FrameParams> = decoded
+                .iter()
+                .filter(|p| p.face && p.epoch == *epoch)
+                .cloned()
+                .collect();
+            match ap_error(&of_epoch, calib, &truth, &cfg) {
+                Ok(r) => tracked.push(r),
+                Err(EvalError::NoFace) => {}
+                Err(e) => return Err(e).with_context(|| format!("AP error of `{}`", named_name)),
+            }
+        }
+        rep.ap_tracked = ApSummary::pool(&tracked);
+        rep.ap_error_iod_mean = rep.ap_tracked.ap_error_iod_mean;
+        rep.ap_true_points = match ap_error_true_points(&truth, &cfg) {
+            Ok(r) => ApSummary::pool([&r]),
+            Err(EvalError::NoFace) => ApSummary::default(),
+            Err(e) => return Err(e).with_context(|| format!("AP error of `{}`'s true points", named_name)),
+        };
+        Ok(rep)
     }
-    rep.ap_tracked = ApSummary::pool(&tracked);
-    rep.ap_error_iod_mean = rep.ap_tracked.ap_error_iod_mean;
-    rep.ap_true_points = match ap_error_true_points(&truth, &cfg) {
-        Ok(r) => ApSummary::pool([&r]),
-        Err(EvalError::NoFace) => ApSummary::default(),
-        Err(e) => return Err(e).with_context(|| format!("AP error of `{}`'s true points", named.name)),
-    };
-    Ok(rep)
 }
 
 /// The whole report from the per-script ones: point means pooled over every point

@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod demo;
 pub mod eval;
 
 pub use facecast_protocol as protocol;

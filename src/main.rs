@@ -11,12 +11,16 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(version, about)]
 struct Cli {
+    /// What to do; without one, the loopback demo with its defaults.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// A whole call on this host over real QUIC on 127.0.0.1: the simulated camera's
+    /// built-in performance, the real sender and receiver, and the report.
+    Demo(DemoArgs),
     /// Per-stage timings on this machine, one core per stage.
     Bench {
         /// Print the machine-readable report instead of the table.
@@ -41,8 +45,59 @@ enum Command {
     },
 }
 
+#[derive(clap::Args)]
+struct DemoArgs {
+    /// Stop after this many frames (default: the whole 20-second performance).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    frames: Option<u64>,
+    /// Frames per second of the camera and the call.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Where the recording, the contact sheet and the stats go.
+    #[arg(long, value_name = "DIR", default_value = "out/demo")]
+    out: std::path::PathBuf,
+    /// The avatar the receiver shows: "male", "female" or an OBJ path.
+    #[arg(long, default_value = "female")]
+    avatar: String,
+    /// Write the machine-readable report (JSON) here.
+    #[arg(long, value_name = "report.json")]
+    report: Option<std::path::PathBuf>,
+}
+
+impl Default for DemoArgs {
+    fn default() -> DemoArgs {
+        DemoArgs {
+            frames: None,
+            fps: 30.0,
+            out: "out/demo".into(),
+            avatar: "female".into(),
+            report: None,
+        }
+    }
+}
+
+fn demo(args: DemoArgs) -> anyhow::Result<()> {
+    let opts = facecast::demo::DemoOptions {
+        frames: args.frames,
+        fps: args.fps,
+        out: args.out,
+        avatar: args.avatar,
+    };
+    let report = facecast::demo::run_demo(&opts)?;
+    if let Some(path) = &args.report {
+        let json = serde_json::to_string_pretty(&report).context("serializing the report")? + "\n";
+        std::fs::write(path, json).with_context(|| format!("writing the report {}", path.display()))?;
+    }
+    std::io::stdout()
+        .lock()
+        .write_all(report.to_string().as_bytes())
+        .context("writing to stdout")?;
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    match cli.command.unwrap_or(Command::Demo(DemoArgs::default())) {
+        Command::Demo(args) => demo(args)?,
         Command::Bench { json } => {
             let report = facecast::bench::run()?;
             let text = if json {
@@ -108,6 +163,8 @@ fn eval(
 }
 
 fn main() -> ExitCode {
+    // SAFETY: first thing in main, before any thread starts.
+    unsafe { facecast_receiver::render::gpu::ensure_runtime_dir() };
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         // A closed pipe (`facecast bench | head`) is the reader's choice, not a failure.

@@ -133,13 +133,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("facecast-xdg-{}", std::process::id()));
-        if std::fs::create_dir_all(&dir).is_ok() {
-            // SAFETY: no other thread exists yet; Mesa reads it later, to stay quiet.
-            unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-        }
-    }
+    // SAFETY: first thing in main, before any thread starts.
+    unsafe { facecast_receiver::render::gpu::ensure_runtime_dir() };
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,

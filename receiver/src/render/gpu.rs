@@ -92,3 +92,26 @@ impl Gpu {
         }
     }
 }
+
+/// Give Mesa an `XDG_RUNTIME_DIR` when the environment has none, so that the software
+/// adapter does not warn on every start (`facecast-runtime` in the temporary
+/// directory, private to the user). Binaries call it first thing in `main`.
+///
+/// # Safety
+/// It sets an environment variable, which is only sound while no other thread runs
+/// (see [`std::env::set_var`]): call it before starting any.
+pub unsafe fn ensure_runtime_dir() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let dir = std::env::temp_dir().join("facecast-runtime");
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        // SAFETY: the caller guarantees no other thread exists yet.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}

@@ -1,0 +1,399 @@
+//! `facecast demo`: a whole call on one host over real QUIC on 127.0.0.1.
+//!
+//! The simulated camera's built-in performance feeds the real sender daemon
+//! (`facecast_sender::daemon::run`: tracker, encoder, session) and the real receiver
+//! daemon (`facecast_receiver::daemon::listen`: ordering, concealment, animation,
+//! headless rendering, recording) in one process. The sender's tap keeps what the
+//! tracker made of every frame beside the simulator's truth, so the report can give the
+//! tracking and animation error as well as the call's own figures.
+//!
+//! It writes into the output directory: `avatar.y4m` (the rendered avatar, one picture
+//! per frame received), `stats.json` (the receiver's figures), `contact_sheet.png`
+//! (camera frames with the tracked points above the avatar frames) and, with
+//! `--report`, the JSON report.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufRead, BufReader, BufWriter, Read};
+use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use anyhow::{Context, bail};
+use facecast_receiver::daemon::listen::{ListenArgs, listen};
+use facecast_sender::daemon::{Capture, SendOptions, StatusOutput, run};
+use facecast_sender::overlay::{RgbImage, overlay};
+use facecast_sender::source::sim::{SimSource, load_script};
+use facecast_session::{Identity, ServerTrust};
+use serde::Serialize;
+
+use crate::eval::Scorer;
+
+/// Render size of the avatar, as the camera's.
+const SIZE: (u32, u32) = (640, 480);
+
+/// How many moments the contact sheet shows.
+const SHEET_COLUMNS: usize = 4;
+
+/// What the demo was asked to do.
+#[derive(Clone, Debug)]
+pub struct DemoOptions {
+    /// Stop after this many frames (default: the whole built-in performance).
+    pub frames: Option<u64>,
+    /// Frame rate of the camera and the call.
+    pub fps: f64,
+    /// Where the pictures, the recording and the stats go.
+    pub out: PathBuf,
+    /// The avatar the receiver shows.
+    pub avatar: String,
+}
+
+/// The demo's figures: the keys of BRIEF.md ("Machine-readable reports") and a few more.
+#[derive(Clone, Debug, Serialize)]
+pub struct DemoReport {
+    /// Frames the sender sent.
+    pub frames_sent: u64,
+    /// Frames the receiver delivered in sequence order.
+    pub frames_received: u64,
+    /// Frames the receiver's concealment stood in for.
+    pub frames_concealed: u64,
+    /// Sequence numbers that never arrived.
+    pub frames_lost: u64,
+    /// Frame payload, sender to receiver, kbit/s (1000 bit/s).
+    pub payload_kbps_up: f64,
+    /// UDP bytes with UDP/IPv4 headers, sender to receiver, kbit/s.
+    pub wire_kbps_up: f64,
+    /// UDP bytes with UDP/IPv4 headers, receiver to sender, kbit/s.
+    pub wire_kbps_down: f64,
+    /// Median capture-to-arrival latency, ms (the receiver's estimate).
+    pub latency_ms_p50: Option<f64>,
+    /// 99th percentile of the same.
+    pub latency_ms_p99: Option<f64>,
+    /// Mean distance of every point the truth shows from where the decoded packet puts
+    /// it, px (scored as `facecast eval` does).
+    pub point_error_px_mean: f64,
+    /// The same on expressive frames (a point more than 5 % of the inter-pupil
+    /// distance from neutral), px.
+    pub expressive_point_error_px_mean: Option<f64>,
+    /// The do-nothing baseline on those frames (the calibrated neutral layout moved by
+    /// the true pose), px: the tracker must beat it.
+    pub baseline_point_error_px_mean: Option<f64>,
+    /// Mean error of the animation parameters the receiver derives from the packets,
+    /// against the simulator's 3D truth, as a fraction of the inter-pupil distance.
+    pub ap_error_iod_mean: Option<f64>,
+    /// The same for a neutral avatar (the do-nothing baseline).
+    pub ap_baseline_iod_mean: Option<f64>,
+    /// Frames per second asked for.
+    pub fps: f64,
+    /// Frames in which the tracker found a face.
+    pub frames_with_face: u64,
+    /// Seconds the call lasted (receiver).
+    pub duration_s: f64,
+    /// Where the files went.
+    pub out: PathBuf,
+}
+
+/// What the sender's tap keeps of each frame.
+struct Collected {
+    /// The tracking and animation scores, as `facecast eval` computes them.
+    scorer: Scorer,
+    /// Frames seen.
+    frames: u64,
+    /// The first scoring error, if any (the tap cannot return one).
+    error: Option<anyhow::Error>,
+    /// Camera frames with their tracking drawn, for the contact sheet, by sequence.
+    shots: BTreeMap<u64, RgbImage>,
+}
+
+/// Run the demo.
+///
+/// # Errors
+/// A failure to set up the receiver (renderer, port), a failed call, or a file that
+/// cannot be written; each says what to do.
+pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
+    if !(opts.fps.is_finite() && opts.fps > 0.0 && opts.fps <= 120.0) {
+        bail!("--fps {}: give a frame rate between 1 and 120", opts.fps);
+    }
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("creating the output directory {}", opts.out.display()))?;
+    let mut script = load_script(None, None)?;
+    script.fps = opts.fps;
+    let total = script.frame_count();
+    let frames = opts.frames.unwrap_or(total).min(total).max(1);
+    let shots: Vec<u64> = (0..SHEET_COLUMNS as u64)
+        .map(|k| (frames * (2 * k + 1)) / (2 * SHEET_COLUMNS as u64))
+        .collect();
+
+    // A fresh identity for this run, so the demo never touches the user's own.
+    let state = std::env::temp_dir().join(format!("facecast-demo-{}", std::process::id()));
+    let identity = Identity::load_or_create(&state)
+        .with_context(|| format!("creating a receiver identity in {}", state.display()))?;
+    let fingerprint = identity.fingerprint();
+    let bind = free_port().context("finding a free UDP port on 127.0.0.1")?;
+    let stats_path = opts.out.join("stats.json");
+    let record_path = opts.out.join("avatar.y4m");
+    let listen_args = ListenArgs {
+        bind,
+        avatar: Some(opts.avatar.clone()),
+        headless: true,
+        record: Some(record_path.clone()),
+        stats: Some(stats_path),
+        state_dir: Some(state.clone()),
+        token: None,
+        size: SIZE,
+        once: true,
+        quiet: true,
+    };
+
+    let collected = Arc::new(Mutex::new(Collected {
+        scorer: Scorer::new("built-in performance"),
+        frames: 0,
+        error: None,
+        shots: BTreeMap::new(),
+    }));
+    let tap_into = collected.clone();
+    let capture = Capture::paced(
+        move || SimSource::from_script(script.clone(), Path::new("<built-in performance>")),
+        Some(opts.fps),
+    )
+    .with_tap(move |src: &SimSource, frame, out| {
+        let Ok(mut c) = tap_into.lock() else { return };
+        c.frames += 1;
+        if shots.contains(&out.params.sequence) {
+            c.shots.insert(out.params.sequence, overlay(frame, &out.params));
+        }
+        if let Some(t) = src.last_truth() {
+            let mut t = t.clone();
+            // Truth is numbered by the simulator's frame; the scoring pairs it with the
+            // packet by the sender's sequence number.
+            t.frame = out.params.sequence;
+            if let Err(e) = c.scorer.push(out, t)
+                && c.error.is_none()
+            {
+                c.error = Some(e);
+            }
+        }
+    });
+    let mut send = SendOptions::new(bind.to_string(), ServerTrust::Pin(fingerprint));
+    send.frames = Some(frames);
+    send.avatar = Some(opts.avatar.clone());
+    send.output = StatusOutput::Quiet;
+
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    let progress = progress_bar(frames);
+    let (sent, stats) = rt.block_on(async {
+        let receiver = tokio::spawn(listen(listen_args));
+        let ticker = {
+            let collected = collected.clone();
+            let progress = progress.clone();
+            tokio::spawn(async move {
+                loop {
+                    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+                    let n = collected.lock().map(|c| c.frames).unwrap_or(0);
+                    progress.set_position(n);
+                }
+            })
+        };
+        let sent = run(send, capture, std::future::pending()).await;
+        let stats = receiver.await;
+        ticker.abort();
+        (sent, stats)
+    });
+    progress.finish_and_clear();
+    let _ = std::fs::remove_dir_all(&state);
+    let sent = sent.context("the sender failed")?;
+    let stats = stats
+        .context("the receiver task failed")?
+        .context("the receiver failed")?
+        .context("the receiver saw no call")?;
+
+    let mut c = collected
+        .lock()
+        .map_err(|_| anyhow::anyhow!("the sender's tap panicked"))?;
+    if let Some(e) = c.error.take() {
+        return Err(e.context("scoring the tracked frames against the simulator's truth"));
+    }
+    contact_sheet(&c.shots, &record_path, &opts.out.join("contact_sheet.png"))?;
+    let score = std::mem::replace(&mut c.scorer, Scorer::new("")).finish()?;
+    let (payload_up, wire_up) = sent.kbps();
+    Ok(DemoReport {
+        frames_sent: sent.frames_sent,
+        frames_received: stats.frames_received,
+        frames_concealed: stats.frames_concealed,
+        frames_lost: stats.frames_lost,
+        payload_kbps_up: payload_up,
+        wire_kbps_up: wire_up,
+        wire_kbps_down: stats.wire_kbps_down,
+        latency_ms_p50: stats.latency_ms_p50,
+        latency_ms_p99: stats.latency_ms_p99,
+        point_error_px_mean: score.point_error_px_mean,
+        expressive_point_error_px_mean: (score.expressive_frames > 0).then_some(score.expressive_px_mean),
+        baseline_point_error_px_mean: (score.expressive_frames > 0).then_some(score.baseline_px_mean),
+        ap_error_iod_mean: (score.ap_tracked.points > 0).then_some(score.ap_error_iod_mean),
+        ap_baseline_iod_mean: (score.ap_tracked.points > 0).then_some(score.ap_tracked.baseline_iod_mean),
+        fps: opts.fps,
+        frames_with_face: sent.frames_with_face,
+        duration_s: stats.duration_s,
+        out: opts.out.clone(),
+    })
+}
+
+fn progress_bar(frames: u64) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(frames);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("demo call {bar:40} {pos}/{len} frames {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// A UDP port that was free a moment ago on 127.0.0.1.
+fn free_port() -> std::io::Result<SocketAddr> {
+    let probe = UdpSocket::bind((Ipv4Addr::LOCALHOST, 0))?;
+    probe.local_addr()
+}
+
+/// Camera frames with the tracking drawn (top row) above the avatar as the receiver
+/// rendered it (bottom row), each at half size.
+fn contact_sheet(shots: &BTreeMap<u64, RgbImage>, recording: &Path, out: &Path) -> anyhow::Result<()> {
+    let avatars = read_color_y4m(recording, shots.keys().copied().collect())
+        .with_context(|| format!("reading the avatar recording {}", recording.display()))?;
+    let (w, h) = (SIZE.0 as usize / 2, SIZE.1 as usize / 2);
+    let mut sheet = RgbImage::new(w * shots.len().max(1), h * 2, [32, 32, 32]);
+    for (col, (seq, cam)) in shots.iter().enumerate() {
+        sheet.blit(&half(cam), col * w, 0);
+        if let Some(av) = avatars.get(seq) {
+            sheet.blit(&half(av), col * w, h);
+        }
+    }
+    let file = File::create(out).with_context(|| format!("creating {}", out.display()))?;
+    sheet
+        .write_png(BufWriter::new(file))
+        .with_context(|| format!("writing {}", out.display()))?;
+    Ok(())
+}
+
+/// Half size by 2×2 averaging.
+fn half(img: &RgbImage) -> RgbImage {
+    let (w, h) = (img.width / 2, img.height / 2);
+    let mut out = RgbImage::new(w, h, [0; 3]);
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = [0u32; 3];
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let p = img.pixels[(2 * y + dy) * img.width + 2 * x + dx];
+                for c in 0..3 {
+                    acc[c] += p[c] as u32;
+                }
+            }
+            out.pixels[y * w + x] = acc.map(|v| (v / 4) as u8);
+        }
+    }
+    out
+}
+
+/// The pictures at the given frame indices of a 4:2:0 colour Y4M (BT.601 full range,
+/// as the receiver's recorder writes it).
+fn read_color_y4m(path: &Path, wanted: Vec<u64>) -> anyhow::Result<BTreeMap<u64, RgbImage>> {
+    let mut r = BufReader::new(File::open(path)?);
+    let mut header = String::new();
+    r.read_line(&mut header)?;
+    let field = |tag: char| -> Option<usize> {
+        header
+            .split_whitespace()
+            .find_map(|f| f.strip_prefix(tag))
+            .and_then(|v| v.parse().ok())
+    };
+    let (Some(w), Some(h)) = (field('W'), field('H')) else {
+        bail!("not a Y4M header: {header:?}");
+    };
+    let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
+    let mut buf = vec![0u8; w * h + 2 * cw * ch];
+    let mut out = BTreeMap::new();
+    let last = wanted.iter().copied().max().unwrap_or(0);
+    for n in 0..=last {
+        let mut line = String::new();
+        if r.read_line(&mut line)? == 0 {
+            break;
+        }
+        if !line.starts_with("FRAME") {
+            bail!("frame {n}: expected FRAME, found {line:?}");
+        }
+        r.read_exact(&mut buf)?;
+        if wanted.contains(&n) {
+            let (y, uv) = buf.split_at(w * h);
+            let (u, v) = uv.split_at(cw * ch);
+            let mut img = RgbImage::new(w, h, [0; 3]);
+            for py in 0..h {
+                for px in 0..w {
+                    let l = y[py * w + px] as f32;
+                    let cb = u[(py / 2) * cw + px / 2] as f32 - 128.0;
+                    let cr = v[(py / 2) * cw + px / 2] as f32 - 128.0;
+                    let c = |x: f32| x.round().clamp(0.0, 255.0) as u8;
+                    img.pixels[py * w + px] = [
+                        c(l + 1.402 * cr),
+                        c(l - 0.344_136 * cb - 0.714_136 * cr),
+                        c(l + 1.772 * cb),
+                    ];
+                }
+            }
+            out.insert(n, img);
+        }
+    }
+    Ok(out)
+}
+
+impl std::fmt::Display for DemoReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let opt = |v: Option<f64>, unit: &str, digits: usize| {
+            v.map_or("–".to_string(), |v| format!("{v:.digits$}{unit}"))
+        };
+        writeln!(
+            f,
+            "facecast demo: one call over QUIC on 127.0.0.1, {} fps, {:.1} s",
+            self.fps, self.duration_s
+        )?;
+        writeln!(
+            f,
+            "  frames      {} sent, {} received, {} concealed, {} lost ({} with a face)",
+            self.frames_sent,
+            self.frames_received,
+            self.frames_concealed,
+            self.frames_lost,
+            self.frames_with_face
+        )?;
+        writeln!(
+            f,
+            "  bitrate     up {:.2} kbit/s payload, {:.2} kbit/s on the wire; down {:.2} kbit/s on the wire",
+            self.payload_kbps_up, self.wire_kbps_up, self.wire_kbps_down
+        )?;
+        writeln!(
+            f,
+            "  latency     {} median, {} 99th percentile (capture to arrival)",
+            opt(self.latency_ms_p50, " ms", 1),
+            opt(self.latency_ms_p99, " ms", 1)
+        )?;
+        writeln!(
+            f,
+            "  tracking    {:.2} px mean point error; on expressive frames {} (do-nothing baseline {})",
+            self.point_error_px_mean,
+            opt(self.expressive_point_error_px_mean, " px", 2),
+            opt(self.baseline_point_error_px_mean, " px", 2)
+        )?;
+        writeln!(
+            f,
+            "  animation   {} of the inter-pupil distance mean AP error (neutral avatar {})",
+            opt(self.ap_error_iod_mean.map(|v| v * 100.0), " %", 2),
+            opt(self.ap_baseline_iod_mean.map(|v| v * 100.0), " %", 2)
+        )?;
+        writeln!(
+            f,
+            "  files       {0}/avatar.y4m, {0}/contact_sheet.png, {0}/stats.json",
+            self.out.display()
+        )
+    }
+}

@@ -1,0 +1,65 @@
+//! `facecast demo` as a user runs it: a short call over real QUIC on 127.0.0.1, the
+//! real sender and receiver, rendered on the software adapter.
+
+use std::process::Command;
+
+#[test]
+fn a_short_demo_reports_the_call_and_writes_its_pictures() {
+    let dir = std::env::temp_dir().join(format!("facecast-demo-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = dir.join("report.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_facecast"))
+        .args(["demo", "--frames", "90", "--out"])
+        .arg(&dir)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("kbit/s"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let n = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} missing: {v}"));
+    assert_eq!(n("frames_sent"), 90.0);
+    // Every frame sent is accounted for, and on loopback nearly all arrive.
+    assert_eq!(n("frames_received") + n("frames_lost"), n("frames_sent"));
+    assert!(n("frames_received") >= 85.0, "{v}");
+    // 64 bytes at 30 fps is 15.36 kbit/s while frames flow; the call's average is a
+    // little lower for its set-up.
+    assert!((13.0..=15.5).contains(&n("payload_kbps_up")), "{v}");
+    assert!(n("wire_kbps_up") > n("payload_kbps_up"), "{v}");
+    assert!(
+        n("latency_ms_p50") >= 0.0 && n("latency_ms_p99") >= n("latency_ms_p50"),
+        "{v}"
+    );
+    // The tracker found the face and its error is a few pixels, not the frame size.
+    let err = n("point_error_px_mean");
+    assert!(err > 0.0 && err < 10.0, "point error {err}");
+    assert!(
+        n("ap_error_iod_mean") > 0.0 && n("ap_error_iod_mean") < 0.2,
+        "{v}"
+    );
+    // One avatar picture per frame received, and the contact sheet.
+    let y4m = std::fs::read(dir.join("avatar.y4m")).unwrap();
+    let frames = y4m.windows(6).filter(|w| w == b"FRAME\n").count();
+    assert_eq!(frames as f64, n("frames_received"));
+    let png = std::fs::read(dir.join("contact_sheet.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_frame_rate_is_a_clear_error() {
+    let out = Command::new(env!("CARGO_BIN_EXE_facecast"))
+        .args(["demo", "--fps", "0", "--out"])
+        .arg(std::env::temp_dir().join("facecast-demo-bad-fps"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--fps") && !err.contains("panicked"), "{err}");
+}
