@@ -26,21 +26,22 @@ pub struct Machine {
     pub cpu: String,
 }
 
-/// Seconds per call of each stage; `None` for a stage this build does not have yet.
+/// Seconds per call of each stage.
 #[derive(Debug, Serialize)]
 pub struct BenchReport {
     /// One simulated 640×480 interlaced frame.
-    pub simulate_frame_s: Option<f64>,
+    pub simulate_frame_s: f64,
     /// Tracking one 640×480 frame after acquisition.
-    pub track_frame_s: Option<f64>,
+    pub track_frame_s: f64,
     /// Encoding one 64-byte packet.
     pub encode_s: f64,
     /// Decoding one 64-byte packet.
     pub decode_s: f64,
     /// Animating one frame of a ~3000-vertex avatar.
-    pub animate_frame_s: Option<f64>,
-    /// Rendering one frame headless.
-    pub render_frame_s: Option<f64>,
+    pub animate_frame_s: f64,
+    /// Rendering one 640×480 frame headless and reading it back (the software adapter
+    /// runs its own threads, so this one is not a one-core figure).
+    pub render_frame_s: f64,
     /// Where it ran.
     pub machine: Machine,
 }
@@ -97,12 +98,13 @@ pub fn run() -> anyhow::Result<BenchReport> {
     let animate_frame_s =
         facecast_receiver::bench::animate_frame_s(3000).context("animating the built-in avatar")?;
     Ok(BenchReport {
-        simulate_frame_s: Some(simulate_frame_s),
-        track_frame_s: Some(track_frame_s),
+        simulate_frame_s,
+        track_frame_s,
         encode_s,
         decode_s,
-        animate_frame_s: Some(animate_frame_s),
-        render_frame_s: None,
+        animate_frame_s,
+        render_frame_s: facecast_receiver::render::render_frame_s(640, 480, 30, None)
+            .context("rendering the avatar headless")?,
         machine: machine(),
     })
 }
@@ -156,22 +158,19 @@ impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "facecast bench on {} ({} cores), one core per stage:",
+            "facecast bench on {} ({} cores), one core per stage (the renderer: llvmpipe's own threads):",
             self.machine.cpu, self.machine.cores
         )?;
         let rows = [
             ("simulate a 640x480 frame", self.simulate_frame_s),
             ("track a 640x480 frame", self.track_frame_s),
-            ("encode a packet", Some(self.encode_s)),
-            ("decode a packet", Some(self.decode_s)),
+            ("encode a packet", self.encode_s),
+            ("decode a packet", self.decode_s),
             ("animate an avatar frame", self.animate_frame_s),
             ("render a frame headless", self.render_frame_s),
         ];
         for (name, secs) in rows {
-            match secs {
-                Some(s) => writeln!(f, "  {name:<26} {}", human(s))?,
-                None => writeln!(f, "  {name:<26} (not in this build yet)")?,
-            }
+            writeln!(f, "  {name:<26} {}", human(secs))?;
         }
         Ok(())
     }

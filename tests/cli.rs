@@ -21,8 +21,14 @@ fn bench_json_has_the_brief_keys() {
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
-    // Stages built so far give a time; the rest are null until they exist.
-    for key in ["simulate_frame_s", "encode_s", "decode_s", "animate_frame_s"] {
+    for key in [
+        "simulate_frame_s",
+        "track_frame_s",
+        "encode_s",
+        "decode_s",
+        "animate_frame_s",
+        "render_frame_s",
+    ] {
         let s = v[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number"));
         assert!(s > 0.0 && s < 1.0, "{key} = {s}");
     }
