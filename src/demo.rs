@@ -59,9 +59,11 @@ pub struct DemoReport {
     pub frames_concealed: u64,
     /// Sequence numbers that never arrived.
     pub frames_lost: u64,
-    /// Frame payload, sender to receiver, kbit/s (1000 bit/s).
+    /// Frame payload, sender to receiver, kbit/s (1000 bit/s), over the time frames
+    /// flowed (first capture to one frame period after the last).
     pub payload_kbps_up: f64,
-    /// UDP bytes with UDP/IPv4 headers, sender to receiver, kbit/s.
+    /// UDP bytes with UDP/IPv4 headers, sender to receiver, kbit/s, over the whole
+    /// connection (handshake and Bye included).
     pub wire_kbps_up: f64,
     /// UDP bytes with UDP/IPv4 headers, receiver to sender, kbit/s.
     pub wire_kbps_down: f64,
@@ -99,6 +101,8 @@ struct Collected {
     scorer: Scorer,
     /// Frames seen.
     frames: u64,
+    /// Capture times of the first and the last frame, sender clock, µs.
+    span_us: Option<(u64, u64)>,
     /// The first scoring error, if any (the tap cannot return one).
     error: Option<anyhow::Error>,
     /// Camera frames with their tracking drawn, for the contact sheet, by sequence.
@@ -148,6 +152,7 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     let collected = Arc::new(Mutex::new(Collected {
         scorer: Scorer::new("built-in performance"),
         frames: 0,
+        span_us: None,
         error: None,
         shots: BTreeMap::new(),
     }));
@@ -159,6 +164,8 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     .with_tap(move |src: &SimSource, frame, out| {
         let Ok(mut c) = tap_into.lock() else { return };
         c.frames += 1;
+        let t = out.params.capture_time_us;
+        c.span_us = Some(c.span_us.map_or((t, t), |(first, _)| (first, t)));
         if shots.contains(&out.params.sequence) {
             c.shots.insert(out.params.sequence, overlay(frame, &out.params));
         }
@@ -219,7 +226,11 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     }
     contact_sheet(&c.shots, &record_path, &opts.out.join("contact_sheet.png"))?;
     let score = std::mem::replace(&mut c.scorer, Scorer::new("")).finish()?;
-    let (payload_up, wire_up) = sent.kbps();
+    // Payload over the time frames flowed: from the first capture to one frame period
+    // after the last. (Over the whole connection, set-up and Bye would dilute it.)
+    let flowed_s = c.span_us.map_or(0.0, |(a, b)| (b - a) as f64 / 1e6) + 1.0 / opts.fps;
+    let payload_up = (sent.frames_sent * 64 * 8) as f64 / flowed_s / 1000.0;
+    let (_, wire_up) = sent.kbps();
     Ok(DemoReport {
         frames_sent: sent.frames_sent,
         frames_received: stats.frames_received,

@@ -28,9 +28,9 @@ fn a_short_demo_reports_the_call_and_writes_its_pictures() {
     // Every frame sent is accounted for, and on loopback nearly all arrive.
     assert_eq!(n("frames_received") + n("frames_lost"), n("frames_sent"));
     assert!(n("frames_received") >= 85.0, "{v}");
-    // 64 bytes at 30 fps is 15.36 kbit/s while frames flow; the call's average is a
-    // little lower for its set-up.
-    assert!((13.0..=15.5).contains(&n("payload_kbps_up")), "{v}");
+    // 64 bytes at 30 fps is 15.36 kbit/s while frames flow; a sender that falls behind
+    // its pacing on a loaded machine skips frames and sends a little less.
+    assert!((14.5..=15.5).contains(&n("payload_kbps_up")), "{v}");
     assert!(n("wire_kbps_up") > n("payload_kbps_up"), "{v}");
     assert!(
         n("latency_ms_p50") >= 0.0 && n("latency_ms_p99") >= n("latency_ms_p50"),
