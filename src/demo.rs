@@ -21,6 +21,7 @@ use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, bail};
 use facecast_receiver::daemon::listen::{ListenArgs, listen};
+use facecast_receiver::daemon::stats::StatsFile;
 use facecast_sender::daemon::{Capture, SendOptions, StatusOutput, run};
 use facecast_sender::overlay::{RgbImage, overlay};
 use facecast_sender::source::sim::{SimSource, load_script};
@@ -51,26 +52,12 @@ pub struct DemoOptions {
 /// The demo's figures: the keys of BRIEF.md ("Machine-readable reports") and a few more.
 #[derive(Clone, Debug, Serialize)]
 pub struct DemoReport {
-    /// Frames the sender sent.
-    pub frames_sent: u64,
-    /// Frames the receiver delivered in sequence order.
-    pub frames_received: u64,
-    /// Frames the receiver's concealment stood in for.
-    pub frames_concealed: u64,
-    /// Sequence numbers that never arrived.
-    pub frames_lost: u64,
-    /// Frame payload, sender to receiver, kbit/s (1000 bit/s), over the time frames
-    /// flowed (first capture to one frame period after the last).
-    pub payload_kbps_up: f64,
-    /// UDP bytes with UDP/IPv4 headers, sender to receiver, kbit/s, over the whole
-    /// connection (handshake and Bye included).
-    pub wire_kbps_up: f64,
-    /// UDP bytes with UDP/IPv4 headers, receiver to sender, kbit/s.
-    pub wire_kbps_down: f64,
-    /// Median capture-to-arrival latency, ms (the receiver's estimate).
-    pub latency_ms_p50: Option<f64>,
-    /// 99th percentile of the same.
-    pub latency_ms_p99: Option<f64>,
+    /// The call's figures as the receiver's stats file has them (BRIEF.md keys), with
+    /// two taken from the sender's side: `frames_sent`, and `payload_kbps_up` over the
+    /// time frames flowed (first capture to one frame period after the last) rather
+    /// than over the whole connection. `wire_kbps_*` cover the whole connection.
+    #[serde(flatten)]
+    pub call: StatsFile,
     /// Mean distance of every point the truth shows from where the decoded packet puts
     /// it, px (scored as `facecast eval` does).
     pub point_error_px_mean: f64,
@@ -89,8 +76,6 @@ pub struct DemoReport {
     pub fps: f64,
     /// Frames in which the tracker found a face.
     pub frames_with_face: u64,
-    /// Seconds the call lasted (receiver).
-    pub duration_s: f64,
     /// Where the files went.
     pub out: PathBuf,
 }
@@ -230,17 +215,11 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     // after the last. (Over the whole connection, set-up and Bye would dilute it.)
     let flowed_s = c.span_us.map_or(0.0, |(a, b)| (b - a) as f64 / 1e6) + 1.0 / opts.fps;
     let payload_up = (sent.frames_sent * 64 * 8) as f64 / flowed_s / 1000.0;
-    let (_, wire_up) = sent.kbps();
+    let mut call = stats;
+    call.frames_sent = Some(sent.frames_sent);
+    call.payload_kbps_up = payload_up;
     Ok(DemoReport {
-        frames_sent: sent.frames_sent,
-        frames_received: stats.frames_received,
-        frames_concealed: stats.frames_concealed,
-        frames_lost: stats.frames_lost,
-        payload_kbps_up: payload_up,
-        wire_kbps_up: wire_up,
-        wire_kbps_down: stats.wire_kbps_down,
-        latency_ms_p50: stats.latency_ms_p50,
-        latency_ms_p99: stats.latency_ms_p99,
+        call,
         point_error_px_mean: score.point_error_px_mean,
         expressive_point_error_px_mean: (score.expressive_frames > 0).then_some(score.expressive_px_mean),
         baseline_point_error_px_mean: (score.expressive_frames > 0).then_some(score.baseline_px_mean),
@@ -248,7 +227,6 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         ap_baseline_iod_mean: (score.ap_tracked.points > 0).then_some(score.ap_tracked.baseline_iod_mean),
         fps: opts.fps,
         frames_with_face: sent.frames_with_face,
-        duration_s: stats.duration_s,
         out: opts.out.clone(),
     })
 }
@@ -366,27 +344,27 @@ impl std::fmt::Display for DemoReport {
         writeln!(
             f,
             "facecast demo: one call over QUIC on 127.0.0.1, {} fps, {:.1} s",
-            self.fps, self.duration_s
+            self.fps, self.call.duration_s
         )?;
         writeln!(
             f,
             "  frames      {} sent, {} received, {} concealed, {} lost ({} with a face)",
-            self.frames_sent,
-            self.frames_received,
-            self.frames_concealed,
-            self.frames_lost,
+            self.call.frames_sent.unwrap_or(0),
+            self.call.frames_received,
+            self.call.frames_concealed,
+            self.call.frames_lost,
             self.frames_with_face
         )?;
         writeln!(
             f,
             "  bitrate     up {:.2} kbit/s payload, {:.2} kbit/s on the wire; down {:.2} kbit/s on the wire",
-            self.payload_kbps_up, self.wire_kbps_up, self.wire_kbps_down
+            self.call.payload_kbps_up, self.call.wire_kbps_up, self.call.wire_kbps_down
         )?;
         writeln!(
             f,
             "  latency     {} median, {} 99th percentile (capture to arrival)",
-            opt(self.latency_ms_p50, " ms", 1),
-            opt(self.latency_ms_p99, " ms", 1)
+            opt(self.call.latency_ms_p50, " ms", 1),
+            opt(self.call.latency_ms_p99, " ms", 1)
         )?;
         writeln!(
             f,
