@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod call;
 pub mod demo;
 pub mod eval;
 

@@ -21,6 +21,10 @@ enum Command {
     /// A whole call on this host over real QUIC on 127.0.0.1: the simulated camera's
     /// built-in performance, the real sender and receiver, and the report.
     Demo(DemoArgs),
+    /// A video call between two machines over one QUIC connection: each end sends its
+    /// own face and renders the other's. `--listen ADDR` on one, `HOST:PORT --pin FP`
+    /// on the other.
+    Call(CallArgs),
     /// Per-stage timings on this machine, one core per stage.
     Bench {
         /// Print the machine-readable report instead of the table.
@@ -64,6 +68,84 @@ struct DemoArgs {
     report: Option<std::path::PathBuf>,
 }
 
+#[derive(clap::Args)]
+struct CallArgs {
+    /// The listening end's `HOST:PORT` to call.
+    #[arg(required_unless_present = "listen", conflicts_with = "listen")]
+    peer: Option<String>,
+    /// Listen on this address for one caller (prints the fingerprint to pin).
+    #[arg(long, value_name = "ADDR")]
+    listen: Option<std::net::SocketAddr>,
+    /// The listening end's fingerprint, as it printed it.
+    #[arg(long, value_name = "FP", required_unless_present = "listen")]
+    pin: Option<String>,
+    /// The listening end's identity directory.
+    #[arg(long, value_name = "DIR")]
+    state_dir: Option<std::path::PathBuf>,
+    /// This end's camera: `sim`, `sim:SCRIPT.toml`, `file:VIDEO.y4m`, `v4l:/dev/videoN`.
+    #[arg(long, value_name = "SRC", default_value = "sim")]
+    source: String,
+    /// The avatar this end asks to be shown as.
+    #[arg(long, value_name = "NAME")]
+    avatar: Option<String>,
+    /// Record the peer's avatar (Y4M).
+    #[arg(long, value_name = "out.y4m")]
+    record: Option<std::path::PathBuf>,
+    /// Write the receiving half's stats (JSON).
+    #[arg(long, value_name = "stats.json")]
+    stats: Option<std::path::PathBuf>,
+    /// Write the machine-readable report (JSON).
+    #[arg(long, value_name = "report.json")]
+    report: Option<std::path::PathBuf>,
+    /// Stop sending after this many frames.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    frames: Option<u64>,
+}
+
+fn call(args: CallArgs) -> anyhow::Result<()> {
+    use facecast::call::{CallOptions, Role};
+    let role = match (args.listen, args.peer, args.pin) {
+        (Some(a), _, _) => Role::Listen(a),
+        (None, Some(p), Some(fp)) => Role::Connect(
+            p,
+            facecast_session::Fingerprint::parse(&fp).with_context(|| format!("--pin {fp}"))?,
+        ),
+        _ => anyhow::bail!("give --listen ADDR, or HOST:PORT and --pin FP"),
+    };
+    let opts = CallOptions {
+        role,
+        state_dir: args.state_dir,
+        source: args
+            .source
+            .parse()
+            .with_context(|| format!("--source {}", args.source))?,
+        avatar: args.avatar,
+        record: args.record,
+        stats: args.stats,
+        frames: args.frames,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
+    let report = rt.block_on(facecast::call::run_call(opts, |addr, fp| {
+        println!("facecast call listening on {addr}");
+        println!("fingerprint {fp}");
+        println!("call with: facecast call {addr} --pin {fp}");
+        let _ = std::io::stdout().flush();
+    }))?;
+    if let Some(path) = &args.report {
+        let json = serde_json::to_string_pretty(&report).context("serializing the report")? + "\n";
+        std::fs::write(path, json).with_context(|| format!("writing the report {}", path.display()))?;
+    }
+    std::io::stdout()
+        .lock()
+        .write_all(report.to_string().as_bytes())
+        .context("writing to stdout")?;
+    Ok(())
+}
+
 impl Default for DemoArgs {
     fn default() -> DemoArgs {
         DemoArgs {
@@ -98,6 +180,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command.unwrap_or(Command::Demo(DemoArgs::default())) {
         Command::Demo(args) => demo(args)?,
+        Command::Call(args) => call(args)?,
         Command::Bench { json } => {
             let report = facecast::bench::run()?;
             let text = if json {

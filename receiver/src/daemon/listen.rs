@@ -14,12 +14,13 @@ use crate::conceal::ConcealConfig;
 use crate::render::{ColorY4mWriter, Gpu, LoadedAvatar, load_avatar};
 use anyhow::{Context, bail};
 use facecast_protocol::codec::peek;
-use facecast_protocol::control::{Bye, Control, RefuseReason};
+use facecast_protocol::control::{Bye, Control, Hello, RefuseReason};
 use facecast_session::{Acceptor, AdmissionPolicy, Identity, Incoming, Session, default_state_dir};
-use tokio::sync::watch;
+use tokio::sync::{mpsc, watch};
 
 use super::stats::{Latency, StatsFile};
-use super::worker::{Recording, Worker};
+pub use super::worker::Recording;
+use super::worker::Worker;
 
 /// The avatar shown when neither `--avatar` nor the caller's Hello names one.
 pub const DEFAULT_AVATAR: &str = "female";
@@ -216,8 +217,8 @@ fn choose_avatar(args: &ListenArgs, wish: Option<&str>) -> anyhow::Result<Loaded
     Ok(load_avatar(DEFAULT_AVATAR)?)
 }
 
-fn open_recording(ctx: &Shared, fps: f32) -> anyhow::Result<()> {
-    let Some(path) = &ctx.args.record else {
+fn open_recording(ctx: &ReceiveSide, fps: f32) -> anyhow::Result<()> {
+    let Some(path) = &ctx.record else {
         return Ok(());
     };
     let mut guard = ctx
@@ -232,7 +233,7 @@ fn open_recording(ctx: &Shared, fps: f32) -> anyhow::Result<()> {
         } else {
             30_000
         };
-        let (w, h) = ctx.args.size;
+        let (w, h) = ctx.size;
         *guard = Some(ColorY4mWriter::new(
             std::io::BufWriter::new(file),
             w,
@@ -244,7 +245,7 @@ fn open_recording(ctx: &Shared, fps: f32) -> anyhow::Result<()> {
     Ok(())
 }
 
-async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
+async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
     let from = inc.remote_address();
     let pending = inc
         .handshake()
@@ -252,7 +253,7 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
         .with_context(|| format!("handshake with {from}"))?;
     let hello = pending.hello().clone();
     let loaded = choose_avatar(&ctx.args, hello.avatar.as_deref())?;
-    let session = pending.welcome(loaded.avatar.name()).await?;
+    let session = Arc::new(pending.welcome(loaded.avatar.name()).await?);
     if !ctx.args.quiet {
         eprintln!(
             "call from {from}: {} fps, avatar {}",
@@ -260,13 +261,103 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
             loaded.avatar.name()
         );
     }
-    open_recording(&ctx, hello.fps)?;
+    // This daemon owns the control stream: one task reads it, answers Ping and passes
+    // the rest on; the channel closes when the stream ends.
+    let (tx, rx) = mpsc::unbounded_channel();
+    let reader = {
+        let session = session.clone();
+        let t0 = Instant::now();
+        tokio::spawn(async move {
+            loop {
+                match session.recv_control().await {
+                    Ok(Some(Control::Ping { id, t_us })) => {
+                        let us = t0.elapsed().as_micros() as u64;
+                        let pong = Control::Pong {
+                            id,
+                            origin_us: t_us,
+                            receive_us: us,
+                            transmit_us: us,
+                        };
+                        let _ = session.send_control(&pong).await;
+                    }
+                    Ok(Some(c)) => {
+                        if tx.send(c).is_err() {
+                            break;
+                        }
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        eprintln!("\ncall from {from}: control stream: {e}");
+                        break;
+                    }
+                }
+            }
+        })
+    };
+    let side = ReceiveSide {
+        gpu: ctx.gpu.clone(),
+        size: ctx.args.size,
+        record: ctx.args.record.clone(),
+        recording: ctx.recording.clone(),
+        quiet: ctx.args.quiet,
+        owns_session: true,
+        origin: Instant::now(),
+        peer_offset_ms: None,
+        stop: ctx.stop.clone(),
+    };
+    let r = receive_call(session, &hello, loaded, rx, side).await;
+    reader.abort();
+    r
+}
+
+/// How the receiving half of one call runs, whoever set the call up.
+#[derive(Clone)]
+pub struct ReceiveSide {
+    /// The renderer.
+    pub gpu: Gpu,
+    /// Render size.
+    pub size: (u32, u32),
+    /// Y4M recording path (opened at the first call, at the caller's frame rate).
+    pub record: Option<PathBuf>,
+    /// The recording, shared by the calls of one daemon.
+    pub recording: Recording,
+    /// Print nothing but errors.
+    pub quiet: bool,
+    /// This half owns the session: it says Bye when stopped and closes the session at
+    /// the end. A two-way call's sending half owns it instead (`facecast call`).
+    pub owns_session: bool,
+    /// Arrival times are read on a clock whose zero is this instant.
+    pub origin: Instant,
+    /// The peer's clock minus ours, ms, as a call estimates it with Ping/Pong (RFC 5905
+    /// §8), when both clocks count from one epoch: latency is then `arrival − capture +
+    /// offset`. Without it, latency is estimated from the fastest frame ([`Latency`]).
+    pub peer_offset_ms: Option<watch::Receiver<Option<f64>>>,
+    /// Becomes true when the daemon stops.
+    pub stop: watch::Receiver<bool>,
+}
+
+/// The receiving half of one established call: the peer's datagrams and control
+/// messages (Calibration, Bye; `control` closing ends the call) into the receiver's
+/// pipeline, each delivered frame rendered (and recorded), a live status line, and the
+/// call's figures at the end. `hello` is the peer's Hello, `loaded` the avatar shown.
+///
+/// # Errors
+/// The renderer or the recording cannot start.
+pub async fn receive_call(
+    session: Arc<Session>,
+    hello: &Hello,
+    loaded: LoadedAvatar,
+    mut control: mpsc::UnboundedReceiver<Control>,
+    mut side: ReceiveSide,
+) -> anyhow::Result<StatsFile> {
+    let from = session.remote_address();
+    open_recording(&side, hello.fps)?;
     let worker = Worker::start(
-        ctx.gpu.clone(),
+        side.gpu.clone(),
         loaded.mesh.clone(),
         loaded.framing,
-        ctx.args.size,
-        ctx.recording.clone(),
+        side.size,
+        side.recording.clone(),
     )?;
     let mut stats = StatsFile {
         avatar: loaded.avatar.name().to_string(),
@@ -274,15 +365,19 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
     };
     let mut pipeline = Pipeline::new(loaded.avatar, ConcealConfig::default());
     let t0 = Instant::now();
+    let origin = side.origin;
     let base = session.stats();
     let mut latency = Latency::default();
-    let mut status = Status::new(!ctx.args.quiet);
+    let mut status = Status::new(!side.quiet);
     let mut tick = tokio::time::interval(Duration::from_millis(500));
     let mut bye = false;
     let on_frame = |bytes: [u8; 64], pipeline: &mut Pipeline, latency: &mut Latency| {
         let now = Instant::now();
         if let Ok(h) = peek(&bytes) {
-            latency.push(h.time_ms, now.duration_since(t0).as_secs_f64() * 1e3);
+            latency.push(
+                h.time_ms,
+                now.saturating_duration_since(origin).as_secs_f64() * 1e3,
+            );
         }
         let before = pipeline.stats().order.delivered;
         pipeline.push_datagram(&bytes, now);
@@ -290,24 +385,28 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
     };
     loop {
         tokio::select! {
-            _ = ctx.stop.changed() => {
-                let bye = Control::Bye(Bye { reason: "the receiver is stopping".into(), frames_sent: 0 });
-                if session.send_control(&bye).await.is_ok() {
-                    // Closing at once would abandon the Bye unsent; a caller closes when
-                    // it reads it.
-                    let _ = tokio::time::timeout(BYE_GRACE, session.closed()).await;
+            _ = side.stop.changed() => {
+                if side.owns_session {
+                    let bye = Control::Bye(Bye { reason: "the receiver is stopping".into(), frames_sent: 0 });
+                    if session.send_control(&bye).await.is_ok() {
+                        // Closing at once would abandon the Bye unsent; a caller closes when
+                        // it reads it.
+                        let _ = tokio::time::timeout(BYE_GRACE, session.closed()).await;
+                    }
                 }
                 break;
             }
             f = session.recv_frame() => match f {
                 Ok(bytes) => on_frame(bytes, &mut pipeline, &mut latency),
                 Err(e) => {
-                    eprintln!("\ncall from {from} ended: {e}");
+                    if !side.quiet {
+                        eprintln!("\ncall from {from} ended: {e}");
+                    }
                     break;
                 }
             },
-            c = session.recv_control() => match c {
-                Ok(Some(Control::Calibration(c))) => {
+            c = control.recv() => match c {
+                Some(Control::Calibration(c)) => {
                     let epoch = c.epoch;
                     let (now, before) = (Instant::now(), pipeline.stats().order.delivered);
                     match pipeline.push_calibration(c, now) {
@@ -316,22 +415,13 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
                         Err(why) => eprintln!("\nignored the calibration of epoch {epoch}: {why}"),
                     }
                 }
-                Ok(Some(Control::Bye(b))) => {
+                Some(Control::Bye(b)) => {
                     stats.frames_sent = Some(b.frames_sent);
                     bye = true;
                     break;
                 }
-                Ok(Some(Control::Ping { id, t_us })) => {
-                    let us = t0.elapsed().as_micros() as u64;
-                    let pong = Control::Pong { id, origin_us: t_us, receive_us: us, transmit_us: us };
-                    let _ = session.send_control(&pong).await;
-                }
-                Ok(Some(_)) => {}
-                Ok(None) => break,
-                Err(e) => {
-                    eprintln!("\ncall from {from}: control stream: {e}");
-                    break;
-                }
+                Some(_) => {}
+                None => break,
             },
             _ = tick.tick() => status.show(&session, &pipeline, &latency),
         }
@@ -344,15 +434,23 @@ async fn run_call(inc: Incoming, mut ctx: Shared) -> anyhow::Result<StatsFile> {
     let s = session.stats();
     let rate = s.since(&base).bitrate();
     let rtt_ms = s.rtt.as_secs_f64() * 1e3;
-    session.close("bye");
+    if side.owns_session {
+        session.close("bye");
+    }
     let counters = worker.counters.clone();
     tokio::task::spawn_blocking(move || worker.finish()).await??;
     stats.set_pipeline(&pipeline.stats());
     stats.payload_kbps_up = rate.payload_kbps_rx;
     stats.wire_kbps_up = rate.wire_kbps_rx;
     stats.wire_kbps_down = rate.wire_kbps_tx;
-    stats.latency_ms_p50 = latency.quantile(0.5, rtt_ms);
-    stats.latency_ms_p99 = latency.quantile(0.99, rtt_ms);
+    let offset = side.peer_offset_ms.as_ref().and_then(|o| *o.borrow());
+    (stats.latency_ms_p50, stats.latency_ms_p99) = match offset {
+        Some(off) => (
+            latency.quantile_synced(0.5, off),
+            latency.quantile_synced(0.99, off),
+        ),
+        None => (latency.quantile(0.5, rtt_ms), latency.quantile(0.99, rtt_ms)),
+    };
     stats.frames_rendered = counters.rendered.load(std::sync::atomic::Ordering::Relaxed);
     stats.frames_recorded = counters.recorded.load(std::sync::atomic::Ordering::Relaxed);
     stats.duration_s = t0.elapsed().as_secs_f64();

@@ -95,6 +95,26 @@ impl Latency {
         let k = ((v.len() - 1) as f64 * p.clamp(0.0, 1.0)).round() as usize;
         Some(v[k] - min + rtt_ms / 2.0)
     }
+
+    /// The `p`-quantile (0..1) when the arrival clock and the capture clock count from
+    /// one epoch and differ by `offset_ms` (capture clock minus arrival clock, RFC 5905
+    /// §8): each frame's latency is `arrival − capture + offset`, taken modulo the
+    /// packet's 2^20 ms clock into −2^19..2^19 ms, since a packet carries only the low
+    /// 20 bits of its capture time.
+    pub fn quantile_synced(&self, p: f64, offset_ms: f64) -> Option<f64> {
+        if self.offsets_ms.is_empty() {
+            return None;
+        }
+        let wrap = (1u64 << 20) as f64;
+        let mut v: Vec<f64> = self
+            .offsets_ms
+            .iter()
+            .map(|d| (d + offset_ms + wrap / 2.0).rem_euclid(wrap) - wrap / 2.0)
+            .collect();
+        v.sort_by(f64::total_cmp);
+        let k = ((v.len() - 1) as f64 * p.clamp(0.0, 1.0)).round() as usize;
+        Some(v[k])
+    }
 }
 
 #[cfg(test)]
@@ -112,6 +132,21 @@ mod tests {
         }
         assert_eq!(l.quantile(0.0, 10.0), Some(5.0));
         assert_eq!(l.quantile(1.0, 10.0), Some(45.0));
+    }
+
+    #[test]
+    fn synced_latency_adds_the_offset_and_ignores_the_wire_wrap() {
+        let mut l = Latency::default();
+        assert!(l.quantile_synced(0.5, 0.0).is_none());
+        // The receiver's clock is 3 s behind the sender's and 40 wraps ahead of the
+        // packet's 20-bit milliseconds; delays 20 and 30 ms.
+        let wrap = (1u64 << 20) as f64;
+        for (k, d) in [20.0, 30.0].iter().enumerate() {
+            let cap = 1000 + (k as u32) * 33;
+            l.push(cap, 40.0 * wrap + cap as f64 - 3000.0 + d);
+        }
+        assert_eq!(l.quantile_synced(0.0, 3000.0), Some(20.0));
+        assert_eq!(l.quantile_synced(1.0, 3000.0), Some(30.0));
     }
 
     #[test]

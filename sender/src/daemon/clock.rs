@@ -19,6 +19,18 @@ impl SenderClock {
         }
     }
 
+    /// A clock that reads the wall clock's microseconds since the Unix epoch now and
+    /// runs on the monotonic clock from there, so the clocks of two machines kept by NTP
+    /// read nearly the same (a call measures what is left, RFC 5905 §8). `None` when
+    /// the wall clock is before the epoch or the platform cannot express the origin.
+    pub fn unix() -> Option<SenderClock> {
+        let now = Instant::now();
+        let since = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .ok()?;
+        now.checked_sub(since).map(|origin| SenderClock { origin })
+    }
+
     /// A clock whose zero is `origin`.
     pub fn from_origin(origin: Instant) -> SenderClock {
         SenderClock { origin }

@@ -440,6 +440,7 @@ async fn run_inner<S: Source + 'static>(
     let mut tick_frames = 0u64;
     let mut tick_first_us: Option<u64> = None;
     let mut tick_last_us = 0u64;
+    let mut peer_said_bye = false;
 
     let end = loop {
         if is_accepted && link.is_none() && attempt.is_none() {
@@ -527,7 +528,11 @@ async fn run_inner<S: Source + 'static>(
             }
             Step::Control(Ok(Some(Control::Bye(b)))) => {
                 if let Some(p) = &opts.peer {
-                    let _ = p.control.send(Control::Bye(b.clone()));
+                    // In a two-way call the peer's Bye ends its frames, not ours: the
+                    // session stays up until both have said Bye.
+                    let _ = p.control.send(Control::Bye(b));
+                    peer_said_bye = true;
+                    continue;
                 }
                 let why = format!("the receiver ended the call ({})", b.reason);
                 lose(&mut link, &mut report, &mut out, &opts.connect, &why);
@@ -675,7 +680,10 @@ async fn run_inner<S: Source + 'static>(
     }
     report.end = end;
     if let Some(l) = link.take() {
-        say_bye(l, end.reason(), &mut report).await;
+        match &opts.peer {
+            Some(p) => say_bye_two_way(l, end.reason(), &mut report, p, peer_said_bye, is_accepted).await,
+            None => say_bye(l, end.reason(), &mut report).await,
+        }
     }
     out.finish();
     let (payload, wire) = report.kbps();
@@ -710,6 +718,60 @@ fn lose(link: &mut Option<Link>, report: &mut SendReport, out: &mut Printer, tar
         l.session.close("the sender lost the session");
         out.event(&format!("lost the receiver at {target}: {why}; reconnecting"));
     }
+}
+
+/// How long a two-way call's side that is done sending waits for the peer's Bye.
+pub const PEER_BYE_WAIT: Duration = Duration::from_secs(30);
+
+/// End a two-way call's session: our Bye (this side is done sending), then, as the peer
+/// may not be, its control messages passed on until its Bye (or [`PEER_BYE_WAIT`], or
+/// the session's end), so the session stays up for its last frames. Once both have
+/// said Bye the accepting side closes (after [`BYE_LINGER`], for its Bye to leave) and
+/// the calling side waits for that close, as in a one-way call.
+async fn say_bye_two_way(
+    l: Link,
+    reason: &str,
+    report: &mut SendReport,
+    peer: &PeerTap,
+    peer_said_bye: bool,
+    accepted: bool,
+) {
+    tokio::time::sleep(BYE_LINGER).await;
+    let bye = Control::Bye(Bye {
+        reason: reason.into(),
+        frames_sent: l.session.stats().tx.frames,
+    });
+    let sent = l.session.send_control(&bye).await.is_ok();
+    report.add(&l.session.stats());
+    if sent && !peer_said_bye {
+        await_peer_bye(&l, peer).await;
+    }
+    if accepted {
+        tokio::time::sleep(BYE_LINGER).await;
+    } else if sent {
+        let _ = tokio::time::timeout(BYE_WAIT, l.session.closed()).await;
+    }
+    l.session.close(reason);
+    let _ = tokio::time::timeout(Duration::from_secs(1), l.session.closed()).await;
+}
+
+async fn await_peer_bye(l: &Link, peer: &PeerTap) {
+    let wait = async {
+        loop {
+            match l.session.recv_control().await {
+                Ok(Some(Control::Bye(b))) => {
+                    let _ = peer.control.send(Control::Bye(b));
+                    return;
+                }
+                Ok(Some(Control::Ping { .. })) => {}
+                Ok(Some(other)) => {
+                    let _ = peer.control.send(other);
+                }
+                Ok(None) | Err(_) => return,
+            }
+        }
+    };
+    let _ = tokio::time::timeout(PEER_BYE_WAIT, wait).await;
 }
 
 /// End a session politely: Bye with this session's frame count, then wait a little for
