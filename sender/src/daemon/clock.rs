@@ -118,4 +118,15 @@ mod tests {
         assert_eq!(c.at_us(c.origin() + Duration::from_millis(5)), 5_000);
         assert!(c.now_us() < 60_000_000);
     }
+
+    #[test]
+    fn the_unix_clock_reads_the_wall_clock() {
+        let c = SenderClock::unix().expect("a wall clock after 1970");
+        let wall = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_micros() as u64;
+        // Read a moment apart: within a second of each other.
+        assert!(c.now_us().abs_diff(wall) < 1_000_000, "{} vs {wall}", c.now_us());
+    }
 }

@@ -16,6 +16,8 @@
 //! - it reports a camera that stalls or vanishes and keeps running;
 //! - at the end (`--frames N`, the end of a file or performance, or the `shutdown`
 //!   future, e.g. SIGINT/SIGTERM) it sends Bye with the frames sent on that connection.
+//! - in a two-way call (`opts.peer`, `facecast call`) the peer's Bye only ends the
+//!   peer's frames: the session stays up until both sides have said Bye.
 //!
 //! Errors are [`SendError`]; only what the user must fix ends the call (a wrong pin, a
 //! refusal other than Busy, a broken source).
