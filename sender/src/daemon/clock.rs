@@ -19,6 +19,18 @@ impl SenderClock {
         }
     }
 
+    /// A clock that reads the wall clock's microseconds since the Unix epoch now and
+    /// runs on the monotonic clock from there, so the clocks of two machines kept by NTP
+    /// read nearly the same (a call measures what is left, RFC 5905 §8). `None` when
+    /// the wall clock is before the epoch or the platform cannot express the origin.
+    pub fn unix() -> Option<SenderClock> {
+        let now = Instant::now();
+        let since = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .ok()?;
+        now.checked_sub(since).map(|origin| SenderClock { origin })
+    }
+
     /// A clock whose zero is `origin`.
     pub fn from_origin(origin: Instant) -> SenderClock {
         SenderClock { origin }
@@ -105,5 +117,16 @@ mod tests {
         assert_eq!(c.at_us(c.origin()), 0);
         assert_eq!(c.at_us(c.origin() + Duration::from_millis(5)), 5_000);
         assert!(c.now_us() < 60_000_000);
+    }
+
+    #[test]
+    fn the_unix_clock_reads_the_wall_clock() {
+        let c = SenderClock::unix().expect("a wall clock after 1970");
+        let wall = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_micros() as u64;
+        // Read a moment apart: within a second of each other.
+        assert!(c.now_us().abs_diff(wall) < 1_000_000, "{} vs {wall}", c.now_us());
     }
 }
