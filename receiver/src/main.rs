@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 use facecast_receiver::daemon::listen::{ListenArgs, listen};
 use facecast_receiver::daemon::offline::{RenderArgs, render};
 use facecast_receiver::daemon::parse_size;
+use facecast_receiver::render::window::{Display, Shown};
 
 #[derive(Parser)]
 #[command(
@@ -35,7 +36,7 @@ enum Command {
         /// Render without a window.
         #[arg(long)]
         headless: bool,
-        /// Open a window (not built yet: an error says so).
+        /// Show the avatar live in a window (60 Hz, interpolated); closing it stops the daemon.
         #[arg(long, conflicts_with = "headless")]
         window: bool,
         /// Record the rendered avatar to this Y4M file.
@@ -94,16 +95,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             size,
             once,
         } => {
-            if window {
-                anyhow::bail!(
-                    "--window: the window layer is not built yet; use --headless, and --record out.y4m to watch the avatar in a video player"
-                );
-            }
-            let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
-            rt.block_on(listen(ListenArgs {
+            let args = ListenArgs {
                 bind,
                 avatar,
-                headless,
+                // With a window the headless worker still runs (recording, counters);
+                // `headless` only silences the notice that nothing is shown.
+                headless: headless || window,
                 record,
                 stats,
                 state_dir,
@@ -111,8 +108,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 size,
                 once,
                 quiet: false,
-            }))
-            .map(|_| ())
+            };
+            if window {
+                return listen_in_window(args);
+            }
+            let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+            rt.block_on(listen(args)).map(|_| ())
         }
         Command::Render {
             packets,
@@ -130,6 +131,47 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             fps,
         }),
     }
+}
+
+/// `listen --window`: winit's event loop on the main thread, the daemon's tokio runtime
+/// on another handing it frames (`daemon::display`). Closing the window raises SIGINT,
+/// so the daemon stops as on Ctrl-C (Bye, stats, recording); the daemon ending (`--once`,
+/// a signal, an error) closes the window.
+fn listen_in_window(args: ListenArgs) -> anyhow::Result<()> {
+    let size = args.size;
+    let display = Display::new(false)?;
+    facecast_receiver::daemon::display::show_in(display.sender());
+    let closer = display.sender();
+    let daemon = std::thread::Builder::new().name("daemon".into()).spawn(move || {
+        let r = tokio::runtime::Builder::new_multi_thread()
+            .enable_all()
+            .build()
+            .map_err(anyhow::Error::from)
+            .and_then(|rt| rt.block_on(listen(args)).map(|_| ()));
+        closer.send(Shown::Stop);
+        r
+    })?;
+    // SAFETY: kill(2) on our own pid; the daemon's tokio handler catches SIGINT.
+    let stop_daemon = || unsafe {
+        libc::kill(libc::getpid(), libc::SIGINT);
+    };
+    let report = display.run("facecast", size, stop_daemon);
+    if report.is_err() {
+        stop_daemon();
+    }
+    let daemon = daemon
+        .join()
+        .map_err(|_| anyhow::anyhow!("the daemon thread panicked"))?;
+    let report = report?;
+    eprintln!(
+        "window: {} pictures presented in {:.1} s ({:.1} fps) for {} frames received, on {}",
+        report.presented,
+        report.seconds,
+        report.presented as f64 / report.seconds.max(1e-9),
+        report.frames,
+        report.adapter
+    );
+    daemon
 }
 
 fn main() -> ExitCode {

@@ -3,6 +3,7 @@
 //! `facecast demo` and `facecast call` call them in-process. This is application code:
 //! it reads the clock and owns sockets and threads, and reports with `anyhow`.
 
+pub mod display;
 pub mod listen;
 pub mod offline;
 pub mod stats;

@@ -49,6 +49,7 @@ impl Worker {
         (width, height): (u32, u32),
         record: Recording,
     ) -> anyhow::Result<Worker> {
+        super::display::avatar(&mesh, framing);
         let samples = gpu.live_samples();
         let mut headless = Headless::on(gpu, mesh, framing, width, height, samples)?;
         let recording = record.lock().map(|r| r.is_some()).unwrap_or(false);
@@ -87,8 +88,10 @@ impl Worker {
         })
     }
 
-    /// Hand over one frame; without a recording, dropped when the renderer is behind.
+    /// Hand over one frame (to the window too, when one is shown); without a recording,
+    /// dropped when the headless renderer is behind.
     pub fn submit(&self, positions: &[Vec3]) {
+        super::display::frame(positions);
         if !self.recording && self.queued.load(Ordering::Relaxed) >= QUEUE_WITHOUT_RECORDING {
             self.counters.dropped.fetch_add(1, Ordering::Relaxed);
             return;

@@ -2,7 +2,7 @@
 //! (STYLE.md 5). Meshes and matrices are built by pure CPU functions ([`mesh`],
 //! [`camera`]) with unit tests; [`renderer::AvatarRenderer`] draws; the headless layer
 //! ([`offscreen`], [`Headless`]) reads pictures back for PNG and Y4M ([`image`]);
-//! [`interp`] holds a display rate above the data rate. A window layer is not built.
+//! [`interp`] holds a display rate above the data rate; [`window`] shows it live (winit).
 //!
 //! What is drawn: the skin with smooth normals recomputed every frame, shaded with a
 //! key and a fill light (wrapped diffuse and a weak highlight), the lips, brows and
@@ -19,6 +19,7 @@ pub mod offscreen;
 pub mod palette;
 pub mod renderer;
 pub mod showcase;
+pub mod window;
 
 use std::time::Instant;
 
