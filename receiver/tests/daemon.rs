@@ -303,6 +303,9 @@ fn bad_input_is_a_clear_error_not_a_panic() {
         let out = Command::new(BIN)
             .args(args)
             .env("XDG_RUNTIME_DIR", &dir)
+            // No screen: `--window` must say so, not hang or panic.
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
             .output()
             .unwrap();
         (
@@ -360,7 +363,7 @@ fn bad_input_is_a_clear_error_not_a_panic() {
                 "127.0.0.1:0".as_ref(),
                 "--window".as_ref(),
             ],
-            "not built yet",
+            "is DISPLAY set?",
         ),
     ];
     for (args, says) in cases {
