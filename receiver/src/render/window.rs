@@ -8,21 +8,26 @@
 //! daemon ends. The window redraws continuously with `PresentMode::Fifo`, so vsync holds
 //! the display rate (60 Hz on a usual screen) while frames arrive at 15–30 fps; each
 //! redraw shows [`Interpolator::sample`] of the last two frames (one frame interval
-//! behind the data, never extrapolated). Closing the window calls the `on_close` hook
+//! behind the data, never extrapolated); where presenting does not block (Xvfb has no
+//! vblank), the loop waits out the rest of a 60 Hz interval itself. Closing the window calls the `on_close` hook
 //! given to [`Display::run`] (the binary raises SIGINT, so the daemon stops as on Ctrl-C)
 //! and ends the loop.
 
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use glam::Vec3;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
-use winit::event::WindowEvent;
-use winit::event_loop::{ActiveEventLoop, EventLoop, EventLoopProxy, OwnedDisplayHandle};
+use winit::event::{StartCause, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy, OwnedDisplayHandle};
 use winit::window::{Window, WindowId};
 
 use super::{AvatarRenderer, Framing, Gpu, Interpolator, RenderError, RenderMesh};
+
+/// The display interval held when presenting does not wait for vsync (Xvfb, some
+/// compositors): 60 Hz.
+const DISPLAY_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 60);
 
 /// What the daemon hands the window.
 #[derive(Debug)]
@@ -126,6 +131,7 @@ impl Display {
             interp: Interpolator::new(),
             t0: Instant::now(),
             first: None,
+            last_present: None,
             report: WindowReport::default(),
             error: None,
         };
@@ -160,6 +166,7 @@ struct App<F> {
     interp: Interpolator,
     t0: Instant,
     first: Option<Instant>,
+    last_present: Option<Instant>,
     report: WindowReport,
     error: Option<WindowError>,
 }
@@ -252,7 +259,9 @@ impl<F: FnMut()> App<F> {
         live.window.pre_present_notify();
         live.gpu.queue.present(texture);
         self.report.presented += 1;
-        self.first.get_or_insert_with(Instant::now);
+        let now = Instant::now();
+        self.first.get_or_insert(now);
+        self.last_present = Some(now);
         Ok(true)
     }
 
@@ -263,6 +272,15 @@ impl<F: FnMut()> App<F> {
 }
 
 impl<F: FnMut()> ApplicationHandler<Shown> for App<F> {
+    fn new_events(&mut self, event_loop: &ActiveEventLoop, cause: StartCause) {
+        if let StartCause::ResumeTimeReached { .. } = cause {
+            event_loop.set_control_flow(ControlFlow::Wait);
+            if let Some(live) = &self.live {
+                live.window.request_redraw();
+            }
+        }
+    }
+
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         if self.live.is_some() {
             return;
@@ -313,11 +331,17 @@ impl<F: FnMut()> ApplicationHandler<Shown> for App<F> {
                 }
             }
             WindowEvent::RedrawRequested => match self.redraw() {
-                // Continuous redraw: Fifo blocks in presenting, so vsync sets the pace.
+                // Continuous redraw: Fifo blocks in presenting, so vsync sets the pace;
+                // when it did not block, wait for the next 60 Hz tick (`new_events`).
                 // Otherwise the next frame from the daemon asks for a redraw.
                 Ok(true) => {
-                    if let Some(live) = &self.live {
-                        live.window.request_redraw();
+                    let next = self.last_present.map(|t| t + DISPLAY_INTERVAL);
+                    match (next, &self.live) {
+                        (Some(next), Some(_)) if next > Instant::now() => {
+                            event_loop.set_control_flow(ControlFlow::WaitUntil(next));
+                        }
+                        (_, Some(live)) => live.window.request_redraw(),
+                        _ => {}
                     }
                 }
                 Ok(false) => {}
