@@ -434,3 +434,102 @@ fn sigterm_during_a_call_says_bye_to_the_caller_and_writes_the_stats() {
     assert!((12..=15).contains(&received), "{stats}");
     assert_eq!(stats["avatar"], "female");
 }
+
+/// `listen --window --once` under its own Xvfb: a call's frames reach the window, which
+/// presents them, and the daemon ending closes it; skipped without Xvfb.
+#[test]
+fn listen_window_shows_a_call_and_closes_when_the_daemon_ends() {
+    let Ok(mut xvfb) = Command::new("Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "800x600x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+    else {
+        println!("skipped: Xvfb is not installed (.ci/window installs xvfb)");
+        return;
+    };
+    let mut n = String::new();
+    BufReader::new(xvfb.stdout.take().unwrap())
+        .read_line(&mut n)
+        .unwrap();
+    let dir = temp_dir("window");
+    let (packets, calib, times) = recorded();
+    let mut child = Command::new(BIN)
+        .args([
+            "listen",
+            "--bind",
+            "127.0.0.1:0",
+            "--window",
+            "--once",
+            "--size",
+            "160x120",
+        ])
+        .arg("--state-dir")
+        .arg(dir.join("state"))
+        .env("XDG_RUNTIME_DIR", &dir)
+        .env("DISPLAY", format!(":{}", n.trim()))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap())
+        .lines()
+        .map(|l| l.unwrap());
+    let addr: std::net::SocketAddr = lines
+        .find(|l| l.contains("listening on"))
+        .unwrap()
+        .rsplit(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let fp = lines.find(|l| l.contains("fingerprint")).unwrap();
+    let fp = Fingerprint::parse(fp.rsplit(' ').next().unwrap()).unwrap();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let s = connect(addr, ServerTrust::Pin(fp), Hello::new(30.0, 640, 480))
+            .await
+            .unwrap();
+        s.send_control(&Control::Calibration(calib.clone()))
+            .await
+            .unwrap();
+        let t0 = Instant::now();
+        for (k, p) in packets.iter().enumerate() {
+            tokio::time::sleep_until((t0 + Duration::from_micros(times[k] - times[0])).into()).await;
+            s.send_frame(p).unwrap();
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+        let bye = Bye {
+            reason: "test over".into(),
+            frames_sent: packets.len() as u64,
+        };
+        s.send_control(&Control::Bye(bye)).await.unwrap();
+        let _ = tokio::time::timeout(Duration::from_secs(10), s.closed()).await;
+    });
+    let out = child.wait_with_output().unwrap();
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let report = err.lines().find(|l| l.starts_with("window: ")).expect(&err);
+    println!("{report}");
+    let num = |after: &str| -> u64 {
+        let (_, rest) = report.split_once(after).unwrap();
+        rest.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    // "window: N pictures presented in … for M frames received, on …"
+    let (presented, frames) = (num("window: "), num(" for "));
+    assert!(frames >= FRAMES as u64 - 3 && frames <= FRAMES as u64, "{report}");
+    assert!(presented > 0, "{report}");
+}
