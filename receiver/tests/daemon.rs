@@ -530,6 +530,6 @@ fn listen_window_shows_a_call_and_closes_when_the_daemon_ends() {
     };
     // "window: N pictures presented in … for M frames received, on …"
     let (presented, frames) = (num("window: "), num(" for "));
-    assert!(frames >= FRAMES as u64 - 3 && frames <= FRAMES as u64, "{report}");
+    assert!((FRAMES - 3..=FRAMES).contains(&frames), "{report}");
     assert!(presented > 0, "{report}");
 }
