@@ -366,7 +366,13 @@ async fn the_shutdown_signal_ends_the_call_with_bye() {
     assert_eq!(bye.frames_sent, report.frames_sent);
     assert_eq!(bye.reason, "the sender was stopped");
     let captured = tracked.lock().unwrap().len() as u64;
-    assert_eq!(captured, report.frames_captured);
+    // The tap sees a frame as it is tracked; one tracked just as the stop came may not
+    // have reached the count of captured frames.
+    assert!(
+        captured == report.frames_captured || captured == report.frames_captured + 1,
+        "tapped {captured}, captured {}",
+        report.frames_captured
+    );
     // 1.5 s at 15 fps, whatever the connection set-up took of it.
     assert!((5..=24).contains(&captured), "{captured} frames");
 }
