@@ -47,6 +47,8 @@ pub struct DemoOptions {
     pub out: PathBuf,
     /// The avatar the receiver shows.
     pub avatar: String,
+    /// Ends the call early when notified (the demo's window being closed).
+    pub stop: Option<Arc<tokio::sync::Notify>>,
 }
 
 /// The demo's figures: the keys of BRIEF.md ("Machine-readable reports") and a few more.
@@ -190,7 +192,14 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
                 }
             })
         };
-        let sent = run(send, capture, std::future::pending()).await;
+        let stop = opts.stop.clone();
+        let shutdown = async move {
+            match stop {
+                Some(n) => n.notified().await,
+                None => std::future::pending().await,
+            }
+        };
+        let sent = run(send, capture, shutdown).await;
         let stats = receiver.await;
         ticker.abort();
         (sent, stats)

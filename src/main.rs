@@ -66,6 +66,10 @@ struct DemoArgs {
     /// Write the machine-readable report (JSON) here.
     #[arg(long, value_name = "report.json")]
     report: Option<std::path::PathBuf>,
+    /// Show the avatar live in a window as the call goes (60 Hz, interpolated);
+    /// closing it ends the call.
+    #[arg(long)]
+    window: bool,
 }
 
 #[derive(clap::Args)]
@@ -154,6 +158,7 @@ impl Default for DemoArgs {
             out: "out/demo".into(),
             avatar: "female".into(),
             report: None,
+            window: false,
         }
     }
 }
@@ -164,8 +169,13 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         fps: args.fps,
         out: args.out,
         avatar: args.avatar,
+        stop: None,
     };
-    let report = facecast::demo::run_demo(&opts)?;
+    let report = if args.window {
+        demo_in_window(opts)?
+    } else {
+        facecast::demo::run_demo(&opts)?
+    };
     if let Some(path) = &args.report {
         let json = serde_json::to_string_pretty(&report).context("serializing the report")? + "\n";
         std::fs::write(path, json).with_context(|| format!("writing the report {}", path.display()))?;
@@ -175,6 +185,34 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         .write_all(report.to_string().as_bytes())
         .context("writing to stdout")?;
     Ok(())
+}
+
+/// The demo with a window: winit's event loop on the main thread, the call on another
+/// (the receiver hands the window its frames, as `facecast-receiver listen --window`
+/// does). Closing the window ends the call; the call ending closes the window.
+fn demo_in_window(mut opts: facecast::demo::DemoOptions) -> anyhow::Result<facecast::demo::DemoReport> {
+    use facecast_receiver::render::window::{Display, Shown};
+    let display =
+        Display::new(false).context("opening the demo's window; without a screen leave out --window")?;
+    facecast_receiver::daemon::display::show_in(display.sender());
+    let stop = std::sync::Arc::new(tokio::sync::Notify::new());
+    opts.stop = Some(stop.clone());
+    let closer = display.sender();
+    let call = std::thread::Builder::new().name("demo".into()).spawn(move || {
+        let r = facecast::demo::run_demo(&opts);
+        closer.send(Shown::Stop);
+        r
+    })?;
+    let shown = display.run("facecast demo", (640, 480), move || stop.notify_one());
+    let report = call
+        .join()
+        .map_err(|_| anyhow::anyhow!("the demo thread panicked"))??;
+    let shown = shown?;
+    eprintln!(
+        "window: {} pictures presented in {:.1} s for {} frames received",
+        shown.presented, shown.seconds, shown.frames
+    );
+    Ok(report)
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {

@@ -266,6 +266,7 @@ async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
     let (tx, rx) = mpsc::unbounded_channel();
     let reader = {
         let session = session.clone();
+        let quiet = ctx.args.quiet;
         let t0 = Instant::now();
         tokio::spawn(async move {
             loop {
@@ -287,7 +288,9 @@ async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
                     }
                     Ok(None) => break,
                     Err(e) => {
-                        eprintln!("\ncall from {from}: control stream: {e}");
+                        if !quiet {
+                            eprintln!("\ncall from {from}: control stream: {e}");
+                        }
                         break;
                     }
                 }
