@@ -139,15 +139,7 @@ fn call(args: CallArgs) -> anyhow::Result<()> {
         println!("call with: facecast call {addr} --pin {fp}");
         let _ = std::io::stdout().flush();
     }))?;
-    if let Some(path) = &args.report {
-        let json = serde_json::to_string_pretty(&report).context("serializing the report")? + "\n";
-        std::fs::write(path, json).with_context(|| format!("writing the report {}", path.display()))?;
-    }
-    std::io::stdout()
-        .lock()
-        .write_all(report.to_string().as_bytes())
-        .context("writing to stdout")?;
-    Ok(())
+    emit(&report, args.report.as_deref())
 }
 
 impl Default for DemoArgs {
@@ -176,15 +168,7 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
     } else {
         facecast::demo::run_demo(&opts)?
     };
-    if let Some(path) = &args.report {
-        let json = serde_json::to_string_pretty(&report).context("serializing the report")? + "\n";
-        std::fs::write(path, json).with_context(|| format!("writing the report {}", path.display()))?;
-    }
-    std::io::stdout()
-        .lock()
-        .write_all(report.to_string().as_bytes())
-        .context("writing to stdout")?;
-    Ok(())
+    emit(&report, args.report.as_deref())
 }
 
 /// The demo with a window: winit's event loop on the main thread, the call on another
@@ -272,15 +256,22 @@ fn eval(
         reports.push(r?);
     }
     let summary = facecast::eval::summarize(reports, avatar);
-    if let Some(path) = report {
-        let json = serde_json::to_string_pretty(&summary).context("serializing the report")? + "\n";
-        std::fs::write(path, json).with_context(|| format!("writing the report {}", path.display()))?;
+    emit(&summary, report)
+}
+
+/// Print a report on stdout and, when asked, write it as JSON too.
+fn emit(
+    report: &(impl serde::Serialize + std::fmt::Display),
+    json: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(report).context("serializing the report")? + "\n";
+        std::fs::write(path, text).with_context(|| format!("writing the report {}", path.display()))?;
     }
     std::io::stdout()
         .lock()
-        .write_all(summary.to_string().as_bytes())
-        .context("writing to stdout")?;
-    Ok(())
+        .write_all(report.to_string().as_bytes())
+        .context("writing to stdout")
 }
 
 fn main() -> ExitCode {
