@@ -18,7 +18,7 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use facecast_protocol::control::{Control, Hello};
-use facecast_receiver::daemon::listen::{DEFAULT_AVATAR, ReceiveSide, receive_call};
+use facecast_receiver::daemon::listen::{DEFAULT_AVATAR, PeerClock, ReceiveSide, receive_call};
 use facecast_receiver::daemon::stats::StatsFile;
 use facecast_receiver::render::{Gpu, LoadedAvatar, load_avatar};
 use facecast_sender::daemon::{Capture, PeerTap, SendOptions, SendReport, SenderClock, StatusOutput};
@@ -130,7 +130,8 @@ pub struct Direction {
     pub payload_kbps: f64,
     /// UDP bytes with UDP/IPv4 headers, kbit/s.
     pub wire_kbps: f64,
-    /// Median capture-to-arrival latency, ms (incoming direction only).
+    /// Median latency from capture on the peer's clock to our rendered picture, ms
+    /// (incoming direction only).
     pub latency_ms_p50: Option<f64>,
     /// 99th percentile of the same.
     pub latency_ms_p99: Option<f64>,
@@ -318,7 +319,7 @@ pub async fn run_call(
         quiet: true,
         owns_session: false,
         origin: clock.origin(),
-        peer_offset_ms: Some(offset_rx),
+        peer_clock: PeerClock::Offset(offset_rx),
         stop,
     };
     let peer = session.remote_address().to_string();
@@ -405,7 +406,7 @@ impl std::fmt::Display for CallReport {
         )?;
         writeln!(
             f,
-            "  latency   {} median, {} 99th percentile (capture on the peer's clock to arrival on ours)",
+            "  latency   {} median, {} 99th percentile (capture on the peer's clock to the picture rendered on ours)",
             opt(self.incoming.latency_ms_p50),
             opt(self.incoming.latency_ms_p99)
         )?;

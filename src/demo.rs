@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 use anyhow::{Context, bail};
 use facecast_receiver::daemon::listen::{ListenArgs, listen};
 use facecast_receiver::daemon::stats::StatsFile;
-use facecast_sender::daemon::{Capture, SendOptions, StatusOutput, run};
+use facecast_sender::daemon::{Capture, SendOptions, SenderClock, StatusOutput, run};
 use facecast_sender::overlay::{RgbImage, overlay};
 use facecast_sender::source::sim::{SimSource, load_script};
 use facecast_session::{Identity, ServerTrust};
@@ -123,6 +123,8 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     let bind = free_port().context("finding a free UDP port on 127.0.0.1")?;
     let stats_path = opts.out.join("stats.json");
     let record_path = opts.out.join("avatar.y4m");
+    // Sender and receiver read one clock, so latency needs no estimate.
+    let clock = SenderClock::start();
     let listen_args = ListenArgs {
         bind,
         avatar: Some(opts.avatar.clone()),
@@ -134,6 +136,7 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         size: SIZE,
         once: true,
         quiet: true,
+        same_clock: Some(clock.origin()),
     };
 
     let collected = Arc::new(Mutex::new(Collected {
@@ -172,6 +175,7 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     send.frames = Some(frames);
     send.avatar = Some(opts.avatar.clone());
     send.output = StatusOutput::Quiet;
+    send.clock = clock;
 
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -371,9 +375,12 @@ impl std::fmt::Display for DemoReport {
         )?;
         writeln!(
             f,
-            "  latency     {} median, {} 99th percentile (capture to arrival)",
+            "  latency     {} median, {} 99th percentile, capture to rendered picture ({}); of which capture to arrival {} / {}",
             opt(self.call.latency_ms_p50, " ms", 1),
-            opt(self.call.latency_ms_p99, " ms", 1)
+            opt(self.call.latency_ms_p99, " ms", 1),
+            self.call.latency_clock.as_deref().unwrap_or("no frames"),
+            opt(self.call.arrival_latency_ms_p50, " ms", 1),
+            opt(self.call.arrival_latency_ms_p99, " ms", 1)
         )?;
         writeln!(
             f,

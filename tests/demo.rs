@@ -32,10 +32,12 @@ fn a_short_demo_reports_the_call_and_writes_its_pictures() {
     // its pacing on a loaded machine skips frames and sends a little less.
     assert!((14.5..=15.5).contains(&n("payload_kbps_up")), "{v}");
     assert!(n("wire_kbps_up") > n("payload_kbps_up"), "{v}");
-    assert!(
-        n("latency_ms_p50") >= 0.0 && n("latency_ms_p99") >= n("latency_ms_p50"),
-        "{v}"
-    );
+    // Capture to rendered picture on the one clock sender and receiver share: no
+    // earlier than the datagram's arrival, which is no earlier than the capture.
+    assert_eq!(v["latency_clock"], "one clock", "{v}");
+    assert!(n("arrival_latency_ms_p50") > 0.0, "{v}");
+    assert!(n("latency_ms_p50") > n("arrival_latency_ms_p50"), "{v}");
+    assert!(n("latency_ms_p99") >= n("latency_ms_p50"), "{v}");
     // The tracker found the face and its error is a few pixels, not the frame size.
     let err = n("point_error_px_mean");
     assert!(err > 0.0 && err < 10.0, "point error {err}");

@@ -108,6 +108,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 size,
                 once,
                 quiet: false,
+                same_clock: None,
             };
             if window {
                 return listen_in_window(args);

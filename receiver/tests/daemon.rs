@@ -231,6 +231,10 @@ fn listen_takes_one_call_over_quic_records_it_and_writes_the_stats() {
     assert!(n("wire_kbps_down") > 0.0, "{stats}");
     let (p50, p99) = (n("latency_ms_p50"), n("latency_ms_p99"));
     assert!((0.0..1000.0).contains(&p50) && p99 >= p50, "{stats}");
+    // Separate processes, unknown clocks: estimated from the fastest frame, and the
+    // rendered picture comes after the arrival.
+    assert_eq!(stats["latency_clock"], "estimated", "{stats}");
+    assert!(p50 > n("arrival_latency_ms_p50"), "{stats}");
     assert_eq!(stats["avatar"], "male");
 
     // One recorded picture per frame received, of the size asked, showing the avatar,

@@ -18,7 +18,7 @@ use facecast_protocol::control::{Bye, Control, Hello, RefuseReason};
 use facecast_session::{Acceptor, AdmissionPolicy, Identity, Incoming, Session, default_state_dir};
 use tokio::sync::{mpsc, watch};
 
-use super::stats::{Latency, StatsFile};
+use super::stats::{Clocks, Latency, StatsFile};
 pub use super::worker::Recording;
 use super::worker::Worker;
 
@@ -55,6 +55,9 @@ pub struct ListenArgs {
     pub once: bool,
     /// Print nothing but errors: no banner, no status line (the caller reports).
     pub quiet: bool,
+    /// The zero of the caller's capture clock, when the caller runs in this process
+    /// (`facecast demo`): latency is then measured on that one clock.
+    pub same_clock: Option<Instant>,
 }
 
 /// Shared by the accept loop and the call.
@@ -304,8 +307,11 @@ async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
         recording: ctx.recording.clone(),
         quiet: ctx.args.quiet,
         owns_session: true,
-        origin: Instant::now(),
-        peer_offset_ms: None,
+        origin: ctx.args.same_clock.unwrap_or_else(Instant::now),
+        peer_clock: match ctx.args.same_clock {
+            Some(_) => PeerClock::Same,
+            None => PeerClock::Unknown,
+        },
         stop: ctx.stop.clone(),
     };
     let r = receive_call(session, &hello, loaded, rx, side).await;
@@ -329,14 +335,25 @@ pub struct ReceiveSide {
     /// This half owns the session: it says Bye when stopped and closes the session at
     /// the end. A two-way call's sending half owns it instead (`facecast call`).
     pub owns_session: bool,
-    /// Arrival times are read on a clock whose zero is this instant.
+    /// Arrival and render times are read on a clock whose zero is this instant.
     pub origin: Instant,
-    /// The peer's clock minus ours, ms, as a call estimates it with Ping/Pong (RFC 5905
-    /// §8), when both clocks count from one epoch: latency is then `arrival − capture +
-    /// offset`. Without it, latency is estimated from the fastest frame ([`Latency`]).
-    pub peer_offset_ms: Option<watch::Receiver<Option<f64>>>,
+    /// How the peer's capture clock relates to that clock.
+    pub peer_clock: PeerClock,
     /// Becomes true when the daemon stops.
     pub stop: watch::Receiver<bool>,
+}
+
+/// How the peer's capture clock relates to the receiving side's clock, which decides
+/// how latency is measured.
+#[derive(Clone, Debug)]
+pub enum PeerClock {
+    /// Nothing is known: latency is estimated from the fastest frame ([`Latency`]).
+    Unknown,
+    /// The peer's capture clock is ours (one process, one origin): latency is exact.
+    Same,
+    /// The peer's clock minus ours, ms, as a call estimates it with Ping/Pong (RFC 5905
+    /// §8), both counting from one epoch; `None` until the first estimate.
+    Offset(watch::Receiver<Option<f64>>),
 }
 
 /// The receiving half of one established call: the peer's datagrams and control
@@ -361,6 +378,7 @@ pub async fn receive_call(
         loaded.framing,
         side.size,
         side.recording.clone(),
+        side.origin,
     )?;
     let mut stats = StatsFile {
         avatar: loaded.avatar.name().to_string(),
@@ -376,15 +394,15 @@ pub async fn receive_call(
     let mut bye = false;
     let on_frame = |bytes: [u8; 64], pipeline: &mut Pipeline, latency: &mut Latency| {
         let now = Instant::now();
-        if let Ok(h) = peek(&bytes) {
+        let capture_ms = peek(&bytes).ok().map(|h| {
             latency.push(
                 h.time_ms,
                 now.saturating_duration_since(origin).as_secs_f64() * 1e3,
-            );
-        }
+            )
+        });
         let before = pipeline.stats().order.delivered;
         pipeline.push_datagram(&bytes, now);
-        render_delivered(pipeline, &worker, before, now);
+        render_delivered(pipeline, &worker, before, now, capture_ms);
     };
     loop {
         tokio::select! {
@@ -414,7 +432,7 @@ pub async fn receive_call(
                     let (now, before) = (Instant::now(), pipeline.stats().order.delivered);
                     match pipeline.push_calibration(c, now) {
                         // Datagrams that overtook it are delivered now.
-                        Ok(()) => render_delivered(&mut pipeline, &worker, before, now),
+                        Ok(()) => render_delivered(&mut pipeline, &worker, before, now, None),
                         Err(why) => eprintln!("\nignored the calibration of epoch {epoch}: {why}"),
                     }
                 }
@@ -446,14 +464,20 @@ pub async fn receive_call(
     stats.payload_kbps_up = rate.payload_kbps_rx;
     stats.wire_kbps_up = rate.wire_kbps_rx;
     stats.wire_kbps_down = rate.wire_kbps_tx;
-    let offset = side.peer_offset_ms.as_ref().and_then(|o| *o.borrow());
-    (stats.latency_ms_p50, stats.latency_ms_p99) = match offset {
-        Some(off) => (
-            latency.quantile_synced(0.5, off),
-            latency.quantile_synced(0.99, off),
-        ),
-        None => (latency.quantile(0.5, rtt_ms), latency.quantile(0.99, rtt_ms)),
+    let (clocks, how) = match &side.peer_clock {
+        PeerClock::Same => (Clocks::Synced { offset_ms: 0.0 }, "one clock"),
+        PeerClock::Offset(o) => match *o.borrow() {
+            Some(offset_ms) => (Clocks::Synced { offset_ms }, "ping offset"),
+            None => (Clocks::Estimated { rtt_ms }, "estimated"),
+        },
+        PeerClock::Unknown => (Clocks::Estimated { rtt_ms }, "estimated"),
     };
+    let rendered = counters.rendered_ms.lock().map(|v| v.clone()).unwrap_or_default();
+    stats.latency_ms_p50 = latency.quantile_of(&rendered, 0.5, clocks);
+    stats.latency_ms_p99 = latency.quantile_of(&rendered, 0.99, clocks);
+    stats.arrival_latency_ms_p50 = latency.arrival_quantile(0.5, clocks);
+    stats.arrival_latency_ms_p99 = latency.arrival_quantile(0.99, clocks);
+    stats.latency_clock = Some(how.to_string());
     stats.frames_rendered = counters.rendered.load(std::sync::atomic::Ordering::Relaxed);
     stats.frames_recorded = counters.recorded.load(std::sync::atomic::Ordering::Relaxed);
     stats.duration_s = t0.elapsed().as_secs_f64();
@@ -463,12 +487,21 @@ pub async fn receive_call(
 /// Render one picture per frame the pipeline delivered since `before` (several at
 /// once when held datagrams are released), so a recording keeps one picture per
 /// frame received and its frame rate stays the sender's.
-fn render_delivered(pipeline: &mut Pipeline, worker: &Worker, before: u64, now: Instant) {
+///
+/// The last picture is stamped with `capture_ms`, the capture time of the datagram that
+/// caused it, for the capture-to-rendered latency.
+fn render_delivered(
+    pipeline: &mut Pipeline,
+    worker: &Worker,
+    before: u64,
+    now: Instant,
+    capture_ms: Option<u64>,
+) {
     let delivered = pipeline.stats().order.delivered.saturating_sub(before);
     if delivered > 0 {
         let posed = pipeline.frame_at(now).posed;
-        for _ in 0..delivered {
-            worker.submit(posed);
+        for k in 1..=delivered {
+            worker.submit(posed, capture_ms.filter(|_| k == delivered));
         }
     }
 }
@@ -496,8 +529,9 @@ impl Status {
         }
         let mut s = StatsFile::default();
         s.set_pipeline(&pipeline.stats());
+        let rtt_ms = now.rtt.as_secs_f64() * 1e3;
         let lat = latency
-            .quantile(0.5, now.rtt.as_secs_f64() * 1e3)
+            .arrival_quantile(0.5, Clocks::Estimated { rtt_ms })
             .map_or("–".into(), |l| format!("{l:.0} ms"));
         eprint!(
             "\r\x1b[K{:?}  up {:.2} kbit/s payload, {:.2} wire; down {:.2} wire | frames {} received, {} concealed, {} lost | latency {lat}",

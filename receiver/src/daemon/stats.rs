@@ -23,10 +23,19 @@ pub struct StatsFile {
     pub wire_kbps_up: f64,
     /// UDP bytes with UDP/IP headers, receiver to sender, kbit/s.
     pub wire_kbps_down: f64,
-    /// Median capture-to-arrival latency estimate, ms.
+    /// Median latency from capture (sender's clock) to the rendered picture (the
+    /// receiver's headless render read back), ms. On one clock in `facecast demo`, with
+    /// the Ping/Pong offset in `facecast call`, else estimated ([`Latency`]).
     pub latency_ms_p50: Option<f64>,
     /// 99th percentile of the same.
     pub latency_ms_p99: Option<f64>,
+    /// Median latency from capture to the datagram's arrival, ms (the network's share).
+    pub arrival_latency_ms_p50: Option<f64>,
+    /// 99th percentile of the same.
+    pub arrival_latency_ms_p99: Option<f64>,
+    /// How the latencies were measured: `"one clock"`, `"ping offset"` or
+    /// `"estimated"` (from the fastest frame and the RTT).
+    pub latency_clock: Option<String>,
     /// Frames rendered.
     pub frames_rendered: u64,
     /// Frames written to the recording.
@@ -60,57 +69,92 @@ impl StatsFile {
     }
 }
 
-/// Capture-to-arrival latency without synchronised clocks: each frame's
-/// `arrival − capture` on the two clocks is the latency plus a constant offset. The
-/// smallest such value is taken as the path's one-way delay, half the RTT (a frame
-/// with no queueing), so each frame's latency is `(arrival − capture) − min + RTT/2`.
+/// Latency from capture on the sender's clock to a moment on the receiver's clock
+/// (arrival, or the rendered picture), frame by frame.
+///
+/// Each sample is `t − capture` read on the two clocks: the latency plus the clocks'
+/// offset. When the offset is known (the two ends share a clock, as in `facecast demo`,
+/// or a call estimated it with Ping/Pong, RFC 5905 §8) it is added back
+/// ([`Clocks::Synced`]). Otherwise the smallest `arrival − capture` is taken as the
+/// path's one-way delay, half the RTT (a frame with no queueing), and every sample is
+/// measured from there ([`Clocks::Estimated`]).
 #[derive(Clone, Debug, Default)]
 pub struct Latency {
-    offsets_ms: Vec<f64>,
+    arrivals_ms: Vec<f64>,
     last_capture_ms: Option<u64>,
 }
 
+/// How the sender's clock relates to the receiver's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Clocks {
+    /// The capture clock minus the receiver's clock is `offset_ms`, both counting from
+    /// one epoch.
+    Synced {
+        /// Capture clock minus receiver clock, ms.
+        offset_ms: f64,
+    },
+    /// Unknown offset: estimated from the fastest frame and the round-trip time.
+    Estimated {
+        /// The connection's round-trip time, ms.
+        rtt_ms: f64,
+    },
+}
+
+/// Samples kept per call at most (a 30 fps call of over nine hours), so a long call
+/// cannot grow them without bound.
+pub const MAX_LATENCY_SAMPLES: usize = 1_000_000;
+
 impl Latency {
     /// A frame captured at `capture_ms_wire` (the packet's 20-bit wrapped milliseconds)
-    /// arrived at `arrival_ms` on the receiver's clock.
-    pub fn push(&mut self, capture_ms_wire: u32, arrival_ms: f64) {
+    /// arrived at `arrival_ms` on the receiver's clock. Returns the capture time
+    /// extended past the wire's wrap, the base of [`Latency::sample`].
+    pub fn push(&mut self, capture_ms_wire: u32, arrival_ms: f64) -> u64 {
         let capture = match self.last_capture_ms {
             Some(r) => facecast_protocol::codec::extend(r, capture_ms_wire as u64, 20),
             None => capture_ms_wire as u64,
         };
         self.last_capture_ms = Some(capture);
-        if self.offsets_ms.len() < 1_000_000 {
-            self.offsets_ms.push(arrival_ms - capture as f64);
+        if self.arrivals_ms.len() < MAX_LATENCY_SAMPLES {
+            self.arrivals_ms.push(Latency::sample(capture, arrival_ms));
         }
+        capture
     }
 
-    /// The `p`-quantile (0..1) of the estimate with round-trip time `rtt_ms`.
-    pub fn quantile(&self, p: f64, rtt_ms: f64) -> Option<f64> {
-        if self.offsets_ms.is_empty() {
-            return None;
-        }
-        let mut v = self.offsets_ms.clone();
-        v.sort_by(f64::total_cmp);
-        let min = v[0];
-        let k = ((v.len() - 1) as f64 * p.clamp(0.0, 1.0)).round() as usize;
-        Some(v[k] - min + rtt_ms / 2.0)
+    /// The raw sample of a frame captured at `capture_ms` (extended, sender clock) and
+    /// seen at `at_ms` (receiver clock): latency plus the clocks' offset.
+    pub fn sample(capture_ms: u64, at_ms: f64) -> f64 {
+        at_ms - capture_ms as f64
     }
 
-    /// The `p`-quantile (0..1) when the arrival clock and the capture clock count from
-    /// one epoch and differ by `offset_ms` (capture clock minus arrival clock, RFC 5905
-    /// §8): each frame's latency is `arrival − capture + offset`, taken modulo the
-    /// packet's 2^20 ms clock into −2^19..2^19 ms, since a packet carries only the low
-    /// 20 bits of its capture time.
-    pub fn quantile_synced(&self, p: f64, offset_ms: f64) -> Option<f64> {
-        if self.offsets_ms.is_empty() {
+    /// The `p`-quantile (0..1) of capture-to-arrival latency, ms.
+    pub fn arrival_quantile(&self, p: f64, clocks: Clocks) -> Option<f64> {
+        self.quantile_of(&self.arrivals_ms, p, clocks)
+    }
+
+    /// The `p`-quantile (0..1) of latency from capture to the moments in `samples`
+    /// (raw samples from [`Latency::sample`], e.g. when each picture was rendered), ms,
+    /// on the same clock base as the arrivals.
+    pub fn quantile_of(&self, samples: &[f64], p: f64, clocks: Clocks) -> Option<f64> {
+        if samples.is_empty() {
             return None;
         }
         let wrap = (1u64 << 20) as f64;
-        let mut v: Vec<f64> = self
-            .offsets_ms
-            .iter()
-            .map(|d| (d + offset_ms + wrap / 2.0).rem_euclid(wrap) - wrap / 2.0)
-            .collect();
+        let mut v: Vec<f64> = match clocks {
+            // A packet carries only the low 20 bits of its capture time, so with the
+            // receiver's clock counting from another epoch the sum is taken modulo
+            // 2^20 ms into −2^19..2^19 ms.
+            Clocks::Synced { offset_ms } => samples
+                .iter()
+                .map(|d| (d + offset_ms + wrap / 2.0).rem_euclid(wrap) - wrap / 2.0)
+                .collect(),
+            Clocks::Estimated { rtt_ms } => {
+                let min = self.arrivals_ms.iter().copied().fold(f64::INFINITY, f64::min);
+                if !min.is_finite() {
+                    return None;
+                }
+                samples.iter().map(|d| d - min + rtt_ms / 2.0).collect()
+            }
+        };
         v.sort_by(f64::total_cmp);
         let k = ((v.len() - 1) as f64 * p.clamp(0.0, 1.0)).round() as usize;
         Some(v[k])
@@ -124,20 +168,22 @@ mod tests {
     #[test]
     fn latency_is_relative_to_the_fastest_frame_plus_half_the_rtt() {
         let mut l = Latency::default();
-        assert!(l.quantile(0.5, 10.0).is_none());
+        let est = Clocks::Estimated { rtt_ms: 10.0 };
+        assert!(l.arrival_quantile(0.5, est).is_none());
         // Clocks 5000 ms apart; delays 20, 20, 30, 60 ms.
         for (k, d) in [20.0, 20.0, 30.0, 60.0].iter().enumerate() {
             let cap = (k as u32) * 33;
             l.push(cap, 5000.0 + cap as f64 + d);
         }
-        assert_eq!(l.quantile(0.0, 10.0), Some(5.0));
-        assert_eq!(l.quantile(1.0, 10.0), Some(45.0));
+        assert_eq!(l.arrival_quantile(0.0, est), Some(5.0));
+        assert_eq!(l.arrival_quantile(1.0, est), Some(45.0));
     }
 
     #[test]
     fn synced_latency_adds_the_offset_and_ignores_the_wire_wrap() {
         let mut l = Latency::default();
-        assert!(l.quantile_synced(0.5, 0.0).is_none());
+        let synced = Clocks::Synced { offset_ms: 3000.0 };
+        assert!(l.arrival_quantile(0.5, synced).is_none());
         // The receiver's clock is 3 s behind the sender's and 40 wraps ahead of the
         // packet's 20-bit milliseconds; delays 20 and 30 ms.
         let wrap = (1u64 << 20) as f64;
@@ -145,8 +191,8 @@ mod tests {
             let cap = 1000 + (k as u32) * 33;
             l.push(cap, 40.0 * wrap + cap as f64 - 3000.0 + d);
         }
-        assert_eq!(l.quantile_synced(0.0, 3000.0), Some(20.0));
-        assert_eq!(l.quantile_synced(1.0, 3000.0), Some(30.0));
+        assert_eq!(l.arrival_quantile(0.0, synced), Some(20.0));
+        assert_eq!(l.arrival_quantile(1.0, synced), Some(30.0));
     }
 
     #[test]
@@ -155,6 +201,28 @@ mod tests {
         let wrap = 1u32 << 20;
         l.push(wrap - 10, 0.0);
         l.push(5, 15.0);
-        assert_eq!(l.quantile(1.0, 0.0), Some(0.0));
+        assert_eq!(
+            l.arrival_quantile(1.0, Clocks::Estimated { rtt_ms: 0.0 }),
+            Some(0.0)
+        );
+    }
+
+    #[test]
+    fn rendered_latency_adds_the_time_after_arrival_on_either_clock_base() {
+        let mut l = Latency::default();
+        // Clocks 5000 ms apart, 20 ms on the wire; rendered 9 and 12 ms after arrival.
+        let mut rendered = Vec::new();
+        for (k, r) in [9.0, 12.0].iter().enumerate() {
+            let cap = (k as u32) * 33;
+            let arrival = 5000.0 + cap as f64 + 20.0;
+            let c = l.push(cap, arrival);
+            rendered.push(Latency::sample(c, arrival + r));
+        }
+        let est = Clocks::Estimated { rtt_ms: 40.0 };
+        assert_eq!(l.quantile_of(&rendered, 0.0, est), Some(29.0));
+        assert_eq!(l.quantile_of(&rendered, 1.0, est), Some(32.0));
+        let synced = Clocks::Synced { offset_ms: -5000.0 };
+        assert_eq!(l.quantile_of(&rendered, 1.0, synced), Some(32.0));
+        assert_eq!(l.arrival_quantile(1.0, synced), Some(20.0));
     }
 }
