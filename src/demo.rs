@@ -140,7 +140,9 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     };
 
     let collected = Arc::new(Mutex::new(Collected {
-        scorer: Scorer::new("built-in performance"),
+        // The sender announces the simulated camera (its source knows it), so the
+        // receiver inverts the pinhole; score as it does.
+        scorer: Scorer::new("built-in performance").with_camera(sim_camera(&script)),
         frames: 0,
         span_us: None,
         error: None,
@@ -401,4 +403,13 @@ impl std::fmt::Display for DemoReport {
             self.out.display()
         )
     }
+}
+
+/// The simulated camera a script is rendered through, as the sender announces it.
+fn sim_camera(script: &facecast_sim::script::Script) -> Option<facecast_protocol::Pinhole> {
+    let c = facecast_sim::camera::Camera::with_size(script.width, script.height);
+    Some(facecast_protocol::Pinhole {
+        focal_px: c.focal_px,
+        principal: c.centre.to_array(),
+    })
 }

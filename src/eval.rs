@@ -24,7 +24,9 @@ use anyhow::Context;
 use facecast_protocol::codec::Reference;
 use facecast_protocol::points::{FEATURE_POINTS, PointKind};
 use facecast_protocol::record::FrameRecord;
-use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS, PointId, Pose, decode, encode};
+use facecast_protocol::{
+    Calibration, Epoch, FrameParams, NUM_POINTS, Pinhole, PointId, Pose, decode, encode,
+};
 use facecast_receiver::eval::{ApErrorReport, EvalConfig, EvalError, ap_error, ap_error_true_points};
 use facecast_sim::script::Script;
 use facecast_sim::simulator::Simulator;
@@ -450,13 +452,48 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 pub fn evaluate(
     named: &NamedScript,
     max_frames: Option<u64>,
+    progress: impl FnMut(u64),
+) -> anyhow::Result<ScriptReport> {
+    evaluate_with(named, max_frames, Geometry::Pinhole, progress)
+}
+
+/// Which camera model the sender and the receiver share.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Geometry {
+    /// The sender announces the simulated camera; the tracker calibrates through it and
+    /// the receiver inverts the pinhole (what `facecast-sender send` does).
+    #[default]
+    Pinhole,
+    /// The paper's weak perspective at both ends (a sender that does not know its
+    /// camera).
+    WeakPerspective,
+}
+
+/// [`evaluate`] with the camera model chosen.
+///
+/// # Errors
+/// As [`evaluate`].
+pub fn evaluate_with(
+    named: &NamedScript,
+    max_frames: Option<u64>,
+    geometry: Geometry,
     mut progress: impl FnMut(u64),
 ) -> anyhow::Result<ScriptReport> {
     let mut sim = Simulator::new(named.script.clone())
         .with_context(|| format!("simulating the script `{}`", named.name))?;
     let frames = max_frames.map_or(sim.frame_count(), |n| n.min(sim.frame_count()));
-    let mut tracker = Tracker::new(TrackerConfig::default());
-    let mut scorer = Scorer::new(&named.name);
+    // The tracker calibrates through the camera, which the sender announces, as
+    // `facecast-sender send` does with the simulated camera.
+    let c = sim.camera();
+    let camera = (geometry == Geometry::Pinhole).then_some(Pinhole {
+        focal_px: c.focal_px,
+        principal: c.centre.to_array(),
+    });
+    let mut tracker = Tracker::new(TrackerConfig {
+        camera,
+        ..TrackerConfig::default()
+    });
+    let mut scorer = Scorer::new(&named.name).with_camera(camera);
     for n in 0..frames {
         let sf = sim.render(n);
         let out = tracker
@@ -487,6 +524,7 @@ pub struct Scorer {
     prev_truth_face: Option<bool>,
     raw_sum: f64,
     raw_n: u64,
+    camera: Option<Pinhole>,
 }
 
 impl Scorer {
@@ -508,7 +546,16 @@ impl Scorer {
             prev_truth_face: None,
             raw_sum: 0.0,
             raw_n: 0,
+            camera: None,
         }
+    }
+
+    /// Score as a receiver that knows the sender's `camera` (its Hello said), which
+    /// inverts the pinhole; the tracker must then have calibrated through the same
+    /// camera ([`TrackerConfig::camera`]).
+    pub fn with_camera(mut self, camera: Option<Pinhole>) -> Scorer {
+        self.camera = camera;
+        self
     }
 
     /// Score the next frame: what the tracker made of it and the truth of the same
@@ -531,6 +578,7 @@ impl Scorer {
             prev_truth_face,
             raw_sum,
             raw_n,
+            camera: _,
         } = self;
         let named_name = rep.script.clone();
         if let Some(c) = &out.calibration {
@@ -605,6 +653,7 @@ impl Scorer {
             reacquire,
             raw_sum,
             raw_n,
+            camera,
             ..
         } = self;
         let named_name = rep.script.clone();
@@ -632,7 +681,10 @@ impl Scorer {
         rep.gaze_rms_deg = mean(sums.gaze_sq, sums.gaze_n).sqrt();
 
         // AP error: each epoch's frames against its calibration.
-        let cfg = EvalConfig::default();
+        let cfg = EvalConfig {
+            camera,
+            ..EvalConfig::default()
+        };
         let mut tracked = Vec::new();
         for (epoch, calib) in &calibs {
             let of_epoch: Vec<FrameParams> = decoded

@@ -46,6 +46,10 @@ enum Command {
         /// Evaluate at most this many frames of each script.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         frames: Option<u64>,
+        /// Use the paper's weak perspective at both ends, as with a sender that does not
+        /// know its camera (by default the sender announces the simulated camera).
+        #[arg(long)]
+        weak_perspective: bool,
     },
 }
 
@@ -220,7 +224,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             avatar,
             report,
             frames,
-        } => eval(&scripts, &avatar, report.as_deref(), frames)?,
+            weak_perspective,
+        } => {
+            let geometry = if weak_perspective {
+                facecast::eval::Geometry::WeakPerspective
+            } else {
+                facecast::eval::Geometry::Pinhole
+            };
+            eval(&scripts, &avatar, report.as_deref(), frames, geometry)?
+        }
     }
     Ok(())
 }
@@ -230,6 +242,7 @@ fn eval(
     avatar: &str,
     report: Option<&std::path::Path>,
     frames: Option<u64>,
+    geometry: facecast::eval::Geometry,
 ) -> anyhow::Result<()> {
     // The AP error is scored in the source subject's front view and needs no avatar;
     // the name is still checked so that a typo is an error, not a silent default.
@@ -251,7 +264,7 @@ fn eval(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         bar.set_message(format!("[{}/{}] {}", k + 1, named.len(), s.name));
-        let r = facecast::eval::evaluate(s, frames, |n| bar.set_position(n));
+        let r = facecast::eval::evaluate_with(s, frames, geometry, |n| bar.set_position(n));
         bar.finish_and_clear();
         reports.push(r?);
     }

@@ -29,8 +29,9 @@ fn a_short_demo_reports_the_call_and_writes_its_pictures() {
     assert_eq!(n("frames_received") + n("frames_lost"), n("frames_sent"));
     assert!(n("frames_received") >= 85.0, "{v}");
     // 64 bytes at 30 fps is 15.36 kbit/s while frames flow; a sender that falls behind
-    // its pacing on a loaded machine skips frames and sends a little less.
-    assert!((14.5..=15.5).contains(&n("payload_kbps_up")), "{v}");
+    // its pacing on a loaded machine skips frames and sends less (14.0 seen with five
+    // builds beside it). Half or double the rate would still fail.
+    assert!((12.0..=15.5).contains(&n("payload_kbps_up")), "{v}");
     assert!(n("wire_kbps_up") > n("payload_kbps_up"), "{v}");
     // Capture to rendered picture on the one clock sender and receiver share: no
     // earlier than the datagram's arrival, which is no earlier than the capture.

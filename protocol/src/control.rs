@@ -9,10 +9,11 @@
 use serde::{Deserialize, Serialize};
 
 use crate::calibration::Calibration;
+use crate::camera::Pinhole;
 
 /// The version of the whole protocol: control messages and the frame packet.
 /// A peer with another version is refused with [`RefuseReason::VersionMismatch`].
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// The largest control message body, in bytes. The largest legitimate message (a
 /// Calibration, about 280 bytes, or a Hello with the longest token and avatar name) is
@@ -76,10 +77,14 @@ pub struct Hello {
     pub call_token: Option<String>,
     /// The avatar the sender would like to be shown as.
     pub avatar: Option<String>,
+    /// The sender's camera, when it knows it: its calibrations are then metric and the
+    /// receiver inverts this pinhole rather than weak perspective (see [`Pinhole`]). A
+    /// receiver ignores a camera that fails [`Pinhole::validate`].
+    pub camera: Option<Pinhole>,
 }
 
 impl Hello {
-    /// A Hello of this protocol version with no token and no avatar wish.
+    /// A Hello of this protocol version with no token, no avatar wish and no camera.
     pub fn new(fps: f32, frame_width: u16, frame_height: u16) -> Hello {
         Hello {
             version: PROTOCOL_VERSION,
@@ -88,6 +93,7 @@ impl Hello {
             frame_height,
             call_token: None,
             avatar: None,
+            camera: None,
         }
     }
 }
@@ -356,6 +362,7 @@ mod tests {
             Control::Hello(Hello {
                 call_token: Some("s3cret".into()),
                 avatar: Some("female".into()),
+                camera: Some(Pinhole::centred(1050.0, 640, 480)),
                 ..Hello::new(30.0, 640, 480)
             }),
             Control::Welcome(Welcome {

@@ -14,6 +14,7 @@
 
 pub mod calibration;
 pub mod calibration_file;
+pub mod camera;
 pub mod codec;
 pub mod control;
 pub mod frame;
@@ -24,6 +25,7 @@ pub mod record;
 pub mod y4m;
 
 pub use calibration::{Calibration, Epoch};
+pub use camera::Pinhole;
 pub use codec::{PACKET_LEN, decode, encode};
 pub use frame::GrayFrame;
 pub use params::FrameParams;

@@ -79,6 +79,11 @@ enum Command {
         /// Frame rate of a simulated or file source (a camera runs at its own).
         #[arg(long)]
         fps: Option<f64>,
+        /// The camera's focal length in pixels (principal point at the frame's centre),
+        /// for a file or camera source; the receiver then undoes the camera's
+        /// perspective. The simulated camera knows its own.
+        #[arg(long, value_name = "PIXELS")]
+        focal_px: Option<f32>,
     },
     /// Rebuild the tracker's model jets from simulated training subjects.
     LearnJets {
@@ -199,8 +204,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             avatar,
             frames,
             fps,
+            focal_px,
         } => {
             let spec: facecast_sender::source::SourceSpec = source.parse()?;
+            if let Some(f) = focal_px {
+                let (lo, hi) = facecast_protocol::camera::FOCAL_PX_RANGE;
+                if !(f.is_finite() && (lo..=hi).contains(&f)) {
+                    anyhow::bail!("--focal-px {f}: give the focal length in pixels, {lo} to {hi}");
+                }
+            }
             if let Some(f) = fps
                 && !(f.is_finite() && (1.0..=240.0).contains(&f))
             {
@@ -217,6 +229,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             opts.token = token;
             opts.avatar = avatar;
             opts.frames = frames;
+            opts.focal_px = focal_px;
             if fps.is_some() && matches!(spec, facecast_sender::source::SourceSpec::V4l(_)) {
                 eprintln!("note: --fps paces simulated and file sources; a camera runs at its own rate");
             }

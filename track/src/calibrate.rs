@@ -7,7 +7,7 @@
 //! depth pattern scaled to the subject, as the paper falls back on when no depth is
 //! known.
 
-use facecast_protocol::{Calibration, Epoch, NUM_POINTS};
+use facecast_protocol::{Calibration, Epoch, NUM_POINTS, Pinhole};
 use glam::Vec2;
 
 /// When frames may calibrate.
@@ -37,7 +37,8 @@ impl Default for CalibConfig {
 /// What calibration learns besides the layout.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Calibrated {
-    /// The neutral layout, in the protocol's form.
+    /// The neutral layout, in the protocol's form: measured flat on the image, or
+    /// metric when the camera is known ([`Pinhole::unflatten`]).
     pub calibration: Calibration,
     /// Each pupil's visible-height measure at neutral, in calibration units.
     pub pupil_height: [f32; 2],
@@ -94,8 +95,16 @@ impl Calibrator {
 
     /// The calibration from the frames collected, or `None` without frames. `depth` is
     /// a learned depth pattern (see [`crate::ModelJets::depth`]); without one the
-    /// protocol's generic pattern is scaled to the subject.
-    pub fn finish(&self, epoch: Epoch, depth: Option<&[f32; NUM_POINTS]>) -> Option<Calibrated> {
+    /// protocol's generic pattern is scaled to the subject. With the `camera` known the
+    /// layout is metric: each point is taken back along its pixel's ray to its depth
+    /// ([`Pinhole::unflatten`]) instead of being measured flat on the image, and the
+    /// pose is then fitted through the same pinhole ([`crate::pose::PoseFit::through`]).
+    pub fn finish(
+        &self,
+        epoch: Epoch,
+        depth: Option<&[f32; NUM_POINTS]>,
+        camera: Option<&Pinhole>,
+    ) -> Option<Calibrated> {
         if self.points.is_empty() {
             return None;
         }
@@ -109,13 +118,20 @@ impl Calibrator {
         let generic = Calibration::generic();
         let learned = depth;
         let depth = ipd / generic.ipd;
+        let z: [f32; NUM_POINTS] = std::array::from_fn(|i| match learned {
+            Some(d) => d[i] * ipd,
+            None => generic.points[i][2] * depth,
+        });
+        // Depth relative to the eye-corner centroid, the centre the pinhole is seen from.
+        let corner_z = (z[6] + z[7] + z[8] + z[9]) / 4.0;
         let points = std::array::from_fn(|i| {
-            let p = level.rotate(mean[i] - centre);
-            let z = match learned {
-                Some(d) => d[i] * ipd,
-                None => generic.points[i][2] * depth,
+            let flat = mean[i] - centre;
+            let p = match camera {
+                Some(c) => Vec2::from(c.unflatten(flat.into(), z[i] - corner_z, mean[i].into())),
+                None => flat,
             };
-            [p.x, p.y, z]
+            let p = level.rotate(p);
+            [p.x, p.y, z[i]]
         });
         let avg2 = |v: &[[f32; 2]]| {
             let m = v.len() as f32;
@@ -157,7 +173,7 @@ mod tests {
             assert!(cal.accepts(&pts, [0.0, 0.0], &cfg));
             cal.push(pts, [5.0, 5.2], [120.0, 118.0]);
         }
-        let c = cal.finish(7, None).unwrap();
+        let c = cal.finish(7, None, None).unwrap();
         assert_eq!(c.calibration.epoch, 7);
         c.calibration.validate().unwrap();
         assert!(
@@ -214,6 +230,42 @@ mod tests {
         cal.push(ok, [5.0; 2], [100.0; 2]);
         let moved = g.project(Pose::FRONTAL, [330.0, 200.0], 1.7).map(Vec2::from);
         assert!(!cal.accepts(&moved, [0.0, 0.0], &cfg));
-        assert!(Calibrator::default().finish(1, None).is_none());
+        assert!(Calibrator::default().finish(1, None, None).is_none());
+    }
+
+    #[test]
+    fn with_the_camera_known_the_layout_is_metric_not_flat() {
+        // The generic face frontal at Z = f / s through a pinhole, 80 px off centre.
+        let g = Calibration::generic();
+        let cam = Pinhole::centred(1050.0, 640, 480);
+        let s = 1.75;
+        let z0 = cam.focal_px / s;
+        let c = g.corner_centroid();
+        let at = glam::Vec2::new(400.0, 240.0);
+        let centre_cam = (at - glam::Vec2::from(cam.principal)) / s;
+        let pts: [Vec2; NUM_POINTS] = std::array::from_fn(|i| {
+            let d = glam::Vec3::from(g.points[i]) - c;
+            let q = centre_cam + d.truncate();
+            glam::Vec2::from(cam.principal) + cam.focal_px * q / (z0 + d.z)
+        });
+        let mut cal = Calibrator::default();
+        for _ in 0..3 {
+            cal.push(pts, [5.0, 5.0], [120.0, 120.0]);
+        }
+        // The depth pattern is the generic one in both, so only x, y differ.
+        let err = |camera: Option<&Pinhole>| {
+            let got = cal.finish(1, None, camera).unwrap().calibration;
+            let gc = got.corner_centroid();
+            (0..NUM_POINTS)
+                .map(|i| {
+                    let want = (glam::Vec3::from(g.points[i]) - c).truncate() * s;
+                    let have = (glam::Vec3::from(got.points[i]) - gc).truncate();
+                    (want - have).length()
+                })
+                .fold(0.0f32, f32::max)
+        };
+        let (flat, metric) = (err(None), err(Some(&cam)));
+        assert!(flat > 1.0, "the perspective should show flat: {flat} px");
+        assert!(metric < 0.1 * flat, "metric {metric} px against flat {flat} px");
     }
 }

@@ -71,6 +71,7 @@ mod tests {
             scale: 1.8,
             center: Vec2::new(320.0, 240.0),
             rms: 0.0,
+            camera: None,
         };
         for eye in 0..2 {
             for g in [[0.0, 0.0], [15.0, -5.0], [-20.0, 12.0]] {

@@ -1,10 +1,12 @@
 //! Head pose from the tracked points and the calibrated 3D layout (section 2.4): a
 //! weak-perspective fit of [`Calibration::project`] — roll, pitch, yaw, scale and the
 //! eye-corner centre — by Gauss-Newton with robust (Huber) weights, started from the
-//! previous frame's pose; and its filtering over time.
+//! previous frame's pose; and its filtering over time. With the camera known the fit
+//! is through its pinhole instead, the model the receiver then inverts (see
+//! [`facecast_protocol::camera`]).
 
 use facecast_protocol::pose::rotation;
-use facecast_protocol::{Calibration, NUM_POINTS, Pose};
+use facecast_protocol::{Calibration, NUM_POINTS, Pinhole, Pose};
 use glam::{Vec2, Vec3};
 
 use crate::kalman::{Kalman, KalmanConfig};
@@ -20,14 +22,37 @@ pub struct PoseFit {
     pub center: Vec2,
     /// Root-mean-square residual of the weighted points, pixels.
     pub rms: f32,
+    /// The camera the layout is seen through, when known: the eye-corner centre then
+    /// sits at depth `focal / scale` (calibration units) and points project by pinhole.
+    pub camera: Option<Pinhole>,
 }
 
 impl PoseFit {
     /// Where the layout projects under this fit.
     pub fn project(&self, calib: &Calibration) -> [Vec2; NUM_POINTS] {
-        calib
-            .project(self.pose, self.center.to_array(), self.scale)
-            .map(Vec2::from)
+        match self.camera {
+            None => calib
+                .project(self.pose, self.center.to_array(), self.scale)
+                .map(Vec2::from),
+            Some(cam) => {
+                let c = calib.corner_centroid();
+                let r = rotation(self.pose);
+                let th = [
+                    self.pose.roll_deg,
+                    self.pose.pitch_deg,
+                    self.pose.yaw_deg,
+                    self.scale,
+                    self.center.x,
+                    self.center.y,
+                ];
+                std::array::from_fn(|i| pinhole(&cam, &th, r * (Vec3::from(calib.points[i]) - c)))
+            }
+        }
+    }
+
+    /// The same fit seen through `camera` (or weak perspective without one).
+    pub fn through(self, camera: Option<Pinhole>) -> PoseFit {
+        PoseFit { camera, ..self }
     }
 
     /// A frontal start whose eye corners span the measured ones.
@@ -43,8 +68,21 @@ impl PoseFit {
             scale: d.length() / model.truncate().length().max(1e-3),
             center: c,
             rms: 0.0,
+            camera: None,
         }
     }
+}
+
+/// Where a point at `d` from the eye-corner centre (camera axes, calibration units)
+/// lands through `cam`, with the centre imaged at `th[4..6]` and `th[3]` pixels per
+/// unit there: the centre's camera position is `((t − pp) / s, f / s)`, the same
+/// pinhole `facecast_receiver`'s MP → AP inverts.
+fn pinhole(cam: &Pinhole, th: &[f32; 6], d: Vec3) -> Vec2 {
+    let s = th[3].max(1e-6);
+    let pp = Vec2::from(cam.principal);
+    let centre = ((Vec2::new(th[4], th[5]) - pp) / s).extend(cam.focal_px / s);
+    let q = centre + d;
+    pp + cam.focal_px * q.truncate() / q.z.max(1e-3)
 }
 
 fn residuals(
@@ -52,6 +90,7 @@ fn residuals(
     x: &[Vec3; NUM_POINTS],
     points: &[Vec2; NUM_POINTS],
     w: &[f32; NUM_POINTS],
+    camera: Option<&Pinhole>,
     out: &mut [Vec2; NUM_POINTS],
 ) {
     let r = rotation(Pose {
@@ -61,7 +100,11 @@ fn residuals(
     });
     for i in 0..NUM_POINTS {
         out[i] = if w[i] > 0.0 {
-            points[i] - (Vec2::new(th[4], th[5]) + th[3] * (r * x[i]).truncate())
+            let model = match camera {
+                Some(cam) => pinhole(cam, th, r * x[i]),
+                None => Vec2::new(th[4], th[5]) + th[3] * (r * x[i]).truncate(),
+            };
+            points[i] - model
         } else {
             Vec2::ZERO
         };
@@ -95,7 +138,7 @@ pub fn fit(
     let mut res2 = [Vec2::ZERO; NUM_POINTS];
     let huber = 0.03 * calib.ipd * init.scale.max(1e-3);
     for iter in 0..10 {
-        residuals(&th, &x, points, &w, &mut res);
+        residuals(&th, &x, points, &w, init.camera.as_ref(), &mut res);
         if iter > 0 {
             // Huber weights: points far off the rigid model (an expression) count less.
             for i in 0..NUM_POINTS {
@@ -111,7 +154,7 @@ pub fn fit(
         for k in 0..6 {
             let mut t2 = th;
             t2[k] += steps[k];
-            residuals(&t2, &x, points, &w, &mut res2);
+            residuals(&t2, &x, points, &w, init.camera.as_ref(), &mut res2);
             for i in 0..NUM_POINTS {
                 jac[i][k] = (res2[i] - res[i]) / steps[k];
             }
@@ -149,7 +192,7 @@ pub fn fit(
             break;
         }
     }
-    residuals(&th, &x, points, &w, &mut res);
+    residuals(&th, &x, points, &w, init.camera.as_ref(), &mut res);
     let (mut se, mut sw) = (0f32, 0f32);
     for i in 0..NUM_POINTS {
         se += w[i] * res[i].length_squared();
@@ -164,6 +207,7 @@ pub fn fit(
         scale: th[3],
         center: Vec2::new(th[4], th[5]),
         rms: (se / sw.max(1e-6)).sqrt(),
+        camera: init.camera,
     }
 }
 
@@ -247,6 +291,32 @@ impl PoseFilter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn through_the_camera_a_pinhole_view_is_fitted_where_weak_perspective_is_biased() {
+        // A generic face 25° to the side, 100 px off centre, through a 1050 px lens.
+        let calib = Calibration::generic();
+        let cam = Pinhole::centred(1050.0, 640, 480);
+        let truth = PoseFit {
+            pose: Pose {
+                roll_deg: 0.0,
+                pitch_deg: 0.0,
+                yaw_deg: 25.0,
+            },
+            scale: 1.8,
+            center: Vec2::new(420.0, 240.0),
+            rms: 0.0,
+            camera: Some(cam),
+        };
+        let pts = truth.project(&calib);
+        let w = [1.0; NUM_POINTS];
+        let start = PoseFit::from_corners(&pts, &calib);
+        let pin = fit(&pts, &w, &calib, start.through(Some(cam)));
+        let weak = fit(&pts, &w, &calib, start);
+        assert!((pin.pose.yaw_deg - 25.0).abs() < 0.05, "{pin:?}");
+        assert!(pin.rms < 0.01, "{pin:?}");
+        assert!(weak.rms > 10.0 * pin.rms.max(1e-4), "{weak:?}");
+    }
 
     #[test]
     fn recovers_the_pose_of_a_projected_layout() {

@@ -68,6 +68,9 @@ pub struct TrackerConfig {
     pub eyeball_radius_mm: f32,
     /// Time from the bright (even) field to the frame's instant (the odd field), s.
     pub field_lag_s: f32,
+    /// The camera, when known: the calibration is then metric (see
+    /// [`facecast_protocol::camera`]), for a receiver that inverts the pinhole.
+    pub camera: Option<facecast_protocol::Pinhole>,
 }
 
 impl Default for TrackerConfig {
@@ -88,6 +91,7 @@ impl Default for TrackerConfig {
             no_ir_frames: 30,
             eyeball_radius_mm: 12.0,
             field_lag_s: 1.0 / 60.0,
+            camera: None,
         }
     }
 }
@@ -404,7 +408,7 @@ impl Tracker {
         if let Some(r) = &self.reference {
             tracks.reference = *r;
         }
-        let init = PoseFit::from_corners(&points, &layout);
+        let init = PoseFit::from_corners(&points, &layout).through(self.cfg.camera);
         let fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
         let model = fit.project(&layout);
         let face = Face {
@@ -553,7 +557,12 @@ impl Tracker {
         });
         let mut fit = pose::fit(&pts, &weights, &layout, face.fit);
         if !(fit.scale.is_finite() && fit.scale > 0.0 && fit.pose.to_array().iter().all(|a| a.is_finite())) {
-            fit = pose::fit(&pts, &weights, &layout, PoseFit::from_corners(&pts, &layout));
+            fit = pose::fit(
+                &pts,
+                &weights,
+                &layout,
+                PoseFit::from_corners(&pts, &layout).through(self.cfg.camera),
+            );
         }
         let model = fit.project(&layout);
         let mut ok = verify::verify(
@@ -668,14 +677,16 @@ impl Tracker {
                     self.last_epoch + 1
                 };
                 let depth = self.cfg.model.as_ref().and_then(|m| m.depth.as_ref());
-                let c: Calibrated = cal.finish(self.last_epoch, depth).expect("frames collected");
+                let c: Calibrated = cal
+                    .finish(self.last_epoch, depth, self.cfg.camera.as_ref())
+                    .expect("frames collected");
                 // The subject's own jets at the calibrated frame become the references.
                 for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
                     face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);
                 }
                 self.reference = Some(face.features.reference);
                 let new_layout = c.calibration.clone();
-                let init = PoseFit::from_corners(&points, &new_layout);
+                let init = PoseFit::from_corners(&points, &new_layout).through(self.cfg.camera);
                 face.fit = pose::fit(&points, &POSE_WEIGHTS, &new_layout, init);
                 face.filter = PoseFilter::new(face.fit.pose);
                 let model = face.fit.project(&new_layout);

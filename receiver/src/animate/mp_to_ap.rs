@@ -51,22 +51,9 @@ pub enum ApError {
     },
 }
 
-/// The sender's camera as a pinhole, when the receiver knows it.
-///
-/// The protocol's model is weak perspective about the eye-corner centroid, which is
-/// the paper's (`T_z = 0`). A real or simulated camera is a pinhole: at 600 mm a point
-/// 20 mm nearer than the eye corners looks 3 % larger, and a head turned by 30° moves
-/// the eye corners' depths by ±22 mm. With the camera known, the inversion uses the
-/// pinhole instead: the centroid sits at depth `Z = f / s` (calibration units; the
-/// calibration must then be metric, not measured on a perspective image), and each
-/// point's depth is `Z + z'_p` with `z'_p` from the depth pattern as in equation 16.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Pinhole {
-    /// Focal length, pixels.
-    pub focal_px: f32,
-    /// Principal point, pixels of the full frame.
-    pub principal: [f32; 2],
-}
+/// The sender's camera as a pinhole, when the receiver knows it (the sender's Hello
+/// says). See [`facecast_protocol::camera`] for why and what it changes.
+pub use facecast_protocol::camera::Pinhole;
 
 /// The rigid part of one frame: the paper's `T · R` with weak-perspective scale, and
 /// its inverse `H · T⁻¹` (equations 5, 6, 9–11).

@@ -384,7 +384,20 @@ pub async fn receive_call(
         avatar: loaded.avatar.name().to_string(),
         ..StatsFile::default()
     };
-    let mut pipeline = Pipeline::new(loaded.avatar, ConcealConfig::default());
+    // A sender that knows its camera sends metric calibrations and wants its pinhole
+    // inverted; one that sends a camera no real lens has is taken at the paper's word.
+    let camera = hello.camera.filter(|c| match c.validate() {
+        Ok(()) => true,
+        Err(why) => {
+            eprintln!("\ncall from {from}: ignored the caller's camera: {why}");
+            false
+        }
+    });
+    let cfg = ConcealConfig {
+        camera,
+        ..ConcealConfig::default()
+    };
+    let mut pipeline = Pipeline::new(loaded.avatar, cfg);
     let t0 = Instant::now();
     let origin = side.origin;
     let base = session.stats();

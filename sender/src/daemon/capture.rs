@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use facecast_protocol::{Calibration, FrameParams, GrayFrame};
+use facecast_protocol::{Calibration, FrameParams, GrayFrame, Pinhole};
 use facecast_track::{Status, TrackError, TrackOutput, Tracker, TrackerConfig};
 use tokio::sync::mpsc;
 
@@ -106,6 +106,9 @@ impl Source for AnySource {
     fn size(&self) -> (usize, usize) {
         self.0.size()
     }
+    fn camera(&self) -> Option<facecast_protocol::Pinhole> {
+        self.0.camera()
+    }
 }
 
 impl Capture<AnySource> {
@@ -162,6 +165,8 @@ pub enum Event {
         fps: f64,
         /// Frame size.
         size: (usize, usize),
+        /// The camera the tracker calibrates through, if known.
+        camera: Option<facecast_protocol::Pinhole>,
     },
     /// A frame.
     Frame(Box<Tracked>),
@@ -201,6 +206,7 @@ pub enum CaptureError {
 pub(crate) struct ThreadArgs {
     pub clock: SenderClock,
     pub tracker: TrackerConfig,
+    pub focal_px: Option<f32>,
     pub frames: Option<u64>,
     pub events: mpsc::Sender<Event>,
     pub go: std::sync::mpsc::Receiver<()>,
@@ -246,9 +252,17 @@ fn run<S: Source>(mut cap: Capture<S>, a: ThreadArgs) {
         send(Event::Failed(CaptureError::BadFps(fps)));
         return;
     }
+    // The camera the user named, else the one the source knows.
+    let mut tracker_cfg = a.tracker.clone();
+    let (w, h) = src.size();
+    tracker_cfg.camera = tracker_cfg
+        .camera
+        .or_else(|| a.focal_px.map(|f| Pinhole::centred(f, w as u32, h as u32)))
+        .or_else(|| src.camera());
     if !send(Event::Opened {
         fps,
         size: src.size(),
+        camera: tracker_cfg.camera,
     }) || a.go.recv().is_err()
     {
         return;
@@ -256,7 +270,7 @@ fn run<S: Source>(mut cap: Capture<S>, a: ThreadArgs) {
     let period = Duration::from_secs_f64(1.0 / fps);
     let generic = Arc::new(Calibration::generic());
     let mut current = generic.clone();
-    let mut tracker = Tracker::new(a.tracker.clone());
+    let mut tracker = Tracker::new(tracker_cfg.clone());
     let mut camera_clock = CameraClockMap::default();
     let mut sequence = 0u64;
     let mut deadline = Instant::now();
@@ -291,14 +305,14 @@ fn run<S: Source>(mut cap: Capture<S>, a: ThreadArgs) {
                 ) {
                     return;
                 }
-                tracker = Tracker::new(a.tracker.clone());
+                tracker = Tracker::new(tracker_cfg.clone());
                 continue;
             }
             Err(e) if cap.live => {
                 if !reopen(&mut cap, &mut src, &a, e.to_string()) {
                     return;
                 }
-                tracker = Tracker::new(a.tracker.clone());
+                tracker = Tracker::new(tracker_cfg.clone());
                 continue;
             }
             Err(e) => {

@@ -112,6 +112,10 @@ pub struct SendOptions {
     pub frames: Option<u64>,
     /// The tracker's configuration.
     pub tracker: TrackerConfig,
+    /// The camera's focal length in pixels, principal point at the frame's centre, for
+    /// a source that does not know its camera (a file, a V4L2 device); the simulated
+    /// camera knows its own. Sent in Hello: the receiver then inverts the pinhole.
+    pub focal_px: Option<f32>,
     /// Where the status goes.
     pub output: StatusOutput,
     /// The clock frames are stamped with (share it with an in-process receiver to
@@ -146,6 +150,7 @@ impl SendOptions {
             identity: None,
             frames: None,
             tracker: TrackerConfig::default(),
+            focal_px: None,
             output: StatusOutput::Auto,
             clock: SenderClock::start(),
             peer: None,
@@ -372,6 +377,7 @@ async fn run_inner<S: Source + 'static>(
         capture::ThreadArgs {
             clock: opts.clock,
             tracker: opts.tracker.clone(),
+            focal_px: opts.focal_px,
             frames: opts.frames,
             events: events_tx,
             go: go_rx,
@@ -381,15 +387,18 @@ async fn run_inner<S: Source + 'static>(
     .map_err(|e| SendError::Thread(e.to_string()))?;
     tokio::pin!(shutdown);
 
-    let (fps, size) = tokio::select! {
+    let (fps, size, camera) = tokio::select! {
         e = events.recv() => match e {
-            Some(Event::Opened { fps, size }) => (fps, size),
+            Some(Event::Opened { fps, size, camera }) => (fps, size, camera),
             Some(Event::Failed(e)) => return Err(e.into()),
             other => return Err(SendError::Thread(format!("expected the source to open, got {other:?}"))),
         },
         _ = &mut shutdown => return Err(SendError::Thread("stopped while opening the source".into())),
     };
-    let hello = hello_for(fps, size, &opts)?;
+    let hello = Hello {
+        camera,
+        ..hello_for(fps, size, &opts)?
+    };
     let stall_after = STALL_AFTER.max(Duration::from_secs_f64(5.0 / fps));
     let mut connector = Connector::new(opts.trust.clone());
     if let Some(id) = &opts.identity {

@@ -32,6 +32,12 @@ pub trait Source {
 
     /// Frame `(width, height)` in pixels.
     fn size(&self) -> (usize, usize);
+
+    /// The camera as a pinhole, when the source knows it (the simulated camera does; a
+    /// file or a device does not say, `--focal-px` tells the sender instead).
+    fn camera(&self) -> Option<facecast_protocol::Pinhole> {
+        None
+    }
 }
 
 /// What a `--source` string names.

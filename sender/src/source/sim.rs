@@ -102,4 +102,12 @@ impl Source for SimSource {
     fn size(&self) -> (usize, usize) {
         (self.sim.camera().width, self.sim.camera().height)
     }
+
+    fn camera(&self) -> Option<facecast_protocol::Pinhole> {
+        let c = self.sim.camera();
+        Some(facecast_protocol::Pinhole {
+            focal_px: c.focal_px,
+            principal: c.centre.to_array(),
+        })
+    }
 }
