@@ -301,12 +301,30 @@ pub struct EvalReport {
     pub ap_error_true_points_iod_mean: f64,
     /// The neutral avatar's, on the tracked frames.
     pub ap_baseline_iod_mean: f64,
+    /// On expressive frames (a point more than 5 % of the inter-pupil distance from
+    /// neutral) over every script: the AP error with the tracked points, the true
+    /// points, and the neutral avatar (on the true points' frames), inter-pupil
+    /// distances. Issue 5 asks both to beat the neutral avatar threefold.
+    pub ap_expressive: ApExpressive,
     /// The avatar named on the command line.
     pub avatar: String,
     /// Per region over every script: `tracked`, `true_points`, `baseline`.
     pub per_region: BTreeMap<String, BTreeMap<String, f64>>,
     /// Per script.
     pub scripts: Vec<ScriptReport>,
+}
+
+/// The AP error on expressive frames, pooled over scripts (by expressive frames).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ApExpressive {
+    /// With the tracked points.
+    pub tracked_iod_mean: f64,
+    /// The neutral avatar on the tracked frames.
+    pub tracked_baseline_iod_mean: f64,
+    /// With the simulator's true 2D points.
+    pub true_points_iod_mean: f64,
+    /// The neutral avatar on the true points' frames.
+    pub true_points_baseline_iod_mean: f64,
 }
 
 /// Running sums of point scores.
@@ -739,6 +757,12 @@ pub fn summarize(scripts: Vec<ScriptReport>, avatar: &str) -> EvalReport {
         ap_error_iod_mean: tracked.ap_error_iod_mean,
         ap_error_true_points_iod_mean: truep.ap_error_iod_mean,
         ap_baseline_iod_mean: tracked.baseline_iod_mean,
+        ap_expressive: ApExpressive {
+            tracked_iod_mean: tracked.expressive_iod_mean,
+            tracked_baseline_iod_mean: tracked.expressive_baseline_iod_mean,
+            true_points_iod_mean: truep.expressive_iod_mean,
+            true_points_baseline_iod_mean: truep.expressive_baseline_iod_mean,
+        },
         avatar: avatar.to_string(),
         per_region,
         scripts,
@@ -845,6 +869,18 @@ impl std::fmt::Display for EvalReport {
             self.ap_error_iod_mean,
             self.ap_error_true_points_iod_mean,
             self.ap_baseline_iod_mean
+        )?;
+        let e = &self.ap_expressive;
+        let ratio = |b: f64, a: f64| if a > 0.0 { b / a } else { f64::NAN };
+        writeln!(
+            f,
+            "expressive frames: AP tracked {:.4} (neutral avatar {:.4}, {:.2}x), true points {:.4} (neutral avatar {:.4}, {:.2}x)",
+            e.tracked_iod_mean,
+            e.tracked_baseline_iod_mean,
+            ratio(e.tracked_baseline_iod_mean, e.tracked_iod_mean),
+            e.true_points_iod_mean,
+            e.true_points_baseline_iod_mean,
+            ratio(e.true_points_baseline_iod_mean, e.true_points_iod_mean)
         )
     }
 }

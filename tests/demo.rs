@@ -36,6 +36,8 @@ fn a_short_demo_reports_the_call_and_writes_its_pictures() {
     // Capture to rendered picture on the one clock sender and receiver share: no
     // earlier than the datagram's arrival, which is no earlier than the capture.
     assert_eq!(v["latency_clock"], "one clock", "{v}");
+    // The simulated camera is announced, so the receiver inverts its pinhole.
+    assert_eq!(v["sender_focal_px"], 1050.0, "{v}");
     assert!(n("arrival_latency_ms_p50") > 0.0, "{v}");
     assert!(n("latency_ms_p50") > n("arrival_latency_ms_p50"), "{v}");
     assert!(n("latency_ms_p99") >= n("latency_ms_p50"), "{v}");

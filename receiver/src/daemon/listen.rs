@@ -393,6 +393,7 @@ pub async fn receive_call(
             false
         }
     });
+    stats.sender_focal_px = camera.map(|c| c.focal_px);
     let cfg = ConcealConfig {
         camera,
         ..ConcealConfig::default()
