@@ -2,44 +2,15 @@
 //! presents pictures, and both end cleanly. `.ci/run` installs xvfb before the tests;
 //! without it (or a display) the test says why it skipped.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
-/// An Xvfb server for this test, killed on drop.
-struct Xvfb(Child, u32);
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Xvfb on a free display number (`-displayfd` reports the one it took).
-fn start_xvfb() -> Option<Xvfb> {
-    let mut child = Command::new("Xvfb")
-        .args([
-            "-displayfd",
-            "1",
-            "-screen",
-            "0",
-            "800x600x24",
-            "-nolisten",
-            "tcp",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .ok()?;
-    let mut line = String::new();
-    BufReader::new(child.stdout.take()?).read_line(&mut line).ok()?;
-    let n = line.trim().parse().ok()?;
-    Some(Xvfb(child, n))
-}
+#[path = "../receiver/tests/support/xvfb.rs"]
+mod xvfb;
+use xvfb::Xvfb;
 
 #[test]
 fn the_demo_shows_the_call_in_a_window() {
-    let Some(x) = start_xvfb() else {
+    let Some(x) = Xvfb::start() else {
         println!("skipped: Xvfb is not installed (.ci/run installs xvfb)");
         return;
     };
@@ -47,7 +18,7 @@ fn the_demo_shows_the_call_in_a_window() {
     let out = Command::new(env!("CARGO_BIN_EXE_facecast"))
         .args(["demo", "--window", "--frames", "45", "--out"])
         .arg(&dir)
-        .env("DISPLAY", format!(":{}", x.1))
+        .env("DISPLAY", x.display_var())
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);

@@ -22,6 +22,10 @@ use facecast_session::{Error, Fingerprint, ServerTrust, connect};
 use facecast_sim::script::Script;
 use facecast_sim::simulator::Simulator;
 
+#[path = "support/xvfb.rs"]
+mod xvfb;
+use xvfb::Xvfb;
+
 const FRAMES: u64 = 45;
 const BIN: &str = env!("CARGO_BIN_EXE_facecast-receiver");
 
@@ -443,27 +447,10 @@ fn sigterm_during_a_call_says_bye_to_the_caller_and_writes_the_stats() {
 /// presents them, and the daemon ending closes it; skipped without Xvfb.
 #[test]
 fn listen_window_shows_a_call_and_closes_when_the_daemon_ends() {
-    let Ok(mut xvfb) = Command::new("Xvfb")
-        .args([
-            "-displayfd",
-            "1",
-            "-screen",
-            "0",
-            "800x600x24",
-            "-nolisten",
-            "tcp",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-    else {
+    let Some(xvfb) = Xvfb::start() else {
         println!("skipped: Xvfb is not installed (.ci/window installs xvfb)");
         return;
     };
-    let mut n = String::new();
-    BufReader::new(xvfb.stdout.take().unwrap())
-        .read_line(&mut n)
-        .unwrap();
     let dir = temp_dir("window");
     let (packets, calib, times) = recorded();
     let mut child = Command::new(BIN)
@@ -479,7 +466,7 @@ fn listen_window_shows_a_call_and_closes_when_the_daemon_ends() {
         .arg("--state-dir")
         .arg(dir.join("state"))
         .env("XDG_RUNTIME_DIR", &dir)
-        .env("DISPLAY", format!(":{}", n.trim()))
+        .env("DISPLAY", xvfb.display_var())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -522,8 +509,7 @@ fn listen_window_shows_a_call_and_closes_when_the_daemon_ends() {
         let _ = tokio::time::timeout(Duration::from_secs(10), s.closed()).await;
     });
     let out = child.wait_with_output().unwrap();
-    let _ = xvfb.kill();
-    let _ = xvfb.wait();
+    drop(xvfb);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     let report = err.lines().find(|l| l.starts_with("window: ")).expect(&err);

@@ -4,8 +4,6 @@
 //! Runs under its own Xvfb when `Xvfb` is installed (`.ci/window` installs it), else on
 //! `DISPLAY` when one is set, else it is skipped with the reason printed.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use facecast_receiver::Animator;
@@ -13,40 +11,17 @@ use facecast_receiver::render::load_avatar;
 use facecast_receiver::render::showcase::{Look, source, state};
 use facecast_receiver::render::window::{Display, Shown};
 
-/// An Xvfb server for this test, killed on drop.
-struct Xvfb(Child);
+#[path = "support/xvfb.rs"]
+mod xvfb;
+use xvfb::Xvfb;
 
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Start Xvfb on a free display number (`-displayfd` reports the one it took) and point
-/// `DISPLAY` at it; `None` when Xvfb is not installed.
+/// Start Xvfb and point `DISPLAY` at it; `None` when Xvfb is not installed.
 fn start_xvfb() -> Option<Xvfb> {
-    let mut child = Command::new("Xvfb")
-        .args([
-            "-displayfd",
-            "1",
-            "-screen",
-            "0",
-            "800x600x24",
-            "-nolisten",
-            "tcp",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .ok()?;
-    let mut line = String::new();
-    BufReader::new(child.stdout.take()?).read_line(&mut line).ok()?;
-    let n: u32 = line.trim().parse().ok()?;
+    let x = Xvfb::start()?;
     // SAFETY: this is the only test in this binary and it sets DISPLAY before any
     // thread of its own (or winit's) reads the environment.
-    unsafe { std::env::set_var("DISPLAY", format!(":{n}")) };
-    Some(Xvfb(child))
+    unsafe { std::env::set_var("DISPLAY", x.display_var()) };
+    Some(x)
 }
 
 #[test]
