@@ -19,6 +19,9 @@ pub const PROTOCOL_VERSION: u16 = 1;
 /// far below it.
 pub const MAX_CONTROL_LEN: usize = 4096;
 
+/// The highest frame rate a Hello may announce.
+pub const MAX_FPS: f32 = 240.0;
+
 /// The longest call token or avatar name accepted, in bytes.
 pub const MAX_TEXT_LEN: usize = 256;
 
@@ -61,8 +64,9 @@ pub enum Control {
     },
 }
 
-/// What a frame sender says about itself.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// What a frame sender says about itself. Its `Debug` output shows whether a call
+/// token is present, never the token, so logging a Hello cannot leak it.
+#[derive(Clone, PartialEq, Serialize, Deserialize)]
 pub struct Hello {
     /// Must equal [`PROTOCOL_VERSION`].
     pub version: u16,
@@ -76,6 +80,19 @@ pub struct Hello {
     pub call_token: Option<String>,
     /// The avatar the sender would like to be shown as.
     pub avatar: Option<String>,
+}
+
+impl std::fmt::Debug for Hello {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Hello")
+            .field("version", &self.version)
+            .field("fps", &self.fps)
+            .field("frame_width", &self.frame_width)
+            .field("frame_height", &self.frame_height)
+            .field("call_token", &self.call_token.as_ref().map(|_| "<redacted>"))
+            .field("avatar", &self.avatar)
+            .finish()
+    }
 }
 
 impl Hello {
@@ -180,6 +197,20 @@ fn config() -> impl bincode::config::Config {
 }
 
 impl Control {
+    /// The message's kind, for logs and close reasons: never a peer's text fields (a
+    /// Hello's call token, for one).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Control::Hello(_) => "Hello",
+            Control::Welcome(_) => "Welcome",
+            Control::Refuse(_) => "Refuse",
+            Control::Calibration(_) => "Calibration",
+            Control::Bye(_) => "Bye",
+            Control::Ping { .. } => "Ping",
+            Control::Pong { .. } => "Pong",
+        }
+    }
+
     /// The message with its length prefix, ready for the stream.
     ///
     /// # Errors
@@ -228,7 +259,7 @@ impl Control {
         let text = |s: &Option<String>| s.as_ref().is_none_or(|s| s.len() <= MAX_TEXT_LEN);
         match self {
             Control::Hello(h) => {
-                if !(h.fps.is_finite() && h.fps > 0.0 && h.fps <= 240.0) {
+                if !(h.fps.is_finite() && h.fps > 0.0 && h.fps <= MAX_FPS) {
                     return Err(ControlError::Invalid("Hello.fps must be in (0, 240]"));
                 }
                 if h.frame_width == 0 || h.frame_height == 0 {
@@ -333,6 +364,13 @@ impl ControlDecoder {
         let result = Control::from_body(&self.buf[PREFIX..PREFIX + len]);
         self.buf.drain(..PREFIX + len);
         result.map(Some)
+    }
+
+    /// Bytes held: the unfinished message and, right after [`ControlDecoder::feed`],
+    /// the rest of the chunk fed. Once [`ControlDecoder::next_message`] has returned
+    /// `None` this is below 4 + [`MAX_CONTROL_LEN`], whatever a peer sent.
+    pub fn buffered(&self) -> usize {
+        self.buf.len()
     }
 
     /// Call when the stream has ended: an error if it ended inside a message.
