@@ -52,6 +52,7 @@ impl Acceptor {
     ) -> Result<Acceptor> {
         let mut server = quinn::ServerConfig::with_crypto(Arc::new(server_crypto(identity)?));
         server.transport_config(Arc::new(tuning.transport(1)));
+        crate::config::limit_incoming(&mut server);
         let runtime =
             quinn::default_runtime().ok_or_else(|| std::io::Error::other("no tokio runtime is running"))?;
         let socket = std::net::UdpSocket::bind(addr)?;
@@ -112,6 +113,13 @@ impl Incoming {
         self.inner.remote_address()
     }
 
+    /// Refuse the caller without a handshake (QUIC CONNECTION_REFUSED, RFC 9000 §20.1),
+    /// for a daemon with too many callers in set-up already. Costs one small packet.
+    pub fn refuse(self) {
+        tracing::warn!(addr = %self.remote_address(), "connection refused: too many callers in set-up");
+        self.inner.refuse();
+    }
+
     /// Run the TLS handshake, read the Hello and apply the admission policy. A caller
     /// that fails is refused: the reason is logged, sent back as [`Control::Refuse`],
     /// and the connection closed with [`codes::REFUSED`].
@@ -122,23 +130,22 @@ impl Incoming {
     /// a caller that rejected our certificate, [`Error::Timeout`], [`Error::Protocol`]).
     pub async fn handshake(self) -> Result<Pending> {
         let addr = self.remote_address();
-        let result = tokio::time::timeout(HANDSHAKE_TIMEOUT, self.handshake_inner())
-            .await
-            .unwrap_or(Err(Error::Timeout(
-                "waiting for the caller's handshake and Hello",
-            )));
+        let deadline = tokio::time::Instant::now() + HANDSHAKE_TIMEOUT;
+        let result = self.handshake_inner(deadline).await;
         if let Err(e) = &result {
             tracing::warn!(%addr, "call not set up: {e}");
         }
         result
     }
 
-    async fn handshake_inner(self) -> Result<Pending> {
-        let conn = self
-            .inner
-            .accept()
-            .map_err(Error::from_connection)?
+    /// The handshake with every wait on the peer bounded by `deadline`: a caller that
+    /// stalls the TLS handshake is dropped, one that completes it but sends no Hello is
+    /// closed with [`codes::PROTOCOL`] and says why.
+    async fn handshake_inner(self, deadline: tokio::time::Instant) -> Result<Pending> {
+        let connecting = self.inner.accept().map_err(Error::from_connection)?;
+        let conn = tokio::time::timeout_at(deadline, connecting)
             .await
+            .map_err(|_| Error::Timeout("waiting for the caller's TLS handshake"))?
             .map_err(Error::from_connection)?;
         let alpn = conn
             .handshake_data()
@@ -154,9 +161,21 @@ impl Incoming {
             .peer_identity()
             .and_then(|i| i.downcast::<Vec<CertificateDer<'static>>>().ok())
             .and_then(|certs| certs.first().map(|c| Fingerprint::of(c)));
-        let (send, recv) = conn.accept_bi().await.map_err(Error::from_connection)?;
-        let mut reader = ControlReader::new(recv);
-        let mut pending = match reader.next().await {
+        let first = tokio::time::timeout_at(deadline, async {
+            let (send, recv) = conn.accept_bi().await.map_err(Error::from_connection)?;
+            let mut reader = ControlReader::new(recv);
+            let first = reader.next().await;
+            Ok::<_, Error>((send, reader, first))
+        })
+        .await;
+        let (send, reader, first) = match first {
+            Ok(r) => r?,
+            Err(_) => {
+                conn.close(codes::PROTOCOL.into(), b"no Hello within the handshake timeout");
+                return Err(Error::Timeout("waiting for the caller's Hello"));
+            }
+        };
+        let mut pending = match first {
             Ok(Some(Control::Hello(hello))) => Pending {
                 conn,
                 send,
@@ -165,7 +184,7 @@ impl Incoming {
                 client,
             },
             Ok(Some(other)) => {
-                let why = format!("the first control message must be Hello, not {other:?}");
+                let why = format!("the first control message must be Hello, not {}", other.kind());
                 conn.close(codes::PROTOCOL.into(), why.as_bytes());
                 return Err(Error::Protocol(why));
             }
@@ -266,7 +285,9 @@ impl Pending {
             avatar: avatar.to_string(),
         };
         write_control(&mut self.send, &Control::Welcome(welcome.clone())).await?;
+        let peer_fps = self.hello.fps;
         Ok(Session::new(Parts {
+            peer_fps,
             conn: self.conn,
             endpoint: None,
             send: self.send,

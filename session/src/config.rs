@@ -36,6 +36,31 @@ pub const IDLE_TIMEOUT: Duration = Duration::from_secs(20);
 /// face, paused sender) neither idles out nor loses its NAT binding.
 pub const KEEP_ALIVE: Duration = Duration::from_secs(4);
 
+/// Bytes of datagrams quinn queues for the application per connection, each counted
+/// with its bookkeeping (RFC 9221 leaves the buffer to the implementation; quinn drops
+/// the oldest beyond it). Also the `max_datagram_frame_size` transport parameter.
+pub const DATAGRAM_RECEIVE_BUFFER: usize = 16 * 1024;
+/// Flow-control window of the control stream, bytes (RFC 9000 §4): four of the largest
+/// control messages.
+pub const STREAM_RECEIVE_WINDOW: u32 = 16 * 1024;
+/// Flow-control window of a whole connection, bytes.
+pub const CONNECTION_RECEIVE_WINDOW: u32 = 32 * 1024;
+/// Stream bytes sent but not yet acknowledged, per connection.
+pub const SEND_WINDOW: u32 = 64 * 1024;
+/// Connection attempts quinn holds before the daemon has accepted or refused them
+/// (quinn's default is 65 536), and the bytes it buffers for each and for all.
+pub const MAX_INCOMING: usize = 64;
+const INCOMING_BUFFER: u64 = 64 * 1024;
+const INCOMING_BUFFER_TOTAL: u64 = 1024 * 1024;
+
+/// Limit the connection attempts a server endpoint holds ([`MAX_INCOMING`]).
+pub(crate) fn limit_incoming(server: &mut quinn::ServerConfig) {
+    server
+        .max_incoming(MAX_INCOMING)
+        .incoming_buffer_size(INCOMING_BUFFER)
+        .incoming_buffer_size_total(INCOMING_BUFFER_TOTAL);
+}
+
 /// Transport knobs that change overhead. [`Tuning::default`] is what facecast uses;
 /// [`Tuning::quinn_defaults`] is quinn's out-of-the-box behaviour, kept so the bitrate
 /// example can measure what the choices save.
@@ -94,11 +119,19 @@ impl Tuning {
             // One control stream, opened by the connector; no unidirectional streams.
             .max_concurrent_bidi_streams(VarInt::from_u32(may_open_bidi))
             .max_concurrent_uni_streams(VarInt::from_u32(0))
-            // About 8 s of frames at 30 fps, then the oldest are dropped: a receiver
-            // that far behind wants the newest frames, not a backlog.
-            .datagram_receive_buffer_size(Some(256 * 64))
+            // 16 KiB counted with quinn's per-datagram overhead (about 170 frames,
+            // 5.7 s at 30 fps), then the oldest are dropped: a receiver that far behind
+            // wants the newest frames, not a backlog. It also bounds what a flood of
+            // datagrams (even empty ones) can queue per connection.
+            .datagram_receive_buffer_size(Some(DATAGRAM_RECEIVE_BUFFER))
             // Frames that congestion control holds back go stale fast; keep about 1 s.
-            .datagram_send_buffer_size(32 * 64);
+            .datagram_send_buffer_size(32 * 64)
+            // The control stream carries messages of at most 4 KiB; quinn's defaults
+            // (1.25 MB a stream, unlimited a connection, 10 MB unacknowledged sends) are
+            // memory a peer could make this side hold without reading or acknowledging.
+            .stream_receive_window(VarInt::from_u32(STREAM_RECEIVE_WINDOW))
+            .receive_window(VarInt::from_u32(CONNECTION_RECEIVE_WINDOW))
+            .send_window(u64::from(SEND_WINDOW));
         if !self.mtu_discovery {
             t.mtu_discovery_config(None);
         }

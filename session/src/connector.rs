@@ -197,6 +197,7 @@ impl Connector {
             welcome,
             peer_fingerprint: Some(server_fp),
             trust: Some(trust),
+            peer_fps: crate::limit::MAX_FPS,
         }))
     }
 }

@@ -51,16 +51,21 @@ mod config;
 mod connector;
 mod error;
 mod identity;
+mod limit;
 mod session;
 mod stats;
 mod trust;
 
 pub use acceptor::{Acceptor, Incoming, Pending};
 pub use admission::AdmissionPolicy;
-pub use config::{ALPN, HANDSHAKE_TIMEOUT, IDLE_TIMEOUT, KEEP_ALIVE, Tuning, client_tls, codes};
+pub use config::{
+    ALPN, CONNECTION_RECEIVE_WINDOW, DATAGRAM_RECEIVE_BUFFER, HANDSHAKE_TIMEOUT, IDLE_TIMEOUT, KEEP_ALIVE,
+    MAX_INCOMING, SEND_WINDOW, STREAM_RECEIVE_WINDOW, Tuning, client_tls, codes,
+};
 pub use connector::{Connector, connect};
 pub use error::{Error, Result};
 pub use identity::{CERT_FILE, CERT_NAME, Fingerprint, Identity, KEY_FILE, default_state_dir};
+pub use limit::{DATAGRAM_BURST_S, DATAGRAM_HEADROOM, MAX_FPS, RateLimit};
 pub use session::Session;
 pub use stats::{Bitrate, DirectionStats, SessionStats, UDP_IPV4_HEADER, UDP_IPV6_HEADER};
 pub use trust::{ServerTrust, TrustOutcome};

@@ -16,6 +16,7 @@ use tokio::sync::Mutex;
 use crate::config::codes;
 use crate::error::{Error, Result};
 use crate::identity::Fingerprint;
+use crate::limit::RateLimit;
 use crate::stats::{DirectionStats, SessionStats, UDP_IPV4_HEADER, UDP_IPV6_HEADER};
 use crate::trust::TrustOutcome;
 
@@ -108,7 +109,15 @@ pub(crate) struct Parts {
     pub(crate) welcome: Welcome,
     pub(crate) peer_fingerprint: Option<Fingerprint>,
     pub(crate) trust: Option<TrustOutcome>,
+    /// The frame rate the peer's datagrams are limited to ([`RateLimit::for_frames`]):
+    /// the caller's Hello on the accepting side, the protocol's maximum on the
+    /// connecting side.
+    pub(crate) peer_fps: f32,
 }
+
+/// Datagrams dropped in a row by the rate limit before [`Session::recv_frame`] yields
+/// to the other tasks, so a flood cannot starve them.
+const DROPS_BEFORE_YIELD: u32 = 256;
 
 /// An established call, the same on both ends: either may send frames and control
 /// messages at any time.
@@ -129,6 +138,9 @@ pub struct Session {
     frames_tx: AtomicU64,
     frames_rx: AtomicU64,
     malformed_rx: AtomicU64,
+    rate_limited_rx: AtomicU64,
+    /// The peer's datagram rate limit; a std mutex, held for a few instructions only.
+    limit: std::sync::Mutex<RateLimit>,
 }
 
 impl std::fmt::Debug for Session {
@@ -156,6 +168,8 @@ impl Session {
             frames_tx: AtomicU64::new(0),
             frames_rx: AtomicU64::new(0),
             malformed_rx: AtomicU64::new(0),
+            rate_limited_rx: AtomicU64::new(0),
+            limit: std::sync::Mutex::new(RateLimit::for_frames(p.peer_fps)),
         }
     }
 
@@ -175,15 +189,32 @@ impl Session {
         Ok(())
     }
 
-    /// The next 64-byte frame datagram from the peer. Datagrams of any other length are
-    /// counted ([`SessionStats::rx_malformed`]) and dropped. Cancel-safe.
+    /// The next 64-byte frame datagram from the peer. Datagrams over the peer's rate
+    /// limit ([`RateLimit::for_frames`] of its announced frame rate) are counted
+    /// ([`SessionStats::rx_rate_limited`]) and dropped before anything else is looked
+    /// at; datagrams of any other length than 64 bytes are counted
+    /// ([`SessionStats::rx_malformed`]) and dropped. Cancel-safe.
     ///
     /// # Errors
     /// [`Error::Closed`], [`Error::Timeout`] or [`Error::Connection`] when the
     /// connection ends.
     pub async fn recv_frame(&self) -> Result<[u8; PACKET_LEN]> {
+        let mut dropped = 0u32;
         loop {
             let d = self.conn.read_datagram().await.map_err(Error::from_connection)?;
+            let allowed = self
+                .limit
+                .lock()
+                .map(|mut l| l.allow(Instant::now()))
+                .unwrap_or(true);
+            if !allowed {
+                self.rate_limited_rx.fetch_add(1, Ordering::Relaxed);
+                dropped += 1;
+                if dropped % DROPS_BEFORE_YIELD == 0 {
+                    tokio::task::yield_now().await;
+                }
+                continue;
+            }
             match <[u8; PACKET_LEN]>::try_from(&d[..]) {
                 Ok(frame) => {
                     self.frames_rx.fetch_add(1, Ordering::Relaxed);
@@ -263,6 +294,7 @@ impl Session {
                 acks: q.frame_rx.acks,
             },
             rx_malformed: self.malformed_rx.load(Ordering::Relaxed),
+            rx_rate_limited: self.rate_limited_rx.load(Ordering::Relaxed),
             rtt: q.path.rtt,
             lost_packets: q.path.lost_packets,
         }
@@ -278,6 +310,18 @@ impl Session {
     /// not yet sent are abandoned.
     pub fn close(&self, reason: &str) {
         self.conn.close(codes::NORMAL.into(), reason.as_bytes());
+    }
+
+    /// Close the connection because the peer broke the protocol (bad control bytes, a
+    /// message that makes no sense in the call): code [`codes::PROTOCOL`] with
+    /// `reason` (cut to 256 bytes), which the peer sees as [`Error::Closed`].
+    pub fn close_protocol_violation(&self, reason: &str) {
+        let mut end = reason.len().min(256);
+        while !reason.is_char_boundary(end) {
+            end -= 1;
+        }
+        tracing::warn!(addr = %self.conn.remote_address(), "closing the call: {reason}");
+        self.conn.close(codes::PROTOCOL.into(), &reason.as_bytes()[..end]);
     }
 
     /// Wait until the connection has closed (by either side), and for the connecting

@@ -61,6 +61,9 @@ pub struct SessionStats {
     pub rx: DirectionStats,
     /// Datagrams received that were not 64 bytes long, dropped.
     pub rx_malformed: u64,
+    /// Datagrams received over the peer's rate limit, dropped unread
+    /// ([`crate::RateLimit::for_frames`]).
+    pub rx_rate_limited: u64,
     /// Smoothed round-trip time (RFC 9002 §5.3).
     pub rtt: Duration,
     /// Packets this side declared lost.
@@ -90,6 +93,7 @@ impl SessionStats {
             tx: self.tx.minus(&earlier.tx),
             rx: self.rx.minus(&earlier.rx),
             rx_malformed: self.rx_malformed.saturating_sub(earlier.rx_malformed),
+            rx_rate_limited: self.rx_rate_limited.saturating_sub(earlier.rx_rate_limited),
             rtt: self.rtt,
             lost_packets: self.lost_packets.saturating_sub(earlier.lost_packets),
         }

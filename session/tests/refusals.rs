@@ -213,3 +213,60 @@ async fn a_second_caller_can_be_refused_as_busy() {
     // The first call is untouched.
     call.send_frame(&[0u8; 64]).unwrap();
 }
+
+/// A server that presents the receiver's certificate (it is public: anyone who called
+/// the receiver has it) without holding its private key signs the TLS 1.3
+/// CertificateVerify with another key; the caller's pin verifier checks that signature
+/// and refuses the impostor.
+#[tokio::test]
+async fn an_impostor_with_the_pinned_certificate_but_another_key_is_refused() {
+    use rustls::pki_types::PrivateKeyDer;
+    use rustls::server::{ClientHello, ResolvesServerCert};
+    use rustls::sign::CertifiedKey;
+
+    #[derive(Debug)]
+    struct Impostor(Arc<CertifiedKey>);
+    impl ResolvesServerCert for Impostor {
+        fn resolve(&self, _: ClientHello<'_>) -> Option<Arc<CertifiedKey>> {
+            Some(self.0.clone())
+        }
+    }
+
+    let dir = std::env::temp_dir().join(format!("facecast-impostor-{}", std::process::id()));
+    let real = Identity::load_or_create(&dir.join("real")).unwrap();
+    let other = Identity::load_or_create(&dir.join("other")).unwrap();
+    let other_key = std::fs::read(dir.join("other").join(facecast_session::KEY_FILE)).unwrap();
+    #[allow(deprecated)]
+    let provider = Arc::new(rustls::crypto::ring::default_provider());
+    let signer = provider
+        .key_provider
+        .load_private_key(PrivateKeyDer::Pkcs8(other_key.into()))
+        .unwrap();
+    // The real certificate, the other key: what someone who copied the certificate has.
+    let key = Arc::new(CertifiedKey::new(vec![real.cert().clone()], signer));
+    let mut tls = rustls::ServerConfig::builder_with_provider(provider)
+        .with_protocol_versions(&[&rustls::version::TLS13])
+        .unwrap()
+        .with_no_client_auth()
+        .with_cert_resolver(Arc::new(Impostor(key)));
+    tls.alpn_protocols = vec![ALPN.to_vec()];
+    let quic = quinn::crypto::rustls::QuicServerConfig::try_from(tls).unwrap();
+    let server = quinn::Endpoint::server(
+        quinn::ServerConfig::with_crypto(Arc::new(quic)),
+        "127.0.0.1:0".parse().unwrap(),
+    )
+    .unwrap();
+    let addr = server.local_addr().unwrap();
+    let accepting = tokio::spawn(async move {
+        let inc = server.accept().await.unwrap();
+        inc.await.map(|_| ())
+    });
+    let err = connect(addr, ServerTrust::Pin(real.fingerprint()), hello())
+        .await
+        .unwrap_err();
+    println!("caller: {err}");
+    // The fingerprint matched; the signature did not: a TLS failure, not a WrongPin.
+    assert!(matches!(err, Error::Connection(_)), "{err}");
+    assert!(accepting.await.unwrap().is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}
