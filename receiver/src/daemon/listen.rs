@@ -15,9 +15,11 @@ use crate::render::{ColorY4mWriter, Gpu, LoadedAvatar, load_avatar};
 use anyhow::{Context, bail};
 use facecast_protocol::codec::peek;
 use facecast_protocol::control::{Bye, Control, Hello, RefuseReason};
-use facecast_session::{Acceptor, AdmissionPolicy, Identity, Incoming, Session, default_state_dir};
+use facecast_session::{Acceptor, AdmissionPolicy, Identity, Pending, Session, default_state_dir};
 use tokio::sync::{mpsc, watch};
+use tokio::task::JoinSet;
 
+use super::guard::{ControlCounters, MAX_SETUPS, read_control};
 use super::stats::{Latency, StatsFile};
 pub use super::worker::Recording;
 use super::worker::Worker;
@@ -116,6 +118,11 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<Option<StatsFile>> {
     let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
         .context("installing the SIGTERM handler")?;
     let mut call: Option<tokio::task::JoinHandle<anyhow::Result<StatsFile>>> = None;
+    // Callers in set-up, each on its own task: a caller holds the call slot only once
+    // its handshake and Hello have passed, so one that never sends Hello cannot keep
+    // the receiver busy. Busy refusals linger a moment; both count towards MAX_SETUPS.
+    let mut setups: JoinSet<(SocketAddr, facecast_session::Result<Pending>)> = JoinSet::new();
+    let mut refusing: JoinSet<()> = JoinSet::new();
     let mut last = StatsFile::default();
     let mut calls = 0u64;
     loop {
@@ -130,12 +137,28 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<Option<StatsFile>> {
                     break;
                 }
             }
+            Some(done) = setups.join_next(), if !setups.is_empty() => {
+                let Ok((from, set_up)) = done else { continue };
+                match set_up {
+                    Ok(p) if call.is_some() => {
+                        eprintln!("\nfacecast-receiver: refused a second caller from {from}: busy");
+                        refusing.spawn(p.refuse(RefuseReason::Busy));
+                    }
+                    Ok(p) => call = Some(tokio::spawn(run_call(p, ctx.clone()))),
+                    // The session logged the reason; the caller was told or closed.
+                    Err(e) if !args.quiet => eprintln!("\nfacecast-receiver: a caller from {from} was not admitted: {e}"),
+                    Err(_) => {}
+                }
+            }
+            Some(_) = refusing.join_next(), if !refusing.is_empty() => {}
             inc = acceptor.accept() => {
                 let Some(inc) = inc else { break };
-                if call.is_some() {
-                    tokio::spawn(refuse_busy(inc));
+                let from = inc.remote_address();
+                if setups.len() + refusing.len() >= MAX_SETUPS {
+                    eprintln!("\nfacecast-receiver: refused a connection from {from}: {MAX_SETUPS} callers in set-up already");
+                    inc.refuse();
                 } else {
-                    call = Some(tokio::spawn(run_call(inc, ctx.clone())));
+                    setups.spawn(async move { (from, inc.handshake().await) });
                 }
             }
         }
@@ -191,17 +214,6 @@ fn finish_call(
     }
 }
 
-async fn refuse_busy(inc: Incoming) {
-    let from = inc.remote_address();
-    match inc.handshake().await {
-        Ok(p) => {
-            eprintln!("\nfacecast-receiver: refused a second caller from {from}: busy");
-            p.refuse(RefuseReason::Busy).await;
-        }
-        Err(e) => eprintln!("\nfacecast-receiver: a second caller from {from} failed its handshake: {e}"),
-    }
-}
-
 fn choose_avatar(args: &ListenArgs, wish: Option<&str>) -> anyhow::Result<LoadedAvatar> {
     if let Some(a) = &args.avatar {
         return Ok(load_avatar(a)?);
@@ -245,12 +257,8 @@ fn open_recording(ctx: &ReceiveSide, fps: f32) -> anyhow::Result<()> {
     Ok(())
 }
 
-async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
-    let from = inc.remote_address();
-    let pending = inc
-        .handshake()
-        .await
-        .with_context(|| format!("handshake with {from}"))?;
+async fn run_call(pending: Pending, ctx: Shared) -> anyhow::Result<StatsFile> {
+    let from = pending.remote_address();
     let hello = pending.hello().clone();
     let loaded = choose_avatar(&ctx.args, hello.avatar.as_deref())?;
     let session = Arc::new(pending.welcome(loaded.avatar.name()).await?);
@@ -262,41 +270,17 @@ async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
         );
     }
     // This daemon owns the control stream: one task reads it, answers Ping and passes
-    // the rest on; the channel closes when the stream ends.
+    // Calibration and Bye on, within rate limits; the channel closes when the stream
+    // ends, and bytes that are not a control message close the call.
     let (tx, rx) = mpsc::unbounded_channel();
-    let reader = {
-        let session = session.clone();
-        let quiet = ctx.args.quiet;
-        let t0 = Instant::now();
-        tokio::spawn(async move {
-            loop {
-                match session.recv_control().await {
-                    Ok(Some(Control::Ping { id, t_us })) => {
-                        let us = t0.elapsed().as_micros() as u64;
-                        let pong = Control::Pong {
-                            id,
-                            origin_us: t_us,
-                            receive_us: us,
-                            transmit_us: us,
-                        };
-                        let _ = session.send_control(&pong).await;
-                    }
-                    Ok(Some(c)) => {
-                        if tx.send(c).is_err() {
-                            break;
-                        }
-                    }
-                    Ok(None) => break,
-                    Err(e) => {
-                        if !quiet {
-                            eprintln!("\ncall from {from}: control stream: {e}");
-                        }
-                        break;
-                    }
-                }
-            }
-        })
-    };
+    let counters = Arc::new(ControlCounters::default());
+    let reader = tokio::spawn(read_control(
+        session.clone(),
+        tx,
+        counters.clone(),
+        Instant::now(),
+        ctx.args.quiet,
+    ));
     let side = ReceiveSide {
         gpu: ctx.gpu.clone(),
         size: ctx.args.size,
@@ -308,9 +292,12 @@ async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
         peer_offset_ms: None,
         stop: ctx.stop.clone(),
     };
-    let r = receive_call(session, &hello, loaded, rx, side).await;
+    let r = receive_call(session.clone(), &hello, loaded, rx, side).await;
     reader.abort();
-    r
+    r.map(|mut s| {
+        s.set_hostile(&session.stats(), &counters);
+        s
+    })
 }
 
 /// How the receiving half of one call runs, whoever set the call up.
@@ -391,7 +378,9 @@ pub async fn receive_call(
             _ = side.stop.changed() => {
                 if side.owns_session {
                     let bye = Control::Bye(Bye { reason: "the receiver is stopping".into(), frames_sent: 0 });
-                    if session.send_control(&bye).await.is_ok() {
+                    // Bounded: a caller that reads nothing must not hold up the stop.
+                    let sent = tokio::time::timeout(BYE_GRACE, session.send_control(&bye)).await;
+                    if matches!(sent, Ok(Ok(()))) {
                         // Closing at once would abandon the Bye unsent; a caller closes when
                         // it reads it.
                         let _ = tokio::time::timeout(BYE_GRACE, session.closed()).await;

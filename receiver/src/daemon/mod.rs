@@ -4,6 +4,7 @@
 //! it reads the clock and owns sockets and threads, and reports with `anyhow`.
 
 pub mod display;
+pub mod guard;
 pub mod listen;
 pub mod offline;
 pub mod stats;

@@ -37,6 +37,19 @@ pub struct StatsFile {
     pub duration_s: f64,
     /// The avatar shown.
     pub avatar: String,
+    /// Datagrams over the caller's rate limit (4× its Hello's frame rate), dropped
+    /// before decoding (`docs/security.md`).
+    pub datagrams_rate_limited: u64,
+    /// Datagrams that were not 64 bytes long, dropped before decoding.
+    pub datagrams_wrong_length: u64,
+    /// Control messages with no place in a running call (a second Hello, a Welcome,
+    /// a Refuse, a Pong), dropped.
+    pub control_ignored: u64,
+    /// Pings and Calibrations over their rate limits, dropped.
+    pub control_rate_limited: u64,
+    /// Why the receiver closed the call as a protocol violation (bytes on the control
+    /// stream that are not a valid message), if it did.
+    pub protocol_violation: Option<String>,
 }
 
 impl StatsFile {
@@ -46,6 +59,17 @@ impl StatsFile {
         self.frames_lost = s.order.lost;
         self.frames_malformed = s.order.malformed;
         self.frames_concealed = s.order.lost + s.order.late + s.order.malformed + s.monitor.outlier_poses;
+    }
+
+    /// Fill the counts of what a hostile or broken caller sent: the session's
+    /// datagram counters and the control reader's.
+    pub fn set_hostile(&mut self, s: &facecast_session::SessionStats, c: &super::guard::ControlCounters) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.datagrams_rate_limited = s.rx_rate_limited;
+        self.datagrams_wrong_length = s.rx_malformed;
+        self.control_ignored = c.ignored.load(Relaxed);
+        self.control_rate_limited = c.rate_limited.load(Relaxed);
+        self.protocol_violation = c.violation.lock().ok().and_then(|v| v.clone());
     }
 
     /// Write as pretty JSON.
