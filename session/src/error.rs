@@ -113,7 +113,12 @@ impl Error {
         match e {
             quinn::ConnectionError::ApplicationClosed(close) => Error::Closed {
                 code: close.error_code.into_inner(),
-                reason: String::from_utf8_lossy(&close.reason).into_owned(),
+                // The peer's text: control characters (terminal escapes) replaced, as
+                // it ends up in log lines.
+                reason: String::from_utf8_lossy(&close.reason)
+                    .chars()
+                    .map(|c| if c.is_control() { '\u{fffd}' } else { c })
+                    .collect(),
             },
             quinn::ConnectionError::TimedOut => Error::Timeout("waiting for the peer (idle timeout)"),
             other => Error::Connection(other),
@@ -123,3 +128,24 @@ impl Error {
 
 /// The session crate's result.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_peers_close_reason_cannot_carry_terminal_escapes() {
+        let close = quinn::ApplicationClose {
+            error_code: 2u32.into(),
+            reason: bytes::Bytes::from_static(b"bye\x1b[2J\x1b]0;owned\x07 now\n"),
+        };
+        match Error::from_connection(quinn::ConnectionError::ApplicationClosed(close)) {
+            Error::Closed { code, reason } => {
+                assert_eq!(code, 2);
+                assert!(!reason.chars().any(char::is_control), "{reason:?}");
+                assert!(reason.starts_with("bye") && reason.contains("now"), "{reason:?}");
+            }
+            other => panic!("{other}"),
+        }
+    }
+}

@@ -235,6 +235,7 @@ async fn an_impostor_with_the_pinned_certificate_but_another_key_is_refused() {
     let dir = std::env::temp_dir().join(format!("facecast-impostor-{}", std::process::id()));
     let real = Identity::load_or_create(&dir.join("real")).unwrap();
     let other = Identity::load_or_create(&dir.join("other")).unwrap();
+    assert_ne!(other.fingerprint(), real.fingerprint());
     let other_key = std::fs::read(dir.join("other").join(facecast_session::KEY_FILE)).unwrap();
     #[allow(deprecated)]
     let provider = Arc::new(rustls::crypto::ring::default_provider());
