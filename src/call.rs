@@ -371,13 +371,11 @@ pub async fn run_call(
 
 /// The avatar the peer asked to be shown as, or the default.
 fn peer_avatar(hello: &Hello) -> anyhow::Result<LoadedAvatar> {
-    if let Some(w) = hello.avatar.as_deref() {
-        match load_avatar(w) {
-            Ok(l) => return Ok(l),
-            Err(e) => {
-                eprintln!("facecast call: the peer asked for avatar `{w}` ({e}); showing {DEFAULT_AVATAR}")
-            }
-        }
+    // Built-in avatars only: a peer must not make this side read a file it names.
+    if let Some(l) =
+        facecast_receiver::daemon::listen::peer_avatar(hello.avatar.as_deref(), "facecast call: the peer")
+    {
+        return Ok(l);
     }
     load_avatar(DEFAULT_AVATAR).context("loading the default avatar")
 }

@@ -843,8 +843,20 @@ fn trust_checks_against_the_daemon_and_no_token_in_its_output() {
                 other => panic!("{t:?}: expected BadToken, got {:?}", other.err()),
             }
         }
-        // The right one.
-        let s = connect(d.addr, d.pin(), with(Some(TOKEN))).await.unwrap();
+        // The right one, asking to be shown as an OBJ file that exists on the
+        // receiver's machine: a peer cannot make the receiver read a file it names.
+        let head = facecast_face::Head::male();
+        let obj = dir.join("bust.obj");
+        let mut text = Vec::new();
+        head.write_obj(head.positions(), &mut text).unwrap();
+        std::fs::write(&obj, &text).unwrap();
+        std::fs::write(dir.join("bust.landmarks.json"), head.landmarks_json()).unwrap();
+        let hello = Hello {
+            avatar: Some(obj.to_str().unwrap().into()),
+            ..with(Some(TOKEN))
+        };
+        let s = connect(d.addr, d.pin(), hello).await.unwrap();
+        assert_eq!(s.welcome().avatar, "female", "the peer's OBJ path was loaded");
         s.send_control(&Control::Calibration(calibration()))
             .await
             .unwrap();
@@ -857,6 +869,7 @@ fn trust_checks_against_the_daemon_and_no_token_in_its_output() {
     let err = d.stop();
     println!("{err}");
     assert!(err.contains("token"), "the refusals are reported: {err}");
+    assert!(err.contains("not a built-in one"), "{err}");
     assert!(
         !err.contains(TOKEN) && !err.contains("hunter2"),
         "a token was printed: {err}"

@@ -218,15 +218,33 @@ fn choose_avatar(args: &ListenArgs, wish: Option<&str>) -> anyhow::Result<Loaded
     if let Some(a) = &args.avatar {
         return Ok(load_avatar(a)?);
     }
-    if let Some(w) = wish {
-        match load_avatar(w) {
-            Ok(l) => return Ok(l),
-            Err(e) => eprintln!(
-                "facecast-receiver: the caller asked for avatar `{w}` ({e}); showing {DEFAULT_AVATAR}"
-            ),
-        }
+    if let Some(l) = peer_avatar(wish, "facecast-receiver: the caller") {
+        return Ok(l);
     }
     Ok(load_avatar(DEFAULT_AVATAR)?)
+}
+
+/// The avatar a peer's Hello asks for, if it names a built-in one. A peer never names
+/// a file: an OBJ path from the network would make this side read whatever file the
+/// peer picks (and block on a FIFO or a huge file), so only the receiver's own
+/// `--avatar` may. `who` starts the line printed when the wish is not taken; the wish
+/// is printed escaped, since it is text from the network.
+pub fn peer_avatar(wish: Option<&str>, who: &str) -> Option<LoadedAvatar> {
+    let w = wish?;
+    if !crate::builtin::BUILTIN.contains(&w) {
+        eprintln!(
+            "{who} asked for avatar {w:?}, which is not a built-in one ({}); showing {DEFAULT_AVATAR}",
+            crate::builtin::BUILTIN.join(", ")
+        );
+        return None;
+    }
+    match load_avatar(w) {
+        Ok(l) => Some(l),
+        Err(e) => {
+            eprintln!("{who} asked for avatar {w:?} ({e}); showing {DEFAULT_AVATAR}");
+            None
+        }
+    }
 }
 
 fn open_recording(ctx: &ReceiveSide, fps: f32) -> anyhow::Result<()> {
