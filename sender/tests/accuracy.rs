@@ -568,3 +568,87 @@ fn first_frame_detection() {
         );
     }
 }
+
+#[test]
+#[ignore = "diagnostics: writes per-frame, per-point errors of every script to $ACCURACY_CSV (default /tmp/accuracy.csv)"]
+fn dump_errors() {
+    use std::io::Write;
+    let out = std::env::var("ACCURACY_CSV").unwrap_or_else(|_| "/tmp/accuracy.csv".into());
+    let mut w = std::io::BufWriter::new(std::fs::File::create(&out).unwrap());
+    writeln!(
+        w,
+        "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd"
+    )
+    .unwrap();
+    let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let only = std::env::var("ACCURACY_ONLY").ok();
+    for n in names
+        .into_iter()
+        .filter(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())))
+    {
+        let path = format!("{}/../sim/scripts/{n}", env!("CARGO_MANIFEST_DIR"));
+        let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let mut sim = Simulator::new(script).unwrap();
+        let mut tracker = Tracker::new(TrackerConfig::default());
+        let mut k = 0;
+        while let Some(f) = sim.next_frame() {
+            k += 1;
+            let out = tracker.track(&f.frame).unwrap();
+            let t = &f.truth;
+            let p = &out.params;
+            let status = format!("{:?}", out.status)
+                .split([' ', '{'])
+                .next()
+                .unwrap()
+                .to_string();
+            if !t.face || !p.face {
+                writeln!(
+                    w,
+                    "{n},{k},-1,,,,,,,,,,,{status}{},,,,,",
+                    if t.face { "" } else { "_noface" }
+                )
+                .unwrap();
+                continue;
+            }
+            let tp = t.points.unwrap();
+            let tv = t.valid.unwrap();
+            let scale = t.extra.get("scale").and_then(|v| v.as_f64()).unwrap() as f32;
+            let neutral: Vec<[f32; 3]> = serde_json::from_value(t.extra["neutral3d_front"].clone()).unwrap();
+            let neutral = Calibration::new(0, neutral.try_into().unwrap());
+            let front: Vec<[f32; 3]> = serde_json::from_value(t.extra["points3d_front"].clone()).unwrap();
+            let pose = t.pose_deg.unwrap();
+            let te = t.eye_open.unwrap();
+            for i in 0..NUM_POINTS {
+                if !tv[i] {
+                    continue;
+                }
+                let e = Vec2::from(p.points[i]).distance(Vec2::from(tp[i]));
+                let moved =
+                    (glam::Vec3::from(front[i]) - glam::Vec3::from(neutral.points[i])).length() / neutral.ipd;
+                writeln!(
+                    w,
+                    "{n},{k},{i},{e:.3},{},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.1},{moved:.4},{status},{:.2},{:.2},{:.2},{:.2},{:.1}",
+                    p.valid[i] as u8,
+                    tp[i][0],
+                    tp[i][1],
+                    p.points[i][0],
+                    p.points[i][1],
+                    pose[0],
+                    pose[1],
+                    pose[2],
+                    te[0],
+                    te[1],
+                    p.eye_open[0],
+                    p.eye_open[1],
+                    neutral.ipd * scale
+                )
+                .unwrap();
+            }
+        }
+    }
+}

@@ -72,6 +72,15 @@ impl ContourParams {
     }
 }
 
+fn trace_point() -> Option<usize> {
+    static T: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
+    *T.get_or_init(|| {
+        std::env::var("FACECAST_TRACE_POINT")
+            .ok()
+            .and_then(|v| v.parse().ok())
+    })
+}
+
 fn contour_index(i: usize) -> Option<usize> {
     CONTOUR.iter().position(|&(c, _, _)| c == i)
 }
@@ -441,6 +450,9 @@ impl FeatureTracks {
         let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
             let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
+            if trace_point() == Some(i) {
+                eprintln!("TRACE {i}: start {start} q {q} ref {p} s {s:.3} fallback {fallback}");
+            }
             if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
                 return Measured {
                     pos: p,
@@ -455,6 +467,9 @@ impl FeatureTracks {
             };
             if s_ref < recover_below {
                 let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
+                if trace_point() == Some(i) {
+                    eprintln!("TRACE {i}: s_ref {s_ref:.3} recover {r} sr {sr:.3}");
+                }
                 if sr > s_ref + 0.05 && sr >= cfg.min_ref_similarity {
                     return Measured {
                         pos: r,

@@ -56,6 +56,14 @@ pub struct TrackerConfig {
     /// How far the initial detection may move a point from the layout's guess, as a
     /// fraction of the inter-pupil distance.
     pub detect_reach: f32,
+    /// A pupil pair becomes a face only when the rigid points found around it (brow
+    /// ends, eye corners, nostrils) match their jets at least this well on average: a
+    /// pair of bright spots that are not a face's pupils (a pupil and a glint at the
+    /// frame's edge, glare) has no face around it.
+    pub acquire_min_similarity: f32,
+    /// Per frame, the factor by which an inferred point's held deformation shrinks
+    /// towards the neutral face.
+    pub held_offset_decay: f32,
     /// Longest time both pupils may be missing as a blink before the face counts as
     /// lost, seconds.
     pub blink_max_s: f32,
@@ -83,6 +91,8 @@ impl Default for TrackerConfig {
             calib: CalibConfig::default(),
             model: ModelJets::builtin().ok(),
             detect_reach: 0.15,
+            acquire_min_similarity: 0.6,
+            held_offset_decay: 0.85,
             blink_max_s: 0.6,
             reset_after_s: 3.0,
             no_ir_frames: 30,
@@ -155,6 +165,12 @@ pub struct TrackOutput {
 /// whether these still look like the calibrated face.
 const RIGID: [usize; 10] = [0, 2, 3, 5, 6, 7, 8, 9, 12, 13];
 
+/// The rigid points a blink leaves alone (brow ends, nostrils): closing lids change the
+/// eye corners' patches, so whether the face is still there while both pupils are gone
+/// is judged by these.
+const UNSEEN_CORNER_WEIGHT: f32 = 0.1;
+const STEADY: [usize; 6] = [0, 2, 3, 5, 12, 13];
+
 /// Weight of each point in the pose fit: eye corners and nostrils move only with the
 /// head; brow ends and mouth corners less so; contour points and pupils not at all.
 const POSE_WEIGHTS: [f32; NUM_POINTS] = [
@@ -179,6 +195,8 @@ struct Face {
     filter: PoseFilter,
     fit: PoseFit,
     offsets: [Vec2; NUM_POINTS],
+    /// Frames since each point's deformation was last measured (0: it was, last frame).
+    held: [u32; NUM_POINTS],
     eye_open: [f32; 2],
     gaze: [[f32; 2]; 2],
     both_missing_since: Option<u64>,
@@ -187,7 +205,7 @@ struct Face {
     corner_mean: Vec2,
     /// The eye corners' velocity in the last frame, pixels per second.
     head_vel: Vec2,
-    /// Running mean of the rigid points' jet similarity while both pupils show.
+    /// Running mean of the [`STEADY`] points' jet similarity while both pupils show.
     sim_norm: f32,
     /// Running mean of the pose fit's residual while both pupils show, pixels.
     rms_norm: f32,
@@ -381,7 +399,7 @@ impl Tracker {
             (None, Some(m)) => m.contour,
             (None, None) => ContourParams::of(&guess),
         };
-        let (mut points, _) = match (&self.reference, &self.cfg.model) {
+        let (mut points, det_sims) = match (&self.reference, &self.cfg.model) {
             (Some(r), _) => features::detect(
                 &self.pyr,
                 bank,
@@ -400,6 +418,22 @@ impl Tracker {
         };
         points[10] = centers[0];
         points[11] = centers[1];
+        let rs = RIGID.iter().map(|&i| det_sims[i]).sum::<f32>() / RIGID.len() as f32;
+        if self.cfg.model.is_some() && rs < self.cfg.acquire_min_similarity {
+            keep_state(self);
+            return self.no_face(seq, t, waiting(self));
+        }
+        if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
+            let all = (0..NUM_POINTS)
+                .filter(|&i| features::is_jet_point(i))
+                .map(|i| det_sims[i])
+                .sum::<f32>()
+                / 20.0;
+            eprintln!(
+                "ACQUIRE seq {seq} pupils {centers:?} ipd {ipd:.1} rigid {rs:.3} all {all:.3} sims {:?}",
+                det_sims.map(|s| (s * 100.0).round())
+            );
+        }
         let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, contour, &self.cfg.features);
         if let Some(r) = &self.reference {
             tracks.reference = *r;
@@ -413,6 +447,7 @@ impl Tracker {
             filter: PoseFilter::new(fit.pose),
             fit,
             offsets: std::array::from_fn(|i| points[i] - model[i]),
+            held: [0; NUM_POINTS],
             eye_open: [1.0; 2],
             gaze: [[0.0; 2]; 2],
             both_missing_since: None,
@@ -544,9 +579,21 @@ impl Tracker {
             pts[10 + e] = face.pupils[e].pos + head_vel * lag;
             sims[10 + e] = if measured[e].is_some() { 1.0 } else { 0.0 };
         }
+        // A shut or covered eye changes its corners' patches beyond what a jet follows:
+        // while its pupil is not seen, they do not weigh in the pose.
+        let unseen_corner = |i: usize| match i {
+            6 | 7 => measured[0].is_none(),
+            8 | 9 => measured[1].is_none(),
+            _ => false,
+        };
         let weights: [f32; NUM_POINTS] = std::array::from_fn(|i| {
             if sims[i] >= self.cfg.verify.min_similarity {
                 POSE_WEIGHTS[i]
+                    * if unseen_corner(i) {
+                        UNSEEN_CORNER_WEIGHT
+                    } else {
+                        1.0
+                    }
             } else {
                 0.0
             }
@@ -556,11 +603,21 @@ impl Tracker {
             fit = pose::fit(&pts, &weights, &layout, PoseFit::from_corners(&pts, &layout));
         }
         let model = fit.project(&layout);
+        // The jump test compares with the last measured deformation; a point that was
+        // inferred last frame has none (its offset is held, and may be wrong), so it is
+        // judged by the other tests alone and can be picked up again where it really is.
+        let jump_from: [Vec2; NUM_POINTS] = std::array::from_fn(|i| {
+            if face.held[i] > 0 {
+                pts[i] - model[i]
+            } else {
+                face.offsets[i]
+            }
+        });
         let mut ok = verify::verify(
             &pts,
             &sims,
             &model,
-            &face.offsets,
+            &jump_from,
             layout.ipd * fit.scale,
             fit.pose.roll_deg,
             &self.cfg.verify,
@@ -606,6 +663,13 @@ impl Tracker {
         for i in 0..NUM_POINTS {
             if ok[i] && features::is_jet_point(i) {
                 face.offsets[i] = points[i] - model[i];
+                face.held[i] = 0;
+            } else {
+                // A held deformation relaxes towards the neutral face, so that a point
+                // inferred for long sits where the model puts it rather than where it
+                // last was (which may be where it went wrong).
+                face.offsets[i] *= self.cfg.held_offset_decay;
+                face.held[i] = face.held[i].saturating_add(1);
             }
         }
         let pose = face.filter.step(dt, fit.pose);
@@ -630,14 +694,26 @@ impl Tracker {
         // The face is judged against how well it matched while both pupils showed: a
         // blink leaves brows, corners and nostrils as they were, a vanished face does not.
         let ipd_now = layout.ipd * fit.scale;
-        let face_gone = rigid_sim < face.sim_norm - 0.08 || fit.rms > 2.0 * face.rms_norm + 0.02 * ipd_now;
+        let steady_sim = STEADY.iter().map(|&i| sims[i]).sum::<f32>() / STEADY.len() as f32;
+        let face_gone = steady_sim < face.sim_norm - 0.08 || fit.rms > 2.0 * face.rms_norm + 0.02 * ipd_now;
         if !both_gone && measured.iter().all(|m| m.is_some()) {
-            face.sim_norm += 0.1 * (rigid_sim - face.sim_norm);
+            face.sim_norm += 0.1 * (steady_sim - face.sim_norm);
             face.rms_norm += 0.1 * (fit.rms - face.rms_norm);
         }
         // A pupil that vanished at the frame's edge left the frame with its face.
         let leaving = !inside_fraction(&points, self.fields.width, 2 * self.fields.rows, 0.5)
             || (0..2).any(|e| measured[e].is_none() && at_edge[e]);
+        if std::env::var("FACECAST_TRACE_LOSS").is_ok()
+            && ((both_gone && (face_gone || outside)) || blink_too_long || rigid_sim < 0.4 || leaving)
+        {
+            eprintln!(
+                "LOSS? seq {seq} both_gone {both_gone} rigid_sim {rigid_sim:.3} steady {steady_sim:.3} norm {:.3} rms {:.2} rms_norm {:.2} ipd {ipd_now:.1} outside {outside} too_long {blink_too_long} leaving {leaving} sims {:?}",
+                face.sim_norm,
+                fit.rms,
+                face.rms_norm,
+                RIGID.map(|i| (sims[i] * 100.0).round())
+            );
+        }
         if (both_gone && (face_gone || outside)) || blink_too_long || rigid_sim < 0.4 || leaving {
             self.state = State::Lost { since_us: t };
             return self.no_face(seq, t, Status::Lost { seconds: 0.0 });
@@ -680,6 +756,7 @@ impl Tracker {
                 face.filter = PoseFilter::new(face.fit.pose);
                 let model = face.fit.project(&new_layout);
                 face.offsets = std::array::from_fn(|i| points[i] - model[i]);
+                face.held = [0; NUM_POINTS];
                 face.calibrator = None;
                 issued = Some(new_layout);
                 self.calibrated = Some(Calibrated { light, ..c });
