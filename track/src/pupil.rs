@@ -172,7 +172,13 @@ pub fn candidates(fields: &Fields, cfg: &PupilConfig) -> Vec<Blob> {
 /// image left), by pairing geometry: plausible distance and tilt, similar size, then
 /// the strongest contrast. `expect` (a predicted pair) wins ties by proximity.
 pub fn best_pair(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -> Option<[Blob; 2]> {
-    let mut best: Option<(f32, [Blob; 2])> = None;
+    ranked_pairs(cands, cfg, expect).into_iter().next()
+}
+
+/// Every plausible pair, best first, by the score [`best_pair`] uses: where the best
+/// pair is not a face's (a pupil and a glint at the frame's edge), the next may be.
+pub fn ranked_pairs(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -> Vec<[Blob; 2]> {
+    let mut all: Vec<(f32, [Blob; 2])> = Vec::new();
     for (i, a) in cands.iter().enumerate() {
         for b in &cands[i + 1..] {
             let (r, l) = if a.ellipse.center.x <= b.ellipse.center.x {
@@ -199,12 +205,12 @@ pub fn best_pair(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -
                 let off = r.ellipse.center.distance(er) + l.ellipse.center.distance(el);
                 score /= 1.0 + off / 10.0;
             }
-            if best.as_ref().is_none_or(|(s, _)| score > *s) {
-                best = Some((score, [*r, *l]));
-            }
+            all.push((score, [*r, *l]));
         }
     }
-    best.map(|(_, p)| p)
+    // Stable: among equal scores the first found stays first, as it did.
+    all.sort_by(|a, b| b.0.total_cmp(&a.0));
+    all.into_iter().map(|(_, p)| p).collect()
 }
 
 /// The bright-minus-dark difference around one pupil, with the dark field sampled

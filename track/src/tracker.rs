@@ -61,6 +61,8 @@ pub struct TrackerConfig {
     /// pair of bright spots that are not a face's pupils (a pupil and a glint at the
     /// frame's edge, glare) has no face around it.
     pub acquire_min_similarity: f32,
+    /// How many pupil pairs, best first, an acquisition tries as a face.
+    pub acquire_pairs: usize,
     /// Per frame, the factor by which an inferred point's held deformation shrinks
     /// towards the neutral face.
     pub held_offset_decay: f32,
@@ -93,6 +95,7 @@ impl Default for TrackerConfig {
             detect_reach: 0.15,
             acquire_min_similarity: 0.6,
             held_offset_decay: 0.85,
+            acquire_pairs: 3,
             blink_max_s: 0.6,
             reset_after_s: 3.0,
             no_ir_frames: 30,
@@ -345,7 +348,14 @@ impl Tracker {
             return self.no_face(seq, t, waiting(self));
         }
         let cands = pupil::candidates(&self.fields, &self.cfg.pupil);
-        let Some(pair) = pupil::best_pair(&cands, &self.cfg.pupil, None) else {
+        if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
+            eprintln!(
+                "SEARCH seq {seq} cands {:?} pairs {}",
+                cands.iter().map(|c| c.ellipse.center.round()).collect::<Vec<_>>(),
+                pupil::ranked_pairs(&cands, &self.cfg.pupil, None).len()
+            );
+        }
+        if pupil::best_pair(&cands, &self.cfg.pupil, None).is_none() {
             if !self.ever_pupils {
                 self.frames_without_pupils = self.frames_without_pupils.saturating_add(1);
             }
@@ -359,81 +369,21 @@ impl Tracker {
             self.calibrated = None;
             self.reference = None;
         }
-        let ipd0 = pair[0].ellipse.center.distance(pair[1].ellipse.center);
-        let pupils: [Option<Pupil>; 2] = std::array::from_fn(|e| {
-            pupil::mean_shift(
-                &self.fields,
-                pair[e].ellipse.center,
-                (0.1 * ipd0).max(6.0),
-                self.cfg.pupil.min_contrast,
-                Vec2::ZERO,
-            )
-        });
-        let (Some(pr), Some(pl)) = (pupils[0], pupils[1]) else {
+        let mut found = None;
+        for pair in pupil::ranked_pairs(&cands, &self.cfg.pupil, None)
+            .into_iter()
+            .take(self.cfg.acquire_pairs)
+        {
+            found = self.try_pair(pair);
+            if found.is_some() {
+                break;
+            }
+        }
+        let Some((centers, points, contour, layout)) = found else {
             keep_state(self);
             return self.no_face(seq, t, waiting(self));
         };
-        let centers = [pr.center, pl.center];
-        let ipd = centers[0].distance(centers[1]);
-        self.pyr.build(&self.fields);
-        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd)) {
-            self.bank = Some(Bank::for_ipd(ipd));
-        }
-        let bank = self.bank.as_ref().expect("bank just set");
-        let layout = self.layout();
-        let guess = match (&self.calibrated, &self.cfg.model) {
-            (None, Some(m)) => features::layout_guess(centers, &m.mean_layout()),
-            _ => features::layout_guess(centers, &layout),
-        };
-        // A face is acquired when most of it is in view: three quarters of its points
-        // inside the frame (it is kept while half are).
-        if !inside_fraction(&guess, self.fields.width, 2 * self.fields.rows, 0.75) {
-            keep_state(self);
-            return self.no_face(seq, t, waiting(self));
-        }
-        let reach = self.cfg.detect_reach * ipd;
-        let contour = match (&self.calibrated, &self.cfg.model) {
-            (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
-                Vec2::new(c.calibration.points[i][0], c.calibration.points[i][1])
-            })),
-            (None, Some(m)) => m.contour,
-            (None, None) => ContourParams::of(&guess),
-        };
-        let (mut points, det_sims) = match (&self.reference, &self.cfg.model) {
-            (Some(r), _) => features::detect(
-                &self.pyr,
-                bank,
-                &guess,
-                &ModelJets {
-                    norm_ipd: crate::gabor::NORM_IPD,
-                    faces: vec![r.to_vec()],
-                    contour,
-                    depth: None,
-                    layout: [[0.0; 2]; NUM_POINTS],
-                },
-                reach,
-            ),
-            (None, Some(m)) => features::detect(&self.pyr, bank, &guess, m, reach),
-            (None, None) => (guess, [1.0; NUM_POINTS]),
-        };
-        points[10] = centers[0];
-        points[11] = centers[1];
-        let rs = RIGID.iter().map(|&i| det_sims[i]).sum::<f32>() / RIGID.len() as f32;
-        if self.cfg.model.is_some() && rs < self.cfg.acquire_min_similarity {
-            keep_state(self);
-            return self.no_face(seq, t, waiting(self));
-        }
-        if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
-            let all = (0..NUM_POINTS)
-                .filter(|&i| features::is_jet_point(i))
-                .map(|i| det_sims[i])
-                .sum::<f32>()
-                / 20.0;
-            eprintln!(
-                "ACQUIRE seq {seq} pupils {centers:?} ipd {ipd:.1} rigid {rs:.3} all {all:.3} sims {:?}",
-                det_sims.map(|s| (s * 100.0).round())
-            );
-        }
+        let bank = self.bank.as_ref().expect("bank set by try_pair");
         let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, contour, &self.cfg.features);
         if let Some(r) = &self.reference {
             tracks.reference = *r;
@@ -487,6 +437,104 @@ impl Tracker {
             status,
             calibration: None,
         }
+    }
+
+    /// One pupil pair tried as a face: its pupils refined, the features detected around
+    /// them, and the whole kept only if enough of it is in view and its rigid points
+    /// look like a face's. Returns the pupils, the 22 points, the contour parameters
+    /// and the layout they were found with.
+    fn try_pair(
+        &mut self,
+        pair: [pupil::Blob; 2],
+    ) -> Option<([Vec2; 2], [Vec2; NUM_POINTS], ContourParams, Calibration)> {
+        let ipd0 = pair[0].ellipse.center.distance(pair[1].ellipse.center);
+        let pupils: [Option<Pupil>; 2] = std::array::from_fn(|e| {
+            pupil::mean_shift(
+                &self.fields,
+                pair[e].ellipse.center,
+                (0.1 * ipd0).max(6.0),
+                self.cfg.pupil.min_contrast,
+                Vec2::ZERO,
+            )
+        });
+        // Mean shift refines a candidate; where it fails (a fast face's pupil split
+        // between the fields), the candidate's own centre stands, and the face
+        // around the pair decides.
+        let centers = [0, 1].map(|e| pupils[e].map_or(pair[e].ellipse.center, |p| p.center));
+        let ipd = centers[0].distance(centers[1]);
+        self.pyr.build(&self.fields);
+        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd)) {
+            self.bank = Some(Bank::for_ipd(ipd));
+        }
+        let bank = self.bank.as_ref().expect("bank just set");
+        let layout = self.layout();
+        let guess = match (&self.calibrated, &self.cfg.model) {
+            (None, Some(m)) => features::layout_guess(centers, &m.mean_layout()),
+            _ => features::layout_guess(centers, &layout),
+        };
+        // A face is acquired when most of it is in view: three quarters of its points
+        // inside the frame (it is kept while half are).
+        if !inside_fraction(&guess, self.fields.width, 2 * self.fields.rows, 0.75) {
+            if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
+                eprintln!("TRY {centers:?} outside");
+            }
+            return None;
+        }
+        let reach = self.cfg.detect_reach * ipd;
+        let contour = match (&self.calibrated, &self.cfg.model) {
+            (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
+                Vec2::new(c.calibration.points[i][0], c.calibration.points[i][1])
+            })),
+            (None, Some(m)) => m.contour,
+            (None, None) => ContourParams::of(&guess),
+        };
+        let (mut points, det_sims) = match (&self.reference, &self.cfg.model) {
+            (Some(r), _) => features::detect(
+                &self.pyr,
+                bank,
+                &guess,
+                &ModelJets {
+                    norm_ipd: crate::gabor::NORM_IPD,
+                    faces: vec![r.to_vec()],
+                    contour,
+                    depth: None,
+                    layout: [[0.0; 2]; NUM_POINTS],
+                },
+                reach,
+            ),
+            (None, Some(m)) => features::detect(&self.pyr, bank, &guess, m, reach),
+            (None, None) => (guess, [1.0; NUM_POINTS]),
+        };
+        points[10] = centers[0];
+        points[11] = centers[1];
+        let rs = RIGID.iter().map(|&i| det_sims[i]).sum::<f32>() / RIGID.len() as f32;
+        // A pair taken on a candidate's own centre must show a clearer face.
+        let needed = if pupils.iter().all(|p| p.is_some()) {
+            self.cfg.acquire_min_similarity
+        } else {
+            self.cfg.acquire_min_similarity.max(0.85)
+        };
+        if self.cfg.model.is_some() && rs < needed {
+            if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
+                eprintln!(
+                    "TRY {centers:?} rigid {rs:.3} {:?}",
+                    det_sims.map(|s| (s * 100.0).round())
+                );
+            }
+            return None;
+        }
+        if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
+            let all = (0..NUM_POINTS)
+                .filter(|&i| features::is_jet_point(i))
+                .map(|i| det_sims[i])
+                .sum::<f32>()
+                / 20.0;
+            eprintln!(
+                "ACQUIRE pupils {centers:?} ipd {ipd:.1} rigid {rs:.3} all {all:.3} sims {:?}",
+                det_sims.map(|s| (s * 100.0).round())
+            );
+        }
+        Some((centers, points, contour, layout))
     }
 
     // The eyes are indexed in step with several per-eye arrays at once.
