@@ -72,15 +72,6 @@ impl ContourParams {
     }
 }
 
-fn trace_point() -> Option<usize> {
-    static T: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
-    *T.get_or_init(|| {
-        std::env::var("FACECAST_TRACE_POINT")
-            .ok()
-            .and_then(|v| v.parse().ok())
-    })
-}
-
 fn contour_index(i: usize) -> Option<usize> {
     CONTOUR.iter().position(|&(c, _, _)| c == i)
 }
@@ -338,12 +329,18 @@ pub struct FeatureConfig {
     /// Below this similarity to its calibrated jet, a point is also searched for from
     /// the neutral model's position.
     pub recover_below: f32,
-    /// The same for the mouth points, which slide most and are looked for more often.
+    /// The same for the mouth points, which slide most: at 1.0 they are always looked
+    /// for from the neutral model as well, and the better match to the calibrated jet
+    /// (by [`FeatureConfig::recover_margin`]) wins, so that a mouth that slid along the
+    /// lips comes back when the face does.
     pub mouth_recover_below: f32,
     /// The mouth points' own acceleration noise, px/s²: lower than the others', because
     /// along the lips a jet's measurement slides (the aperture problem) and a lively
     /// velocity would carry the slide on from frame to frame.
     pub mouth_accel_std: f32,
+    /// How much more similar to its calibrated jet a point found from the neutral
+    /// model's position must be than the tracked one to replace it.
+    pub recover_margin: f32,
 }
 
 impl Default for FeatureConfig {
@@ -355,9 +352,10 @@ impl Default for FeatureConfig {
             },
             min_ref_similarity: 0.75,
             anchor_reach: 0.03,
-            recover_below: 0.8,
-            mouth_recover_below: 0.9,
+            recover_below: 0.9,
+            mouth_recover_below: 1.0,
             mouth_accel_std: 300.0,
+            recover_margin: 0.03,
         }
     }
 }
@@ -450,9 +448,6 @@ impl FeatureTracks {
         let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
             let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
-            if trace_point() == Some(i) {
-                eprintln!("TRACE {i}: start {start} q {q} ref {p} s {s:.3} fallback {fallback}");
-            }
             if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
                 return Measured {
                     pos: p,
@@ -467,10 +462,7 @@ impl FeatureTracks {
             };
             if s_ref < recover_below {
                 let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
-                if trace_point() == Some(i) {
-                    eprintln!("TRACE {i}: s_ref {s_ref:.3} recover {r} sr {sr:.3}");
-                }
-                if sr > s_ref + 0.05 && sr >= cfg.min_ref_similarity {
+                if sr > s_ref + cfg.recover_margin && sr >= cfg.min_ref_similarity {
                     return Measured {
                         pos: r,
                         similarity: sr,

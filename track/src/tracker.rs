@@ -204,8 +204,8 @@ struct Face {
     gaze: [[f32; 2]; 2],
     both_missing_since: Option<u64>,
     calibrator: Option<Calibrator>,
-    /// Mean of the eye corners in the last frame, pixels.
-    corner_mean: Vec2,
+    /// Mean of each eye's two corners in the last frame, pixels.
+    corner_mean: [Vec2; 2],
     /// The eye corners' velocity in the last frame, pixels per second.
     head_vel: Vec2,
     /// Running mean of the [`STEADY`] points' jet similarity while both pupils show.
@@ -348,13 +348,6 @@ impl Tracker {
             return self.no_face(seq, t, waiting(self));
         }
         let cands = pupil::candidates(&self.fields, &self.cfg.pupil);
-        if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
-            eprintln!(
-                "SEARCH seq {seq} cands {:?} pairs {}",
-                cands.iter().map(|c| c.ellipse.center.round()).collect::<Vec<_>>(),
-                pupil::ranked_pairs(&cands, &self.cfg.pupil, None).len()
-            );
-        }
         if pupil::best_pair(&cands, &self.cfg.pupil, None).is_none() {
             if !self.ever_pupils {
                 self.frames_without_pupils = self.frames_without_pupils.saturating_add(1);
@@ -402,7 +395,7 @@ impl Tracker {
             gaze: [[0.0; 2]; 2],
             both_missing_since: None,
             calibrator: self.calibrated.is_none().then(Calibrator::default),
-            corner_mean: (points[6] + points[7] + points[8] + points[9]) / 4.0,
+            corner_mean: [(points[6] + points[7]) / 2.0, (points[8] + points[9]) / 2.0],
             head_vel: Vec2::ZERO,
             sim_norm: 0.9,
             rms_norm: fit.rms.max(0.5),
@@ -475,9 +468,6 @@ impl Tracker {
         // A face is acquired when most of it is in view: three quarters of its points
         // inside the frame (it is kept while half are).
         if !inside_fraction(&guess, self.fields.width, 2 * self.fields.rows, 0.75) {
-            if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
-                eprintln!("TRY {centers:?} outside");
-            }
             return None;
         }
         let reach = self.cfg.detect_reach * ipd;
@@ -515,24 +505,7 @@ impl Tracker {
             self.cfg.acquire_min_similarity.max(0.85)
         };
         if self.cfg.model.is_some() && rs < needed {
-            if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
-                eprintln!(
-                    "TRY {centers:?} rigid {rs:.3} {:?}",
-                    det_sims.map(|s| (s * 100.0).round())
-                );
-            }
             return None;
-        }
-        if std::env::var("FACECAST_TRACE_LOSS").is_ok() {
-            let all = (0..NUM_POINTS)
-                .filter(|&i| features::is_jet_point(i))
-                .map(|i| det_sims[i])
-                .sum::<f32>()
-                / 20.0;
-            eprintln!(
-                "ACQUIRE pupils {centers:?} ipd {ipd:.1} rigid {rs:.3} all {all:.3} sims {:?}",
-                det_sims.map(|s| (s * 100.0).round())
-            );
         }
         Some((centers, points, contour, layout))
     }
@@ -605,9 +578,28 @@ impl Tracker {
         // The pupils were seen in the even field, 1/60 s before the frame's instant; the
         // eye corners, measured in the odd field, show how far the head moved since.
         let lag = self.cfg.field_lag_s;
-        let corners = (pts[6] + pts[7] + pts[8] + pts[9]) / 4.0;
-        let head_vel = (corners - face.corner_mean) / dt.max(1e-3);
-        face.corner_mean = corners;
+        // Only the corners of an eye whose pupil is seen count: a shut or turned-away
+        // eye's corner jets slide, and a slide read as head speed would move both
+        // pupils by it.
+        let eye_corners = [(pts[6] + pts[7]) / 2.0, (pts[8] + pts[9]) / 2.0];
+        let (mut moved, mut n) = (Vec2::ZERO, 0.0);
+        for e in 0..2 {
+            if measured[e].is_some()
+                && sims[6 + 2 * e] >= self.cfg.verify.min_similarity
+                && sims[7 + 2 * e] >= self.cfg.verify.min_similarity
+            {
+                moved += eye_corners[e] - face.corner_mean[e];
+                n += 1.0;
+            }
+        }
+        let head_vel = if n > 0.0 {
+            let v = moved / n / dt.max(1e-3);
+            // No head moves a tenth of its inter-pupil distance between two fields.
+            v.clamp_length_max(0.1 * ipd_img / lag.max(1e-3))
+        } else {
+            face.head_vel * 0.5
+        };
+        face.corner_mean = eye_corners;
         // A change of head speed moved the iris between the fields differently than the
         // last frame's speed said: measure the pupils again with the new compensation.
         if ((head_vel - face.head_vel) * lag).length() > 0.5 {
@@ -751,17 +743,6 @@ impl Tracker {
         // A pupil that vanished at the frame's edge left the frame with its face.
         let leaving = !inside_fraction(&points, self.fields.width, 2 * self.fields.rows, 0.5)
             || (0..2).any(|e| measured[e].is_none() && at_edge[e]);
-        if std::env::var("FACECAST_TRACE_LOSS").is_ok()
-            && ((both_gone && (face_gone || outside)) || blink_too_long || rigid_sim < 0.4 || leaving)
-        {
-            eprintln!(
-                "LOSS? seq {seq} both_gone {both_gone} rigid_sim {rigid_sim:.3} steady {steady_sim:.3} norm {:.3} rms {:.2} rms_norm {:.2} ipd {ipd_now:.1} outside {outside} too_long {blink_too_long} leaving {leaving} sims {:?}",
-                face.sim_norm,
-                fit.rms,
-                face.rms_norm,
-                RIGID.map(|i| (sims[i] * 100.0).round())
-            );
-        }
         if (both_gone && (face_gone || outside)) || blink_too_long || rigid_sim < 0.4 || leaving {
             self.state = State::Lost { since_us: t };
             return self.no_face(seq, t, Status::Lost { seconds: 0.0 });
