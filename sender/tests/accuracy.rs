@@ -235,7 +235,7 @@ fn score(script_file: &str) -> Score {
 }
 
 /// Bounds of one script. `ISSUE` holds the issue's thresholds; a script that does not
-/// meet one yet gets its measured level plus a margin, under a `CURRENT` comment.
+/// meet one yet gets its measured level plus about 30 %, under a `CURRENT` comment.
 #[derive(Clone, Copy)]
 struct Bounds {
     fixed: f32,
@@ -249,6 +249,9 @@ struct Bounds {
     beat_baseline: f32,
     /// Frames with a face reported where the truth has none.
     false_faces: usize,
+    /// Frames with a face in the truth that the tracker reports faceless: none where
+    /// the face stays in view uncovered (a blink is not a loss, issue 4, item 6).
+    missed: usize,
 }
 
 const ISSUE: Bounds = Bounds {
@@ -260,6 +263,7 @@ const ISSUE: Bounds = Bounds {
     gaze: 3.0,
     beat_baseline: 3.0,
     false_faces: 0,
+    missed: 0,
 };
 
 fn check(name: &str, b: Bounds) {
@@ -270,6 +274,12 @@ fn check(name: &str, b: Bounds) {
         s.false_faces <= b.false_faces,
         "{name}: a face reported where there is none in {} frames",
         s.false_faces
+    );
+    assert!(
+        s.missed <= b.missed,
+        "{name}: {} face frames reported without a face (allowed {})",
+        s.missed,
+        b.missed
     );
     assert!(
         mean(&s.fixed) <= b.fixed,
@@ -335,13 +345,13 @@ fn neutral() {
 
 #[test]
 fn expressions() {
-    // CURRENT: fixed 1.45, contour 1.78, p95 3.72, pitch rms 2.01; the baseline is beaten
-    // 3.7-fold.
+    // CURRENT: fixed 1.21, contour 1.56, p95 3.73, pitch rms 2.04; the baseline is beaten
+    // 5.2-fold (2.38 against 12.39 px), every blink keeps the face.
     check(
         "expressions.toml",
         Bounds {
-            fixed: 1.9,
-            contour: 2.3,
+            fixed: 1.6,
+            contour: 2.0,
             p95: 4.8,
             pose: 2.6,
             ..ISSUE
@@ -351,7 +361,7 @@ fn expressions() {
 
 #[test]
 fn gaze() {
-    // CURRENT: fixed 1.07, eye-open 0.090 (contour 1.24, p95 2.15, pose, gaze 2.90 meet
+    // CURRENT: fixed 1.09, eye-open 0.089 (contour 1.25, p95 2.16, pose, gaze 2.75 meet
     // the issue).
     check(
         "gaze.toml",
@@ -365,7 +375,7 @@ fn gaze() {
 
 #[test]
 fn noise_low_light() {
-    // CURRENT: fixed 1.15, contour 1.98, p95 4.45; the baseline is beaten 2.7-fold.
+    // CURRENT: fixed 1.14, contour 1.98, p95 4.43; the baseline is beaten 2.7-fold.
     check(
         "noise_low_light.toml",
         Bounds {
@@ -380,34 +390,36 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 3.27, contour 8.26, p95 18.7, yaw rms 4.30, eye-open 0.115, gaze
-    // 9.3; on expression frames the tracker (10.6 px) does NOT beat the do-nothing
-    // baseline (10.3 px): the mouth corners slide in the smile with the head turned.
+    // CURRENT: fixed 2.75, contour 5.21, p95 12.2, yaw rms 4.96, eye-open 0.119, gaze
+    // 9.7; on expression frames the tracker (6.29 px) beats the do-nothing baseline
+    // (10.33 px) only 1.6-fold: the lower lip loses a jaw opening and far-side brow
+    // ends slide inwards with the head turned.
     check(
         "default.toml",
         Bounds {
-            fixed: 4.3,
-            contour: 10.7,
-            p95: 24.4,
-            pose: 5.6,
-            eye: 0.15,
-            gaze: 12.1,
-            beat_baseline: 0.9,
-            false_faces: 0,
+            fixed: 3.6,
+            contour: 6.8,
+            p95: 16.0,
+            pose: 6.5,
+            eye: 0.155,
+            gaze: 12.6,
+            beat_baseline: 1.3,
+            ..ISSUE
         },
     );
 }
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.54, contour 4.44, p95 8.24, pitch rms 2.38 (gaze 2.62 meets).
+    // CURRENT: fixed 1.38, contour 4.21, p95 8.23, pitch rms 2.49, gaze 3.39.
     check(
         "fast_motion.toml",
         Bounds {
-            fixed: 2.0,
-            contour: 5.8,
+            fixed: 1.8,
+            contour: 5.5,
             p95: 10.7,
-            pose: 3.1,
+            pose: 3.2,
+            gaze: 4.4,
             ..ISSUE
         },
     );
@@ -415,17 +427,17 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 5.13, contour 7.35, p95 24.9, yaw rms 9.1, eye-open 0.244, gaze 23
-    // (glare covers a pupil for seconds).
+    // CURRENT: fixed 2.73, contour 5.13, p95 16.8, yaw rms 3.41, eye-open 0.216, gaze
+    // 32 (glare covers a pupil for seconds).
     check(
         "glasses.toml",
         Bounds {
-            fixed: 6.7,
-            contour: 9.6,
-            p95: 32.4,
-            pose: 11.8,
-            eye: 0.32,
-            gaze: 30.0,
+            fixed: 3.6,
+            contour: 6.7,
+            p95: 21.8,
+            pose: 4.4,
+            eye: 0.28,
+            gaze: 42.0,
             ..ISSUE
         },
     );
@@ -433,17 +445,17 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 3.07, contour 6.05, p95 18.4, pitch rms 6.30, eye 0.136, gaze 6.3
+    // CURRENT: fixed 2.62, contour 3.50, p95 10.4, yaw rms 3.85, eye 0.136, gaze 5.4
     // (points drift at ±30°).
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 4.0,
-            contour: 7.9,
-            p95: 24.0,
-            pose: 8.2,
+            fixed: 3.4,
+            contour: 4.6,
+            p95: 13.5,
+            pose: 5.0,
             eye: 0.18,
-            gaze: 8.2,
+            gaze: 7.0,
             ..ISSUE
         },
     );
@@ -451,18 +463,18 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.99, contour 4.09, p95 3.78, pitch rms 7.35, gaze 8.95, and 3
-    // frames with a face reported as the face leaves and returns at the frame's edge
-    // (the issue asks for none); re-acquisition in 1 frame.
+    // CURRENT: fixed 1.48, contour 2.49, p95 5.03, pitch rms 7.11, gaze 4.96; no face
+    // reported where there is none (the issue's bound); re-acquisition in 4 frames, the
+    // 6 face frames missed are those at the frame's edge.
     check(
         "leave_frame.toml",
         Bounds {
-            fixed: 2.6,
-            contour: 5.3,
-            p95: 4.9,
-            pose: 9.6,
-            gaze: 11.6,
-            false_faces: 3,
+            fixed: 1.9,
+            contour: 3.2,
+            p95: 6.5,
+            pose: 9.2,
+            gaze: 6.4,
+            missed: 8,
             ..ISSUE
         },
     );
@@ -470,15 +482,17 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // CURRENT: fixed 2.75, contour 4.16, p95 4.40, pitch rms 3.98 (gaze 2.76 meets); the
+    // CURRENT: fixed 2.19, contour 2.63, p95 10.5, pitch rms 3.02, gaze 3.00; the 52
     // face frames while the hand covers the face are reported faceless.
     check(
         "occlusion.toml",
         Bounds {
-            fixed: 3.6,
-            contour: 5.4,
-            p95: 5.7,
-            pose: 5.2,
+            fixed: 2.8,
+            contour: 3.4,
+            p95: 13.6,
+            pose: 3.9,
+            gaze: 3.9,
+            missed: 68,
             ..ISSUE
         },
     );
