@@ -72,6 +72,10 @@ impl ContourParams {
     }
 }
 
+/// The brows' outer ends and their inner ends: tracked across the brow only, their
+/// place along it taken from the face model (see [`FeatureTracks::measure`]).
+pub const BROW_ENDS: [(usize, usize); 2] = [(0, 2), (5, 3)];
+
 fn contour_index(i: usize) -> Option<usize> {
     CONTOUR.iter().position(|&(c, _, _)| c == i)
 }
@@ -380,6 +384,9 @@ pub struct FeatureTracks {
     pub last: [Jet; NUM_POINTS],
     /// Where the contour points sit along their edges.
     pub contour: ContourParams,
+    /// Whether the brows' outer ends take their place along the brow from the face
+    /// model ([`BROW_ENDS`]): only once the model is the subject's own calibration.
+    pub brow_ends_from_model: bool,
 }
 
 impl FeatureTracks {
@@ -407,6 +414,7 @@ impl FeatureTracks {
             reference,
             last: reference,
             contour,
+            brow_ends_from_model: false,
         }
     }
 
@@ -475,7 +483,22 @@ impl FeatureTracks {
             }
         };
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && contour_index(i).is_none()) {
-            out[i] = Some(one(i, self.filters[i].pos, None, neutral[i]));
+            let brow_end = BROW_ENDS
+                .iter()
+                .find(|&&(o, _)| o == i)
+                .filter(|_| self.brow_ends_from_model);
+            out[i] = Some(match brow_end {
+                // A brow's outer end fades along the brow: its jet slides along it as a
+                // lip's does (the aperture problem), so the face model under the current
+                // pose says where along the brow it is, and the jet only across.
+                Some(&(_, inner)) => {
+                    let u = (neutral[i] - neutral[inner]).normalize_or_zero();
+                    let n = u.perp();
+                    let start = neutral[i] + (self.filters[i].pos - neutral[i]).dot(n) * n;
+                    one(i, start, Some(n), neutral[i])
+                }
+                None => one(i, self.filters[i].pos, None, neutral[i]),
+            });
         }
         let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
         for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {

@@ -381,6 +381,7 @@ impl Tracker {
         if let Some(r) = &self.reference {
             tracks.reference = *r;
         }
+        tracks.brow_ends_from_model = self.calibrated.is_some();
         let init = PoseFit::from_corners(&points, &layout);
         let fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
         let model = fit.project(&layout);
@@ -779,6 +780,7 @@ impl Tracker {
                     face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);
                 }
                 self.reference = Some(face.features.reference);
+                face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
                 let init = PoseFit::from_corners(&points, &new_layout);
                 face.fit = pose::fit(&points, &POSE_WEIGHTS, &new_layout, init);
