@@ -340,7 +340,9 @@ pub struct FeatureConfig {
     pub mouth_recover_below: f32,
     /// The mouth points' own acceleration noise, px/s²: lower than the others', because
     /// along the lips a jet's measurement slides (the aperture problem) and a lively
-    /// velocity would carry the slide on from frame to frame.
+    /// velocity would carry the slide on from frame to frame (1000 since the mouth is
+    /// also looked for from the neutral model every frame, which catches a slide; 300
+    /// before).
     pub mouth_accel_std: f32,
     /// How much more similar to its calibrated jet a point found from the neutral
     /// model's position must be than the tracked one to replace it.
@@ -358,7 +360,7 @@ impl Default for FeatureConfig {
             anchor_reach: 0.03,
             recover_below: 0.9,
             mouth_recover_below: 1.0,
-            mouth_accel_std: 300.0,
+            mouth_accel_std: 1000.0,
             recover_margin: 0.03,
         }
     }
