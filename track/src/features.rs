@@ -276,17 +276,32 @@ pub fn detect(
         let mut best = (f32::MIN, guess[i]);
         match contour_index(i) {
             None => {
+                let mut found: Vec<(f32, Vec2)> = Vec::with_capacity(9 * model.faces.len());
                 for dy in -1..=1 {
                     for dx in -1..=1 {
                         let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
                         for face in &model.faces {
                             let (p, s) = jet::locate_phase(pyr, bank, &face[i], start, None);
                             let score = s - prior(p.distance(guess[i]), reach);
-                            if p.distance(guess[i]) <= reach && score > best.0 {
-                                best = (score, p);
+                            if p.distance(guess[i]) <= reach {
+                                found.push((score, p));
+                                if score > best.0 {
+                                    best = (score, p);
+                                }
                             }
                         }
                     }
+                }
+                // The bunch's consensus: every match scoring nearly as well as the best,
+                // averaged. One training face's idea of where a corner is differs from
+                // another's by a pixel or two; their mean is nearer the truth.
+                let near: Vec<Vec2> = found
+                    .iter()
+                    .filter(|(sc, _)| *sc >= best.0 - DETECT_CONSENSUS)
+                    .map(|&(_, p)| p)
+                    .collect();
+                if !near.is_empty() {
+                    best.1 = near.iter().sum::<Vec2>() / near.len() as f32;
                 }
             }
             Some(k) => {
@@ -312,6 +327,9 @@ pub fn detect(
     }
     (out, sims)
 }
+
+/// How far below the best match's score a match still joins the detection's consensus.
+const DETECT_CONSENSUS: f32 = 0.03;
 
 /// The detection's geometric prior: a match far from where the face's proportions put
 /// the point must be that much more similar to win (the elastic term of a bunch graph).
