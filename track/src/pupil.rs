@@ -462,6 +462,32 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn pairs_are_ranked_best_first_and_the_best_is_best_pair() {
+        let blob = |x: f32, contrast: f32| Blob {
+            ellipse: Ellipse {
+                center: Vec2::new(x, 240.0),
+                major: 4.0,
+                minor: 4.0,
+                angle: 0.0,
+                sigma_y: 2.0,
+            },
+            area: 50.0,
+            contrast,
+            peak: contrast,
+            dark: 1.0,
+        };
+        // Two strong pupils 110 px apart and a weak spot 110 px beyond the second.
+        let c = [blob(260.0, 80.0), blob(480.0, 20.0), blob(370.0, 80.0)];
+        let cfg = PupilConfig::default();
+        let ranked = ranked_pairs(&c, &cfg, None);
+        assert_eq!(ranked.len(), 3);
+        assert_eq!(ranked[0][0].ellipse.center.x, 260.0, "right pupil first");
+        assert_eq!(ranked[0][1].ellipse.center.x, 370.0);
+        assert!(ranked[1..].iter().all(|[_, l]| l.ellipse.center.x == 480.0));
+        assert_eq!(best_pair(&c, &cfg, None), Some(ranked[0]));
+    }
+
+    #[test]
     fn mean_shift_converges_with_subpixel_accuracy() {
         let mut p = Pattern::frontal(300.0, 250.0, 104.0);
         p.pupils[0] += Vec2::new(0.3, 0.6);

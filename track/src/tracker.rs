@@ -358,10 +358,14 @@ impl Tracker {
         self.ever_pupils = true;
         let reset = lost_since.is_some_and(|s| t.saturating_sub(s) as f32 * 1e-6 > self.cfg.reset_after_s)
             && self.calibrated.is_some();
-        if reset {
-            self.calibrated = None;
-            self.reference = None;
-        }
+        // After a long loss the face is looked for as a new one (the generic model), but
+        // the old calibration is dropped only once a face is found: a frame of bright
+        // spots without a face must not swallow the reset.
+        let kept = if reset {
+            Some((self.calibrated.take(), self.reference.take()))
+        } else {
+            None
+        };
         let mut found = None;
         for pair in pupil::ranked_pairs(&cands, &self.cfg.pupil, None)
             .into_iter()
@@ -373,6 +377,10 @@ impl Tracker {
             }
         }
         let Some((centers, points, contour, layout)) = found else {
+            if let Some((c, r)) = kept {
+                self.calibrated = c;
+                self.reference = r;
+            }
             keep_state(self);
             return self.no_face(seq, t, waiting(self));
         };
