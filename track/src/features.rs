@@ -72,6 +72,10 @@ impl ContourParams {
     }
 }
 
+/// The brows' outer ends and their inner ends: tracked across the brow only, their
+/// place along it taken from the face model (see [`FeatureTracks::measure`]).
+pub const BROW_ENDS: [(usize, usize); 2] = [(0, 2), (5, 3)];
+
 fn contour_index(i: usize) -> Option<usize> {
     CONTOUR.iter().position(|&(c, _, _)| c == i)
 }
@@ -272,17 +276,32 @@ pub fn detect(
         let mut best = (f32::MIN, guess[i]);
         match contour_index(i) {
             None => {
+                let mut found: Vec<(f32, Vec2)> = Vec::with_capacity(9 * model.faces.len());
                 for dy in -1..=1 {
                     for dx in -1..=1 {
                         let start = guess[i] + step * Vec2::new(dx as f32, dy as f32);
                         for face in &model.faces {
                             let (p, s) = jet::locate_phase(pyr, bank, &face[i], start, None);
                             let score = s - prior(p.distance(guess[i]), reach);
-                            if p.distance(guess[i]) <= reach && score > best.0 {
-                                best = (score, p);
+                            if p.distance(guess[i]) <= reach {
+                                found.push((score, p));
+                                if score > best.0 {
+                                    best = (score, p);
+                                }
                             }
                         }
                     }
+                }
+                // The bunch's consensus: every match scoring nearly as well as the best,
+                // averaged. One training face's idea of where a corner is differs from
+                // another's by a pixel or two; their mean is nearer the truth.
+                let near: Vec<Vec2> = found
+                    .iter()
+                    .filter(|(sc, _)| *sc >= best.0 - DETECT_CONSENSUS)
+                    .map(|&(_, p)| p)
+                    .collect();
+                if !near.is_empty() {
+                    best.1 = near.iter().sum::<Vec2>() / near.len() as f32;
                 }
             }
             Some(k) => {
@@ -309,6 +328,9 @@ pub fn detect(
     (out, sims)
 }
 
+/// How far below the best match's score a match still joins the detection's consensus.
+const DETECT_CONSENSUS: f32 = 0.03;
+
 /// The detection's geometric prior: a match far from where the face's proportions put
 /// the point must be that much more similar to win (the elastic term of a bunch graph).
 fn prior(distance: f32, reach: f32) -> f32 {
@@ -329,12 +351,20 @@ pub struct FeatureConfig {
     /// Below this similarity to its calibrated jet, a point is also searched for from
     /// the neutral model's position.
     pub recover_below: f32,
-    /// The same for the mouth points, which slide most and are looked for more often.
+    /// The same for the mouth points, which slide most: at 1.0 they are always looked
+    /// for from the neutral model as well, and the better match to the calibrated jet
+    /// (by [`FeatureConfig::recover_margin`]) wins, so that a mouth that slid along the
+    /// lips comes back when the face does.
     pub mouth_recover_below: f32,
     /// The mouth points' own acceleration noise, px/s²: lower than the others', because
     /// along the lips a jet's measurement slides (the aperture problem) and a lively
-    /// velocity would carry the slide on from frame to frame.
+    /// velocity would carry the slide on from frame to frame (1000 since the mouth is
+    /// also looked for from the neutral model every frame, which catches a slide; 300
+    /// before).
     pub mouth_accel_std: f32,
+    /// How much more similar to its calibrated jet a point found from the neutral
+    /// model's position must be than the tracked one to replace it.
+    pub recover_margin: f32,
 }
 
 impl Default for FeatureConfig {
@@ -346,9 +376,10 @@ impl Default for FeatureConfig {
             },
             min_ref_similarity: 0.75,
             anchor_reach: 0.03,
-            recover_below: 0.8,
-            mouth_recover_below: 0.9,
-            mouth_accel_std: 300.0,
+            recover_below: 0.9,
+            mouth_recover_below: 1.0,
+            mouth_accel_std: 1000.0,
+            recover_margin: 0.03,
         }
     }
 }
@@ -373,6 +404,9 @@ pub struct FeatureTracks {
     pub last: [Jet; NUM_POINTS],
     /// Where the contour points sit along their edges.
     pub contour: ContourParams,
+    /// Whether the brows' outer ends take their place along the brow from the face
+    /// model ([`BROW_ENDS`]): only once the model is the subject's own calibration.
+    pub brow_ends_from_model: bool,
 }
 
 impl FeatureTracks {
@@ -400,6 +434,7 @@ impl FeatureTracks {
             reference,
             last: reference,
             contour,
+            brow_ends_from_model: false,
         }
     }
 
@@ -455,7 +490,7 @@ impl FeatureTracks {
             };
             if s_ref < recover_below {
                 let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
-                if sr > s_ref + 0.05 && sr >= cfg.min_ref_similarity {
+                if sr > s_ref + cfg.recover_margin && sr >= cfg.min_ref_similarity {
                     return Measured {
                         pos: r,
                         similarity: sr,
@@ -468,7 +503,22 @@ impl FeatureTracks {
             }
         };
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && contour_index(i).is_none()) {
-            out[i] = Some(one(i, self.filters[i].pos, None, neutral[i]));
+            let brow_end = BROW_ENDS
+                .iter()
+                .find(|&&(o, _)| o == i)
+                .filter(|_| self.brow_ends_from_model);
+            out[i] = Some(match brow_end {
+                // A brow's outer end fades along the brow: its jet slides along it as a
+                // lip's does (the aperture problem), so the face model under the current
+                // pose says where along the brow it is, and the jet only across.
+                Some(&(_, inner)) => {
+                    let u = (neutral[i] - neutral[inner]).normalize_or_zero();
+                    let n = u.perp();
+                    let start = neutral[i] + (self.filters[i].pos - neutral[i]).dot(n) * n;
+                    one(i, start, Some(n), neutral[i])
+                }
+                None => one(i, self.filters[i].pos, None, neutral[i]),
+            });
         }
         let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
         for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {

@@ -172,7 +172,13 @@ pub fn candidates(fields: &Fields, cfg: &PupilConfig) -> Vec<Blob> {
 /// image left), by pairing geometry: plausible distance and tilt, similar size, then
 /// the strongest contrast. `expect` (a predicted pair) wins ties by proximity.
 pub fn best_pair(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -> Option<[Blob; 2]> {
-    let mut best: Option<(f32, [Blob; 2])> = None;
+    ranked_pairs(cands, cfg, expect).into_iter().next()
+}
+
+/// Every plausible pair, best first, by the score [`best_pair`] uses: where the best
+/// pair is not a face's (a pupil and a glint at the frame's edge), the next may be.
+pub fn ranked_pairs(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -> Vec<[Blob; 2]> {
+    let mut all: Vec<(f32, [Blob; 2])> = Vec::new();
     for (i, a) in cands.iter().enumerate() {
         for b in &cands[i + 1..] {
             let (r, l) = if a.ellipse.center.x <= b.ellipse.center.x {
@@ -199,12 +205,12 @@ pub fn best_pair(cands: &[Blob], cfg: &PupilConfig, expect: Option<[Vec2; 2]>) -
                 let off = r.ellipse.center.distance(er) + l.ellipse.center.distance(el);
                 score /= 1.0 + off / 10.0;
             }
-            if best.as_ref().is_none_or(|(s, _)| score > *s) {
-                best = Some((score, [*r, *l]));
-            }
+            all.push((score, [*r, *l]));
         }
     }
-    best.map(|(_, p)| p)
+    // Stable: among equal scores the first found stays first, as it did.
+    all.sort_by(|a, b| b.0.total_cmp(&a.0));
+    all.into_iter().map(|(_, p)| p).collect()
 }
 
 /// The bright-minus-dark difference around one pupil, with the dark field sampled
@@ -453,6 +459,32 @@ pub(crate) mod tests {
             p.pupils[0]
         );
         assert!(l.ellipse.center.distance(p.pupils[1]) < 1.0);
+    }
+
+    #[test]
+    fn pairs_are_ranked_best_first_and_the_best_is_best_pair() {
+        let blob = |x: f32, contrast: f32| Blob {
+            ellipse: Ellipse {
+                center: Vec2::new(x, 240.0),
+                major: 4.0,
+                minor: 4.0,
+                angle: 0.0,
+                sigma_y: 2.0,
+            },
+            area: 50.0,
+            contrast,
+            peak: contrast,
+            dark: 1.0,
+        };
+        // Two strong pupils 110 px apart and a weak spot 110 px beyond the second.
+        let c = [blob(260.0, 80.0), blob(480.0, 20.0), blob(370.0, 80.0)];
+        let cfg = PupilConfig::default();
+        let ranked = ranked_pairs(&c, &cfg, None);
+        assert_eq!(ranked.len(), 3);
+        assert_eq!(ranked[0][0].ellipse.center.x, 260.0, "right pupil first");
+        assert_eq!(ranked[0][1].ellipse.center.x, 370.0);
+        assert!(ranked[1..].iter().all(|[_, l]| l.ellipse.center.x == 480.0));
+        assert_eq!(best_pair(&c, &cfg, None), Some(ranked[0]));
     }
 
     #[test]

@@ -56,6 +56,16 @@ pub struct TrackerConfig {
     /// How far the initial detection may move a point from the layout's guess, as a
     /// fraction of the inter-pupil distance.
     pub detect_reach: f32,
+    /// A pupil pair becomes a face only when the rigid points found around it (brow
+    /// ends, eye corners, nostrils) match their jets at least this well on average: a
+    /// pair of bright spots that are not a face's pupils (a pupil and a glint at the
+    /// frame's edge, glare) has no face around it.
+    pub acquire_min_similarity: f32,
+    /// How many pupil pairs, best first, an acquisition tries as a face.
+    pub acquire_pairs: usize,
+    /// Per frame, the factor by which an inferred point's held deformation shrinks
+    /// towards the neutral face.
+    pub held_offset_decay: f32,
     /// Longest time both pupils may be missing as a blink before the face counts as
     /// lost, seconds.
     pub blink_max_s: f32,
@@ -86,6 +96,9 @@ impl Default for TrackerConfig {
             calib: CalibConfig::default(),
             model: ModelJets::builtin().ok(),
             detect_reach: 0.15,
+            acquire_min_similarity: 0.6,
+            held_offset_decay: 0.85,
+            acquire_pairs: 3,
             blink_max_s: 0.6,
             reset_after_s: 3.0,
             no_ir_frames: 30,
@@ -159,6 +172,12 @@ pub struct TrackOutput {
 /// whether these still look like the calibrated face.
 const RIGID: [usize; 10] = [0, 2, 3, 5, 6, 7, 8, 9, 12, 13];
 
+/// The rigid points a blink leaves alone (brow ends, nostrils): closing lids change the
+/// eye corners' patches, so whether the face is still there while both pupils are gone
+/// is judged by these.
+const UNSEEN_CORNER_WEIGHT: f32 = 0.1;
+const STEADY: [usize; 6] = [0, 2, 3, 5, 12, 13];
+
 /// Weight of each point in the pose fit: eye corners and nostrils move only with the
 /// head; brow ends and mouth corners less so; contour points and pupils not at all.
 const POSE_WEIGHTS: [f32; NUM_POINTS] = [
@@ -183,15 +202,17 @@ struct Face {
     filter: PoseFilter,
     fit: PoseFit,
     offsets: [Vec2; NUM_POINTS],
+    /// Frames since each point's deformation was last measured (0: it was, last frame).
+    held: [u32; NUM_POINTS],
     eye_open: [f32; 2],
     gaze: [[f32; 2]; 2],
     both_missing_since: Option<u64>,
     calibrator: Option<Calibrator>,
-    /// Mean of the eye corners in the last frame, pixels.
-    corner_mean: Vec2,
+    /// Mean of each eye's two corners in the last frame, pixels.
+    corner_mean: [Vec2; 2],
     /// The eye corners' velocity in the last frame, pixels per second.
     head_vel: Vec2,
-    /// Running mean of the rigid points' jet similarity while both pupils show.
+    /// Running mean of the [`STEADY`] points' jet similarity while both pupils show.
     sim_norm: f32,
     /// Running mean of the pose fit's residual while both pupils show, pixels.
     rms_norm: f32,
@@ -331,7 +352,7 @@ impl Tracker {
             return self.no_face(seq, t, waiting(self));
         }
         let cands = pupil::candidates(&self.fields, &self.cfg.pupil);
-        let Some(pair) = pupil::best_pair(&cands, &self.cfg.pupil, None) else {
+        if pupil::best_pair(&cands, &self.cfg.pupil, None).is_none() {
             if !self.ever_pupils {
                 self.frames_without_pupils = self.frames_without_pupils.saturating_add(1);
             }
@@ -341,73 +362,38 @@ impl Tracker {
         self.ever_pupils = true;
         let reset = lost_since.is_some_and(|s| t.saturating_sub(s) as f32 * 1e-6 > self.cfg.reset_after_s)
             && self.calibrated.is_some();
-        if reset {
-            self.calibrated = None;
-            self.reference = None;
+        // After a long loss the face is looked for as a new one (the generic model), but
+        // the old calibration is dropped only once a face is found: a frame of bright
+        // spots without a face must not swallow the reset.
+        let kept = if reset {
+            Some((self.calibrated.take(), self.reference.take()))
+        } else {
+            None
+        };
+        let mut found = None;
+        for pair in pupil::ranked_pairs(&cands, &self.cfg.pupil, None)
+            .into_iter()
+            .take(self.cfg.acquire_pairs)
+        {
+            found = self.try_pair(pair);
+            if found.is_some() {
+                break;
+            }
         }
-        let ipd0 = pair[0].ellipse.center.distance(pair[1].ellipse.center);
-        let pupils: [Option<Pupil>; 2] = std::array::from_fn(|e| {
-            pupil::mean_shift(
-                &self.fields,
-                pair[e].ellipse.center,
-                (0.1 * ipd0).max(6.0),
-                self.cfg.pupil.min_contrast,
-                Vec2::ZERO,
-            )
-        });
-        let (Some(pr), Some(pl)) = (pupils[0], pupils[1]) else {
+        let Some((centers, points, contour, layout)) = found else {
+            if let Some((c, r)) = kept {
+                self.calibrated = c;
+                self.reference = r;
+            }
             keep_state(self);
             return self.no_face(seq, t, waiting(self));
         };
-        let centers = [pr.center, pl.center];
-        let ipd = centers[0].distance(centers[1]);
-        self.pyr.build(&self.fields);
-        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd)) {
-            self.bank = Some(Bank::for_ipd(ipd));
-        }
-        let bank = self.bank.as_ref().expect("bank just set");
-        let layout = self.layout();
-        let guess = match (&self.calibrated, &self.cfg.model) {
-            (None, Some(m)) => features::layout_guess(centers, &m.mean_layout()),
-            _ => features::layout_guess(centers, &layout),
-        };
-        // A face is acquired when most of it is in view: three quarters of its points
-        // inside the frame (it is kept while half are).
-        if !inside_fraction(&guess, self.fields.width, 2 * self.fields.rows, 0.75) {
-            keep_state(self);
-            return self.no_face(seq, t, waiting(self));
-        }
-        let reach = self.cfg.detect_reach * ipd;
-        let contour = match (&self.calibrated, &self.cfg.model) {
-            (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
-                Vec2::new(c.calibration.points[i][0], c.calibration.points[i][1])
-            })),
-            (None, Some(m)) => m.contour,
-            (None, None) => ContourParams::of(&guess),
-        };
-        let (mut points, _) = match (&self.reference, &self.cfg.model) {
-            (Some(r), _) => features::detect(
-                &self.pyr,
-                bank,
-                &guess,
-                &ModelJets {
-                    norm_ipd: crate::gabor::NORM_IPD,
-                    faces: vec![r.to_vec()],
-                    contour,
-                    depth: None,
-                    layout: [[0.0; 2]; NUM_POINTS],
-                },
-                reach,
-            ),
-            (None, Some(m)) => features::detect(&self.pyr, bank, &guess, m, reach),
-            (None, None) => (guess, [1.0; NUM_POINTS]),
-        };
-        points[10] = centers[0];
-        points[11] = centers[1];
+        let bank = self.bank.as_ref().expect("bank set by try_pair");
         let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, contour, &self.cfg.features);
         if let Some(r) = &self.reference {
             tracks.reference = *r;
         }
+        tracks.brow_ends_from_model = self.calibrated.is_some();
         let init = PoseFit::from_corners(&points, &layout).through(self.cfg.camera);
         let fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
         let model = fit.project(&layout);
@@ -417,11 +403,12 @@ impl Tracker {
             filter: PoseFilter::new(fit.pose),
             fit,
             offsets: std::array::from_fn(|i| points[i] - model[i]),
+            held: [0; NUM_POINTS],
             eye_open: [1.0; 2],
             gaze: [[0.0; 2]; 2],
             both_missing_since: None,
             calibrator: self.calibrated.is_none().then(Calibrator::default),
-            corner_mean: (points[6] + points[7] + points[8] + points[9]) / 4.0,
+            corner_mean: [(points[6] + points[7]) / 2.0, (points[8] + points[9]) / 2.0],
             head_vel: Vec2::ZERO,
             sim_norm: 0.9,
             rms_norm: fit.rms.max(0.5),
@@ -456,6 +443,84 @@ impl Tracker {
             status,
             calibration: None,
         }
+    }
+
+    /// One pupil pair tried as a face: its pupils refined, the features detected around
+    /// them, and the whole kept only if enough of it is in view and its rigid points
+    /// look like a face's. Returns the pupils, the 22 points, the contour parameters
+    /// and the layout they were found with.
+    fn try_pair(
+        &mut self,
+        pair: [pupil::Blob; 2],
+    ) -> Option<([Vec2; 2], [Vec2; NUM_POINTS], ContourParams, Calibration)> {
+        let ipd0 = pair[0].ellipse.center.distance(pair[1].ellipse.center);
+        let pupils: [Option<Pupil>; 2] = std::array::from_fn(|e| {
+            pupil::mean_shift(
+                &self.fields,
+                pair[e].ellipse.center,
+                (0.1 * ipd0).max(6.0),
+                self.cfg.pupil.min_contrast,
+                Vec2::ZERO,
+            )
+        });
+        // Mean shift refines a candidate; where it fails (a fast face's pupil split
+        // between the fields), the candidate's own centre stands, and the face
+        // around the pair decides.
+        let centers = [0, 1].map(|e| pupils[e].map_or(pair[e].ellipse.center, |p| p.center));
+        let ipd = centers[0].distance(centers[1]);
+        self.pyr.build(&self.fields);
+        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd)) {
+            self.bank = Some(Bank::for_ipd(ipd));
+        }
+        let bank = self.bank.as_ref().expect("bank just set");
+        let layout = self.layout();
+        let guess = match (&self.calibrated, &self.cfg.model) {
+            (None, Some(m)) => features::layout_guess(centers, &m.mean_layout()),
+            _ => features::layout_guess(centers, &layout),
+        };
+        // A face is acquired when most of it is in view: three quarters of its points
+        // inside the frame (it is kept while half are).
+        if !inside_fraction(&guess, self.fields.width, 2 * self.fields.rows, 0.75) {
+            return None;
+        }
+        let reach = self.cfg.detect_reach * ipd;
+        let contour = match (&self.calibrated, &self.cfg.model) {
+            (Some(c), _) => ContourParams::of(&std::array::from_fn(|i| {
+                Vec2::new(c.calibration.points[i][0], c.calibration.points[i][1])
+            })),
+            (None, Some(m)) => m.contour,
+            (None, None) => ContourParams::of(&guess),
+        };
+        let (mut points, det_sims) = match (&self.reference, &self.cfg.model) {
+            (Some(r), _) => features::detect(
+                &self.pyr,
+                bank,
+                &guess,
+                &ModelJets {
+                    norm_ipd: crate::gabor::NORM_IPD,
+                    faces: vec![r.to_vec()],
+                    contour,
+                    depth: None,
+                    layout: [[0.0; 2]; NUM_POINTS],
+                },
+                reach,
+            ),
+            (None, Some(m)) => features::detect(&self.pyr, bank, &guess, m, reach),
+            (None, None) => (guess, [1.0; NUM_POINTS]),
+        };
+        points[10] = centers[0];
+        points[11] = centers[1];
+        let rs = RIGID.iter().map(|&i| det_sims[i]).sum::<f32>() / RIGID.len() as f32;
+        // A pair taken on a candidate's own centre must show a clearer face.
+        let needed = if pupils.iter().all(|p| p.is_some()) {
+            self.cfg.acquire_min_similarity
+        } else {
+            self.cfg.acquire_min_similarity.max(0.85)
+        };
+        if self.cfg.model.is_some() && rs < needed {
+            return None;
+        }
+        Some((centers, points, contour, layout))
     }
 
     // The eyes are indexed in step with several per-eye arrays at once.
@@ -526,9 +591,28 @@ impl Tracker {
         // The pupils were seen in the even field, 1/60 s before the frame's instant; the
         // eye corners, measured in the odd field, show how far the head moved since.
         let lag = self.cfg.field_lag_s;
-        let corners = (pts[6] + pts[7] + pts[8] + pts[9]) / 4.0;
-        let head_vel = (corners - face.corner_mean) / dt.max(1e-3);
-        face.corner_mean = corners;
+        // Only the corners of an eye whose pupil is seen count: a shut or turned-away
+        // eye's corner jets slide, and a slide read as head speed would move both
+        // pupils by it.
+        let eye_corners = [(pts[6] + pts[7]) / 2.0, (pts[8] + pts[9]) / 2.0];
+        let (mut moved, mut n) = (Vec2::ZERO, 0.0);
+        for e in 0..2 {
+            if measured[e].is_some()
+                && sims[6 + 2 * e] >= self.cfg.verify.min_similarity
+                && sims[7 + 2 * e] >= self.cfg.verify.min_similarity
+            {
+                moved += eye_corners[e] - face.corner_mean[e];
+                n += 1.0;
+            }
+        }
+        let head_vel = if n > 0.0 {
+            let v = moved / n / dt.max(1e-3);
+            // No head moves a tenth of its inter-pupil distance between two fields.
+            v.clamp_length_max(0.1 * ipd_img / lag.max(1e-3))
+        } else {
+            face.head_vel * 0.5
+        };
+        face.corner_mean = eye_corners;
         // A change of head speed moved the iris between the fields differently than the
         // last frame's speed said: measure the pupils again with the new compensation.
         if ((head_vel - face.head_vel) * lag).length() > 0.5 {
@@ -548,9 +632,21 @@ impl Tracker {
             pts[10 + e] = face.pupils[e].pos + head_vel * lag;
             sims[10 + e] = if measured[e].is_some() { 1.0 } else { 0.0 };
         }
+        // A shut or covered eye changes its corners' patches beyond what a jet follows:
+        // while its pupil is not seen, they do not weigh in the pose.
+        let unseen_corner = |i: usize| match i {
+            6 | 7 => measured[0].is_none(),
+            8 | 9 => measured[1].is_none(),
+            _ => false,
+        };
         let weights: [f32; NUM_POINTS] = std::array::from_fn(|i| {
             if sims[i] >= self.cfg.verify.min_similarity {
                 POSE_WEIGHTS[i]
+                    * if unseen_corner(i) {
+                        UNSEEN_CORNER_WEIGHT
+                    } else {
+                        1.0
+                    }
             } else {
                 0.0
             }
@@ -565,11 +661,21 @@ impl Tracker {
             );
         }
         let model = fit.project(&layout);
+        // The jump test compares with the last measured deformation; a point that was
+        // inferred last frame has none (its offset is held, and may be wrong), so it is
+        // judged by the other tests alone and can be picked up again where it really is.
+        let jump_from: [Vec2; NUM_POINTS] = std::array::from_fn(|i| {
+            if face.held[i] > 0 {
+                pts[i] - model[i]
+            } else {
+                face.offsets[i]
+            }
+        });
         let mut ok = verify::verify(
             &pts,
             &sims,
             &model,
-            &face.offsets,
+            &jump_from,
             layout.ipd * fit.scale,
             fit.pose.roll_deg,
             &self.cfg.verify,
@@ -615,6 +721,13 @@ impl Tracker {
         for i in 0..NUM_POINTS {
             if ok[i] && features::is_jet_point(i) {
                 face.offsets[i] = points[i] - model[i];
+                face.held[i] = 0;
+            } else {
+                // A held deformation relaxes towards the neutral face, so that a point
+                // inferred for long sits where the model puts it rather than where it
+                // last was (which may be where it went wrong).
+                face.offsets[i] *= self.cfg.held_offset_decay;
+                face.held[i] = face.held[i].saturating_add(1);
             }
         }
         let pose = face.filter.step(dt, fit.pose);
@@ -639,9 +752,10 @@ impl Tracker {
         // The face is judged against how well it matched while both pupils showed: a
         // blink leaves brows, corners and nostrils as they were, a vanished face does not.
         let ipd_now = layout.ipd * fit.scale;
-        let face_gone = rigid_sim < face.sim_norm - 0.08 || fit.rms > 2.0 * face.rms_norm + 0.02 * ipd_now;
+        let steady_sim = STEADY.iter().map(|&i| sims[i]).sum::<f32>() / STEADY.len() as f32;
+        let face_gone = steady_sim < face.sim_norm - 0.08 || fit.rms > 2.0 * face.rms_norm + 0.02 * ipd_now;
         if !both_gone && measured.iter().all(|m| m.is_some()) {
-            face.sim_norm += 0.1 * (rigid_sim - face.sim_norm);
+            face.sim_norm += 0.1 * (steady_sim - face.sim_norm);
             face.rms_norm += 0.1 * (fit.rms - face.rms_norm);
         }
         // A pupil that vanished at the frame's edge left the frame with its face.
@@ -685,12 +799,14 @@ impl Tracker {
                     face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);
                 }
                 self.reference = Some(face.features.reference);
+                face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
                 let init = PoseFit::from_corners(&points, &new_layout).through(self.cfg.camera);
                 face.fit = pose::fit(&points, &POSE_WEIGHTS, &new_layout, init);
                 face.filter = PoseFilter::new(face.fit.pose);
                 let model = face.fit.project(&new_layout);
                 face.offsets = std::array::from_fn(|i| points[i] - model[i]);
+                face.held = [0; NUM_POINTS];
                 face.calibrator = None;
                 issued = Some(new_layout);
                 self.calibrated = Some(Calibrated { light, ..c });
