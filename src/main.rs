@@ -47,6 +47,23 @@ enum Command {
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
         frames: Option<u64>,
     },
+    /// Measure the redundancy mode (each datagram also carries the previous frame's
+    /// packet) against concealment alone, in-process, under seeded Bernoulli and
+    /// bursty loss; every shipped script when none is named.
+    Redundancy {
+        /// A performance script (TOML); repeat for several. Default: every shipped one.
+        #[arg(long = "script", value_name = "SCRIPT.toml")]
+        scripts: Vec<std::path::PathBuf>,
+        /// Measure at most this many frames of each script.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        frames: Option<u64>,
+        /// Seed of the loss patterns.
+        #[arg(long, default_value_t = 8)]
+        seed: u64,
+        /// Write the machine-readable report (JSON) here.
+        #[arg(long, value_name = "report.json")]
+        report: Option<std::path::PathBuf>,
+    },
 }
 
 #[derive(clap::Args)]
@@ -221,6 +238,29 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             report,
             frames,
         } => eval(&scripts, &avatar, report.as_deref(), frames)?,
+        Command::Redundancy {
+            scripts,
+            frames,
+            seed,
+            report,
+        } => {
+            let named = if scripts.is_empty() {
+                facecast::eval::shipped()?
+            } else {
+                facecast::eval::load(&scripts)?
+            };
+            let bar = indicatif::ProgressBar::new(named.len() as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("redundancy {bar:40} {pos}/{len} scripts {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            let r = facecast::redundancy::measure(&named, frames, seed, |name| {
+                bar.inc(1);
+                bar.set_message(name.to_string());
+            });
+            bar.finish_and_clear();
+            emit(&r?, report.as_deref())?
+        }
     }
     Ok(())
 }

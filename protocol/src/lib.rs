@@ -3,7 +3,7 @@
 //! It holds the 22 feature points ([`points`]), one frame of tracking output
 //! ([`FrameParams`]), the single pose convention ([`pose::rotation`]), the subject's
 //! neutral layout ([`Calibration`]), the JSON Lines frame records ([`record`]), the
-//! 64-byte frame packet ([`codec`]), the control messages ([`control`]) and the Y4M
+//! 64-byte frame packet ([`codec`]) and the datagrams that carry it ([`datagram`]), the control messages ([`control`]) and the Y4M
 //! video format ([`y4m`]) the simulated camera writes and the file source reads.
 //!
 //! It is not a network library: nothing here opens a socket, reads the clock or
@@ -16,6 +16,7 @@ pub mod calibration;
 pub mod calibration_file;
 pub mod codec;
 pub mod control;
+pub mod datagram;
 pub mod frame;
 pub mod params;
 pub mod points;
@@ -25,6 +26,7 @@ pub mod y4m;
 
 pub use calibration::{Calibration, Epoch};
 pub use codec::{PACKET_LEN, decode, encode};
+pub use datagram::{FrameDatagram, REDUNDANT_LEN};
 pub use frame::GrayFrame;
 pub use params::FrameParams;
 pub use points::{FEATURE_POINTS, NUM_POINTS, PointId};

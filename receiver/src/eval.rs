@@ -213,9 +213,32 @@ pub fn params_from_truth(truth: &[FrameRecord], calib: &Calibration) -> Result<V
 /// [`EvalError::NoFace`] when no record has a face, [`EvalError::MissingTruth`] when a
 /// record lacks a field the scoring needs.
 pub fn ap_error_true_points(truth: &[FrameRecord], cfg: &EvalConfig) -> Result<ApErrorReport, EvalError> {
+    let calib = true_points_calibration(truth, cfg)?;
+    let mut reference = Reference::default();
+    let frames: Vec<FrameParams> = params_from_truth(truth, &calib)?
+        .iter()
+        .filter_map(|p| {
+            // The codec refuses nothing it encoded itself; a frame it could not carry
+            // would be lost on the wire too.
+            let q = decode(&encode(p, &calib), &calib, reference).ok()?;
+            reference = Reference::of(&q);
+            Some(q)
+        })
+        .collect();
+    ap_error(&frames, &calib, truth, cfg)
+}
+
+/// The calibration (epoch 1) a perfect sender of `truth` would use, as
+/// [`ap_error_true_points`] chooses it: with `cfg.camera` the metric 3D layout, else
+/// the first frontal, neutral frame's image layout (the 3D layout when there is none).
+///
+/// # Errors
+/// [`EvalError::NoFace`] when no record has a face, [`EvalError::MissingTruth`] when a
+/// record lacks a field the choice needs.
+pub fn true_points_calibration(truth: &[FrameRecord], cfg: &EvalConfig) -> Result<Calibration, EvalError> {
     let first = truth.iter().find(|r| r.face).ok_or(EvalError::NoFace)?;
     const EPOCH: Epoch = 1;
-    let calib = match cfg.camera {
+    Ok(match cfg.camera {
         Some(_) => calibration_from_truth(first, EPOCH)?,
         None => {
             let mut frontal = None;
@@ -230,19 +253,7 @@ pub fn ap_error_true_points(truth: &[FrameRecord], cfg: &EvalConfig) -> Result<A
                 None => calibration_from_truth(first, EPOCH)?,
             }
         }
-    };
-    let mut reference = Reference::default();
-    let frames: Vec<FrameParams> = params_from_truth(truth, &calib)?
-        .iter()
-        .filter_map(|p| {
-            // The codec refuses nothing it encoded itself; a frame it could not carry
-            // would be lost on the wire too.
-            let q = decode(&encode(p, &calib), &calib, reference).ok()?;
-            reference = Reference::of(&q);
-            Some(q)
-        })
-        .collect();
-    ap_error(&frames, &calib, truth, cfg)
+    })
 }
 
 /// The front-view AP error of `frames` (decoded or tracked, relative to `calib`, in
@@ -338,6 +349,58 @@ pub fn ap_error(
     report.expressive_iod_mean = ex_sum / ex_n.max(1) as f64;
     report.expressive_baseline_iod_mean = ex_base / ex_n.max(1) as f64;
     Ok(report)
+}
+
+/// One frame's front-view error of the APs shown, summed over its scored points.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ShownError {
+    /// Sum over the points of the error, inter-pupil distances.
+    pub sum_iod: f64,
+    /// Sum over the points of the neutral avatar's error.
+    pub baseline_sum_iod: f64,
+    /// Points scored: every point the truth shows.
+    pub points: usize,
+}
+
+/// The front-view error of the APs `deltas` the receiver shows for a frame (live,
+/// held or easing, in the units of `calib`) against that frame's truth, as
+/// [`ap_error`] scores a decoded frame, but over every point the truth shows: a
+/// concealed frame has no validity of its own. `None` when the truth has no face or
+/// the head is turned past `cfg.max_rotation_deg`.
+///
+/// # Errors
+/// [`EvalError::MissingTruth`] when a face record lacks its 3D points.
+pub fn shown_error(
+    deltas: &[Vec3; NUM_POINTS],
+    calib: &Calibration,
+    rec: &FrameRecord,
+    cfg: &EvalConfig,
+) -> Result<Option<ShownError>, EvalError> {
+    if !rec.face {
+        return Ok(None);
+    }
+    let Some(pose) = rec.pose_deg else {
+        return Ok(None);
+    };
+    if pose[1].abs() > cfg.max_rotation_deg || pose[2].abs() > cfg.max_rotation_deg {
+        return Ok(None);
+    }
+    let front = points3d(rec, "points3d_front")?;
+    let neutral = points3d(rec, "neutral3d_front")?;
+    let ipd = (neutral[10] - neutral[11]).length() as f64;
+    if ipd.is_nan() || ipd <= 0.0 || calib.ipd <= 0.0 {
+        return Ok(None);
+    }
+    let to_mm = ipd as f32 / calib.ipd;
+    let visible = rec.valid.unwrap_or([true; NUM_POINTS]);
+    let mut out = ShownError::default();
+    for i in (0..NUM_POINTS).filter(|&i| visible[i]) {
+        let truth_d = front[i] - neutral[i];
+        out.sum_iod += ((deltas[i] * to_mm - truth_d).truncate().length() as f64) / ipd;
+        out.baseline_sum_iod += (truth_d.truncate().length() as f64) / ipd;
+        out.points += 1;
+    }
+    Ok((out.points > 0).then_some(out))
 }
 
 #[cfg(test)]

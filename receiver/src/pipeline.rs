@@ -8,7 +8,7 @@ use std::time::Instant;
 use facecast_protocol::Calibration;
 
 use crate::avatar::{Animator, Avatar, AvatarFrame};
-use crate::conceal::{ConcealConfig, Concealer, MonitorStats, OrderStats, Orderer, Status};
+use crate::conceal::{ConcealConfig, Concealer, FaceState, MonitorStats, OrderStats, Orderer, Status};
 
 /// Counters of both concealment stages.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -73,6 +73,18 @@ impl Pipeline {
     pub fn frame_at(&mut self, now: Instant) -> AvatarFrame<'_> {
         let state = *self.concealer.state_at(now);
         self.animator.animate(&state)
+    }
+
+    /// The animation data shown at `now` (live, held or easing to neutral), in the
+    /// units of [`Pipeline::calibration`], before adaptation to the avatar: what
+    /// `facecast redundancy` scores against the truth.
+    pub fn shown_at(&mut self, now: Instant) -> FaceState {
+        *self.concealer.state_at(now)
+    }
+
+    /// The current calibration of the incoming stream.
+    pub fn calibration(&self) -> &Calibration {
+        self.orderer.calibration()
     }
 
     /// Where the concealment stands.

@@ -79,6 +79,10 @@ enum Command {
         /// Frame rate of a simulated or file source (a camera runs at its own).
         #[arg(long)]
         fps: Option<f64>,
+        /// Also carry the previous frame's packet in each datagram (128 bytes), so a
+        /// single lost datagram costs no frame; doubles the payload.
+        #[arg(long)]
+        redundancy: bool,
     },
     /// Rebuild the tracker's model jets from simulated training subjects.
     LearnJets {
@@ -199,6 +203,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             avatar,
             frames,
             fps,
+            redundancy,
         } => {
             let spec: facecast_sender::source::SourceSpec = source.parse()?;
             if let Some(f) = fps
@@ -217,6 +222,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             opts.token = token;
             opts.avatar = avatar;
             opts.frames = frames;
+            opts.redundancy = redundancy;
             if fps.is_some() && matches!(spec, facecast_sender::source::SourceSpec::V4l(_)) {
                 eprintln!("note: --fps paces simulated and file sources; a camera runs at its own rate");
             }

@@ -4,6 +4,7 @@
 //! cargo run --release -p facecast-session --example bitrate -- --fps 15
 //! cargo run --release -p facecast-session --example bitrate -- --fps 30 --tuning quinn
 //! cargo run --release -p facecast-session --example bitrate -- --fps 30 --delay-ms 50 --both-ways
+//! cargo run --release -p facecast-session --example bitrate -- --fps 30 --redundancy
 //! ```
 //!
 //! `--delay-ms` puts a user-space UDP relay between the two ends that holds every
@@ -18,7 +19,7 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::Parser;
 use facecast_protocol::control::Hello;
-use facecast_protocol::{Calibration, FrameParams, NUM_POINTS, Pose, encode};
+use facecast_protocol::{Calibration, FrameDatagram, FrameParams, NUM_POINTS, Pose, encode};
 use facecast_session::{
     Acceptor, AdmissionPolicy, Connector, Identity, ServerTrust, Session, SessionStats, Tuning,
 };
@@ -55,6 +56,10 @@ struct Args {
     /// Override the connector's connection-ID length, bytes (0..=20).
     #[arg(long)]
     connector_cid: Option<usize>,
+    /// Send each frame with the previous frame's packet (128-byte datagrams, the
+    /// sender's `--redundancy`).
+    #[arg(long)]
+    redundancy: bool,
 }
 
 fn frame(i: u64, calib: &Calibration) -> FrameParams {
@@ -84,6 +89,7 @@ async fn pump(
     fps: f64,
     warmup: Duration,
     total: Duration,
+    redundancy: bool,
 ) -> Result<(SessionStats, SessionStats)> {
     let calib = Calibration::generic();
     let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / fps));
@@ -91,6 +97,7 @@ async fn pump(
     let n = (total.as_secs_f64() * fps).round() as u64;
     let skip = (warmup.as_secs_f64() * fps).round() as u64;
     let mut start = session.stats();
+    let mut previous = None;
     for i in 0..n {
         tick.tick().await;
         // The window holds frames skip..n, n - skip frame periods (the last period
@@ -98,7 +105,12 @@ async fn pump(
         if i == skip {
             start = session.stats();
         }
-        session.send_frame(&encode(&frame(i, &calib), &calib))?;
+        let packet = encode(&frame(i, &calib), &calib);
+        match previous {
+            Some(prev) if redundancy => session.send_datagram(&FrameDatagram::pair(&packet, &prev))?,
+            _ => session.send_frame(&packet)?,
+        }
+        previous = Some(packet);
     }
     tick.tick().await;
     Ok((start, session.stats()))
@@ -228,8 +240,8 @@ async fn main() -> Result<()> {
     let sinks = [tokio::spawn(sink(down.clone())), tokio::spawn(sink(up.clone()))];
     let back = args
         .both_ways
-        .then(|| tokio::spawn(pump(down.clone(), args.fps, warmup, total)));
-    let (start, end) = pump(up.clone(), args.fps, warmup, total).await?;
+        .then(|| tokio::spawn(pump(down.clone(), args.fps, warmup, total, args.redundancy)));
+    let (start, end) = pump(up.clone(), args.fps, warmup, total, args.redundancy).await?;
     // Both directions from the sender's own counters over the same window: what it
     // sent is "up", what it received (ACKs, and the peer's frames with --both-ways)
     // is "down".

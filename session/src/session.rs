@@ -11,6 +11,7 @@ use facecast_protocol::PACKET_LEN;
 use facecast_protocol::control::{
     Control, ControlDecoder, HELLO_VERSION_PREFIX, Hello, Welcome, hello_version,
 };
+use facecast_protocol::datagram::FrameDatagram;
 use tokio::sync::Mutex;
 
 use crate::config::codes;
@@ -128,6 +129,8 @@ pub struct Session {
     started: Instant,
     frames_tx: AtomicU64,
     frames_rx: AtomicU64,
+    redundant_tx: AtomicU64,
+    redundant_rx: AtomicU64,
     malformed_rx: AtomicU64,
 }
 
@@ -155,6 +158,8 @@ impl Session {
             started: Instant::now(),
             frames_tx: AtomicU64::new(0),
             frames_rx: AtomicU64::new(0),
+            redundant_tx: AtomicU64::new(0),
+            redundant_rx: AtomicU64::new(0),
             malformed_rx: AtomicU64::new(0),
         }
     }
@@ -165,33 +170,64 @@ impl Session {
     /// # Errors
     /// [`Error::Closed`] or [`Error::Connection`] when the connection is gone.
     pub fn send_frame(&self, frame: &[u8; PACKET_LEN]) -> Result<()> {
+        self.send_datagram(&FrameDatagram::single(frame))
+    }
+
+    /// Send one frame datagram: a single packet, or with redundancy the current packet
+    /// and the previous frame's (`facecast_protocol::datagram`). Counted as one frame;
+    /// a redundant one also in [`DirectionStats::redundant`].
+    ///
+    /// # Errors
+    /// As [`Session::send_frame`].
+    pub fn send_datagram(&self, datagram: &FrameDatagram) -> Result<()> {
         self.conn
-            .send_datagram(Bytes::copy_from_slice(frame))
+            .send_datagram(Bytes::copy_from_slice(datagram.as_bytes()))
             .map_err(|e| match e {
                 quinn::SendDatagramError::ConnectionLost(e) => Error::from_connection(e),
                 other => Error::Protocol(format!("cannot send a datagram: {other}")),
             })?;
         self.frames_tx.fetch_add(1, Ordering::Relaxed);
+        if datagram.is_redundant() {
+            self.redundant_tx.fetch_add(1, Ordering::Relaxed);
+        }
         Ok(())
     }
 
-    /// The next 64-byte frame datagram from the peer. Datagrams of any other length are
-    /// counted ([`SessionStats::rx_malformed`]) and dropped. Cancel-safe.
+    /// The next frame packet from the peer: the current packet of the next frame
+    /// datagram. A redundant datagram's copy of the previous frame is dropped here; a
+    /// receiver that uses it reads [`Session::recv_datagram`]. Cancel-safe.
+    ///
+    /// # Errors
+    /// As [`Session::recv_datagram`].
+    pub async fn recv_frame(&self) -> Result<[u8; PACKET_LEN]> {
+        Ok(*self.recv_datagram().await?.current())
+    }
+
+    /// The next frame datagram from the peer, 64 bytes or (redundancy) 128 bytes.
+    /// Datagrams of any other length are counted ([`SessionStats::rx_malformed`]) and
+    /// dropped; the packets' content is the receiver's to check
+    /// ([`FrameDatagram::check`]), so that its counters see damaged ones. Cancel-safe.
     ///
     /// # Errors
     /// [`Error::Closed`], [`Error::Timeout`] or [`Error::Connection`] when the
     /// connection ends.
-    pub async fn recv_frame(&self) -> Result<[u8; PACKET_LEN]> {
+    pub async fn recv_datagram(&self) -> Result<FrameDatagram> {
         loop {
             let d = self.conn.read_datagram().await.map_err(Error::from_connection)?;
-            match <[u8; PACKET_LEN]>::try_from(&d[..]) {
+            match FrameDatagram::from_bytes(&d) {
                 Ok(frame) => {
                     self.frames_rx.fetch_add(1, Ordering::Relaxed);
+                    if frame.is_redundant() {
+                        self.redundant_rx.fetch_add(1, Ordering::Relaxed);
+                    }
                     return Ok(frame);
                 }
-                Err(_) => {
+                Err(e) => {
                     self.malformed_rx.fetch_add(1, Ordering::Relaxed);
-                    tracing::debug!(len = d.len(), "dropped a datagram that is not a 64-byte frame");
+                    tracing::debug!(
+                        len = d.len(),
+                        "dropped a datagram that is not a frame datagram: {e}"
+                    );
                 }
             }
         }
@@ -252,12 +288,14 @@ impl Session {
             header_bytes: header_bytes(self.conn.remote_address()),
             tx: DirectionStats {
                 frames: self.frames_tx.load(Ordering::Relaxed),
+                redundant: self.redundant_tx.load(Ordering::Relaxed),
                 udp_datagrams: q.udp_tx.datagrams,
                 udp_bytes: q.udp_tx.bytes,
                 acks: q.frame_tx.acks,
             },
             rx: DirectionStats {
                 frames: self.frames_rx.load(Ordering::Relaxed),
+                redundant: self.redundant_rx.load(Ordering::Relaxed),
                 udp_datagrams: q.udp_rx.datagrams,
                 udp_bytes: q.udp_rx.bytes,
                 acks: q.frame_rx.acks,

@@ -15,8 +15,11 @@ pub const UDP_IPV6_HEADER: u32 = 48;
 /// Counts for one direction of a session.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DirectionStats {
-    /// 64-byte frame datagrams.
+    /// Frame datagrams: one per frame sent, whether it carries one 64-byte packet or,
+    /// with redundancy, two (`facecast_protocol::datagram`).
     pub frames: u64,
+    /// Of those, datagrams that also carried the previous frame's packet.
+    pub redundant: u64,
     /// UDP datagrams (QUIC packets, coalesced ones counted once).
     pub udp_datagrams: u64,
     /// UDP payload bytes: QUIC headers, frames and AEAD tags.
@@ -26,9 +29,9 @@ pub struct DirectionStats {
 }
 
 impl DirectionStats {
-    /// Frame payload bytes.
+    /// Frame payload bytes: 64 per packet, so a redundant datagram counts 128.
     pub fn payload_bytes(&self) -> u64 {
-        self.frames * PACKET_LEN as u64
+        (self.frames + self.redundant) * PACKET_LEN as u64
     }
 
     /// Bytes on the wire: UDP payload plus `header` bytes of UDP/IP per datagram.
@@ -39,6 +42,7 @@ impl DirectionStats {
     fn minus(&self, earlier: &DirectionStats) -> DirectionStats {
         DirectionStats {
             frames: self.frames.saturating_sub(earlier.frames),
+            redundant: self.redundant.saturating_sub(earlier.redundant),
             udp_datagrams: self.udp_datagrams.saturating_sub(earlier.udp_datagrams),
             udp_bytes: self.udp_bytes.saturating_sub(earlier.udp_bytes),
             acks: self.acks.saturating_sub(earlier.acks),
@@ -59,7 +63,7 @@ pub struct SessionStats {
     pub tx: DirectionStats,
     /// What this side received.
     pub rx: DirectionStats,
-    /// Datagrams received that were not 64 bytes long, dropped.
+    /// Datagrams received that were not frame datagrams (64 or 128 bytes), dropped.
     pub rx_malformed: u64,
     /// Smoothed round-trip time (RFC 9002 §5.3).
     pub rtt: Duration,
@@ -122,6 +126,7 @@ mod tests {
             header_bytes: UDP_IPV4_HEADER,
             tx: DirectionStats {
                 frames: 300,
+                redundant: 0,
                 udp_datagrams: 300,
                 udp_bytes: 300 * 90,
                 acks: 0,
@@ -140,5 +145,19 @@ mod tests {
         };
         assert_eq!(s.since(&half).tx.frames, 150);
         assert_eq!(SessionStats::default().bitrate(), Bitrate::default());
+    }
+
+    #[test]
+    fn redundant_datagrams_double_the_payload() {
+        let s = SessionStats {
+            elapsed: Duration::from_secs(10),
+            tx: DirectionStats {
+                frames: 300,
+                redundant: 300,
+                ..DirectionStats::default()
+            },
+            ..SessionStats::default()
+        };
+        assert!((s.bitrate().payload_kbps_tx - 30.72).abs() < 1e-9);
     }
 }

@@ -13,11 +13,20 @@
 //! sequence order. Epochs are compared for equality only (the protocol's rule); the
 //! order calibrations arrive in defines which one is current. A datagram of an older
 //! epoch than the current one is stale and dropped.
+//!
+//! A datagram of 128 bytes (redundancy, `facecast_protocol::datagram`) carries the
+//! previous frame's packet after the current one. That copy is used only when its
+//! frame was never delivered and would still be in order: it is then delivered first,
+//! counted `recovered` (and `delivered`; never `lost`), and the current frame after
+//! it. A copy of a frame already delivered is dropped without being counted as a
+//! duplicate (it is one by design); a copy of a frame already skipped counts `late`,
+//! as the frame itself arriving late would.
 
 use std::collections::VecDeque;
 
 use facecast_protocol::codec::{self, DecodeError, Reference};
-use facecast_protocol::{Calibration, Epoch, FrameParams, PACKET_LEN};
+use facecast_protocol::datagram::FrameDatagram;
+use facecast_protocol::{Calibration, Epoch, FrameParams};
 
 /// How many datagrams of an unknown epoch are kept at most (3 s at 30 fps); beyond it
 /// the oldest are dropped.
@@ -54,6 +63,11 @@ pub struct OrderStats {
     pub stale: u64,
     /// Datagrams held for a calibration and dropped because too many were waiting.
     pub held_dropped: u64,
+    /// Datagrams that carried the previous frame's packet too (redundancy).
+    pub redundant: u64,
+    /// Frames delivered from such a copy because their own datagram never came
+    /// (counted in `delivered` too).
+    pub recovered: u64,
 }
 
 /// A frame delivered in order.
@@ -73,7 +87,7 @@ pub struct Orderer {
     /// Known calibrations, oldest first; the last is current.
     calibrations: VecDeque<Calibration>,
     /// Datagrams whose epoch has no calibration yet, in arrival order.
-    held: VecDeque<[u8; PACKET_LEN]>,
+    held: VecDeque<FrameDatagram>,
     /// The last delivered frame, the reference for extending sequence numbers.
     last: Option<Reference>,
     /// The epoch of the last delivered frame.
@@ -137,36 +151,51 @@ impl Orderer {
         let (mine, others): (Vec<_>, Vec<_>) = self
             .held
             .drain(..)
-            .partition(|d| codec::peek(d).is_ok_and(|h| h.epoch == epoch));
+            .partition(|d| codec::peek(d.current()).is_ok_and(|h| h.epoch == epoch));
         self.held = others.into();
         let reference = self.last.unwrap_or_default();
-        let mut frames: Vec<FrameParams> = mine
-            .iter()
-            .filter_map(|d| match codec::decode(d, self.calibration(), reference) {
-                Ok(p) => Some(p),
-                Err(_) => {
-                    self.stats.malformed += 1;
-                    None
-                }
-            })
-            .collect();
-        frames.sort_by_key(|p| p.sequence);
-        for p in frames {
-            self.accept(p);
+        // Each held frame with a flag: is it a redundant copy? Sorted by sequence, a
+        // frame's own packet before copies of it, so a copy is used only for a frame
+        // whose own datagram is missing.
+        let mut frames: Vec<(FrameParams, bool)> = Vec::with_capacity(mine.len() * 2);
+        for d in &mine {
+            match codec::decode(d.current(), self.calibration(), reference) {
+                Ok(p) => frames.push((p, false)),
+                Err(_) => self.stats.malformed += 1,
+            }
+            if let Some(prev) = d.previous()
+                && let Ok(p) = codec::decode(prev, self.calibration(), reference)
+            {
+                frames.push((p, true));
+            }
+        }
+        frames.sort_by_key(|(p, copy)| (p.sequence, *copy));
+        for (p, copy) in frames {
+            if copy {
+                self.accept_copy(p);
+            } else {
+                self.accept(p);
+            }
         }
         Ok(())
     }
 
-    /// One datagram from the network. Never fails: whatever is wrong is counted.
+    /// One datagram from the network: 64 bytes, or 128 with the previous frame's
+    /// packet (redundancy). Never fails: whatever is wrong is counted.
     pub fn push_datagram(&mut self, bytes: &[u8]) {
         self.stats.datagrams += 1;
-        let header = match codec::peek(bytes) {
-            Ok(h) => h,
+        let Ok(datagram) = FrameDatagram::from_bytes(bytes) else {
+            self.stats.malformed += 1;
+            return;
+        };
+        let header = match datagram.check() {
+            Ok((h, _)) => h,
             Err(_) => {
                 self.stats.malformed += 1;
                 return;
             }
         };
+        self.stats.redundant += u64::from(datagram.is_redundant());
         let current = self.calibration().epoch;
         if header.epoch != current {
             if self.calibrations.iter().any(|c| c.epoch == header.epoch) {
@@ -176,16 +205,51 @@ impl Orderer {
                     self.held.pop_front();
                     self.stats.held_dropped += 1;
                 }
-                let mut d = [0; PACKET_LEN];
-                d.copy_from_slice(bytes);
-                self.held.push_back(d);
+                self.held.push_back(datagram);
             }
             return;
         }
-        match codec::decode(bytes, self.calibration(), self.last.unwrap_or_default()) {
+        let reference = self.last.unwrap_or_default();
+        // The older frame first, so that both are delivered in order. Both packets
+        // passed their checksum; a copy that does not decode is the sender's bug and
+        // is dropped with the datagram's current packet judged on its own.
+        if let Some(prev) = datagram.previous()
+            && let Ok(p) = codec::decode(prev, self.calibration(), reference)
+        {
+            self.accept_copy(p);
+        }
+        match codec::decode(
+            datagram.current(),
+            self.calibration(),
+            self.last.unwrap_or_default(),
+        ) {
             Ok(p) => self.accept(p),
             Err(DecodeError::EpochMismatch { .. }) => self.stats.stale += 1,
             Err(_) => self.stats.malformed += 1,
+        }
+    }
+
+    /// Whether the copy `p` is of a frame never delivered: newer than the last frame
+    /// delivered, or far behind it (the sender restarted). Unlike a frame's own packet,
+    /// a copy does not start a new stream after a calibration: the frame it copies may
+    /// have been delivered just before the calibration arrived (the control stream and
+    /// the datagrams are not ordered with each other), and the sender's frame counter
+    /// runs on across epochs.
+    fn copy_is_new(&self, p: &FrameParams) -> bool {
+        self.last
+            .is_none_or(|l| p.sequence > l.sequence || p.sequence + RESTART_BEHIND < l.sequence)
+    }
+
+    /// The previous frame's packet from a redundant datagram.
+    fn accept_copy(&mut self, p: FrameParams) {
+        if self.copy_is_new(&p) {
+            self.stats.recovered += 1;
+            self.accept(p);
+        } else if let Some(k) = self.missing.iter().position(|&s| s == p.sequence) {
+            // Its frame was skipped as lost; the copy came too late to be shown.
+            self.missing.remove(k);
+            self.stats.late += 1;
+            self.stats.lost -= 1;
         }
     }
 
@@ -245,7 +309,7 @@ impl Orderer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use facecast_protocol::{NUM_POINTS, Pose, encode};
+    use facecast_protocol::{NUM_POINTS, PACKET_LEN, Pose, encode};
 
     fn calib(epoch: Epoch) -> Calibration {
         let mut c = Calibration::generic();
@@ -369,5 +433,118 @@ mod tests {
         o.push_datagram(&packet(&c, 1));
         let d = o.poll_frame().unwrap();
         assert!(d.new_epoch && d.params.sequence == 1);
+    }
+
+    fn pair(calib: &Calibration, seq: u64) -> Vec<u8> {
+        FrameDatagram::pair(&packet(calib, seq), &packet(calib, seq - 1))
+            .as_bytes()
+            .to_vec()
+    }
+
+    #[test]
+    fn redundancy_recovers_single_losses_in_order_and_counts_once() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        o.push_datagram(&packet(&c, 0));
+        // Datagrams 3, 7 and 8 lost: 3 and 8 come back with the next datagram, 7 is
+        // gone with 8.
+        for s in (1..20).filter(|s| ![3, 7, 8].contains(s)) {
+            o.push_datagram(&pair(&c, s));
+        }
+        let want: Vec<u64> = (0..20).filter(|&s| s != 7).collect();
+        assert_eq!(drain(&mut o), want);
+        let st = o.stats();
+        assert_eq!((st.delivered, st.recovered, st.lost), (19, 2, 1));
+        assert_eq!((st.duplicates, st.late, st.malformed), (0, 0, 0));
+        assert_eq!(st.delivered + st.lost, 20);
+        assert_eq!(st.redundant, 16);
+    }
+
+    #[test]
+    fn without_loss_the_copies_are_never_counted() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        o.push_datagram(&packet(&c, 0));
+        for s in 1..50 {
+            o.push_datagram(&pair(&c, s));
+        }
+        assert_eq!(drain(&mut o), (0..50).collect::<Vec<_>>());
+        let st = o.stats();
+        assert_eq!(
+            (st.delivered, st.recovered, st.lost, st.duplicates, st.late),
+            (50, 0, 0, 0, 0)
+        );
+    }
+
+    #[test]
+    fn a_reordered_frame_is_recovered_once_and_its_own_datagram_is_a_duplicate() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        for s in [0, 1] {
+            o.push_datagram(&packet(&c, s));
+        }
+        // 3 (carrying 2) overtakes 2; then 2 and a late 1-carrying copy come.
+        o.push_datagram(&pair(&c, 3));
+        o.push_datagram(&pair(&c, 2));
+        o.push_datagram(&pair(&c, 4));
+        assert_eq!(drain(&mut o), vec![0, 1, 2, 3, 4]);
+        let st = o.stats();
+        assert_eq!(
+            (st.delivered, st.recovered, st.lost, st.duplicates, st.late),
+            (5, 1, 0, 1, 0)
+        );
+        // 5 and 6 are skipped (8 carries 7), then 6 comes with a copy of 5: both late,
+        // no longer lost.
+        o.push_datagram(&pair(&c, 8));
+        assert_eq!((o.stats().lost, o.stats().recovered), (2, 2));
+        o.push_datagram(&pair(&c, 6));
+        let st = o.stats();
+        assert_eq!((st.lost, st.late, st.recovered), (0, 2, 2), "{st:?}");
+        assert_eq!(drain(&mut o), vec![7, 8]);
+    }
+
+    #[test]
+    fn held_redundant_datagrams_release_each_frame_once() {
+        let c5 = calib(5);
+        let mut o = Orderer::new();
+        for s in [13, 11] {
+            o.push_datagram(&pair(&c5, s));
+        }
+        o.push_calibration(c5).unwrap();
+        assert_eq!(drain(&mut o), vec![10, 11, 12, 13]);
+        let st = o.stats();
+        assert_eq!((st.delivered, st.recovered, st.duplicates, st.lost), (4, 2, 0, 0));
+    }
+
+    #[test]
+    fn a_redundant_datagram_that_does_not_pair_up_is_malformed() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        let mut d = packet(&c, 5).to_vec();
+        d.extend_from_slice(&packet(&c, 3));
+        o.push_datagram(&d);
+        let mut d = pair(&c, 6);
+        d[100] ^= 0x10;
+        o.push_datagram(&d);
+        o.push_datagram(&pair(&c, 6)[..100]);
+        o.push_datagram(&[pair(&c, 6), vec![0]].concat());
+        assert_eq!(drain(&mut o), Vec::<u64>::new());
+        assert_eq!(o.stats().malformed, 4);
+    }
+
+    #[test]
+    fn a_calibration_between_a_frame_and_its_copy_does_not_deliver_it_twice() {
+        let c = calib(0);
+        let mut o = Orderer::new();
+        o.push_datagram(&packet(&c, 0));
+        o.push_datagram(&pair(&c, 1));
+        // The epoch's calibration overtaken by the datagrams: the stream starts over,
+        // but frame 1 was delivered already.
+        o.push_calibration(calib(0)).unwrap();
+        o.push_datagram(&pair(&c, 2));
+        o.push_datagram(&pair(&c, 4));
+        assert_eq!(drain(&mut o), vec![0, 1, 2, 3, 4]);
+        let st = o.stats();
+        assert_eq!((st.delivered, st.recovered, st.lost, st.duplicates), (5, 1, 0, 0));
     }
 }

@@ -13,6 +13,7 @@ use crate::Pipeline;
 use crate::conceal::ConcealConfig;
 use crate::render::{ColorY4mWriter, Gpu, LoadedAvatar, load_avatar};
 use anyhow::{Context, bail};
+use facecast_protocol::FrameDatagram;
 use facecast_protocol::codec::peek;
 use facecast_protocol::control::{Bye, Control, Hello, RefuseReason};
 use facecast_session::{Acceptor, AdmissionPolicy, Identity, Incoming, Session, default_state_dir};
@@ -374,16 +375,16 @@ pub async fn receive_call(
     let mut status = Status::new(!side.quiet);
     let mut tick = tokio::time::interval(Duration::from_millis(500));
     let mut bye = false;
-    let on_frame = |bytes: [u8; 64], pipeline: &mut Pipeline, latency: &mut Latency| {
+    let on_frame = |d: FrameDatagram, pipeline: &mut Pipeline, latency: &mut Latency| {
         let now = Instant::now();
-        if let Ok(h) = peek(&bytes) {
+        if let Ok(h) = peek(d.current()) {
             latency.push(
                 h.time_ms,
                 now.saturating_duration_since(origin).as_secs_f64() * 1e3,
             );
         }
         let before = pipeline.stats().order.delivered;
-        pipeline.push_datagram(&bytes, now);
+        pipeline.push_datagram(d.as_bytes(), now);
         render_delivered(pipeline, &worker, before, now);
     };
     loop {
@@ -399,7 +400,7 @@ pub async fn receive_call(
                 }
                 break;
             }
-            f = session.recv_frame() => match f {
+            f = session.recv_datagram() => match f {
                 Ok(bytes) => on_frame(bytes, &mut pipeline, &mut latency),
                 Err(e) => {
                     if !side.quiet {
@@ -426,11 +427,14 @@ pub async fn receive_call(
                 Some(_) => {}
                 None => break,
             },
-            _ = tick.tick() => status.show(&session, &pipeline, &latency),
+            _ = tick.tick() => {
+                status.show(&session, &pipeline, &latency);
+                super::live::publish(&pipeline.stats());
+            }
         }
     }
     if bye {
-        while let Ok(Ok(bytes)) = tokio::time::timeout(AFTER_BYE, session.recv_frame()).await {
+        while let Ok(Ok(bytes)) = tokio::time::timeout(AFTER_BYE, session.recv_datagram()).await {
             on_frame(bytes, &mut pipeline, &mut latency);
         }
     }

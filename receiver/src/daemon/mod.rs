@@ -5,6 +5,7 @@
 
 pub mod display;
 pub mod listen;
+pub mod live;
 pub mod offline;
 pub mod stats;
 pub mod worker;

@@ -33,6 +33,11 @@ pub struct StatsFile {
     pub frames_recorded: u64,
     /// Datagrams that did not decode.
     pub frames_malformed: u64,
+    /// Frames delivered from the copy a redundant datagram carried because their own
+    /// datagram never came (counted in `frames_received`, never in `frames_lost`).
+    pub frames_recovered: u64,
+    /// Datagrams that carried the previous frame's packet too (`--redundancy`).
+    pub datagrams_redundant: u64,
     /// Seconds the call lasted.
     pub duration_s: f64,
     /// The avatar shown.
@@ -45,6 +50,8 @@ impl StatsFile {
         self.frames_received = s.order.delivered;
         self.frames_lost = s.order.lost;
         self.frames_malformed = s.order.malformed;
+        self.frames_recovered = s.order.recovered;
+        self.datagrams_redundant = s.order.redundant;
         self.frames_concealed = s.order.lost + s.order.late + s.order.malformed + s.monitor.outlier_poses;
     }
 

@@ -67,7 +67,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use facecast_protocol::control::{Bye, Control, Hello};
-use facecast_protocol::{Calibration, encode};
+use facecast_protocol::datagram::FrameDatagram;
+use facecast_protocol::{Calibration, Epoch, PACKET_LEN, encode};
 use facecast_session::{
     Connector, DirectionStats, Identity, ServerTrust, Session, SessionStats, TrustOutcome,
 };
@@ -120,6 +121,11 @@ pub struct SendOptions {
     /// For a two-way call in-process: each new session and the peer's control
     /// messages the sender does not handle itself.
     pub peer: Option<PeerTap>,
+    /// Redundancy (`--redundancy`): each datagram also carries the previous frame's
+    /// packet (128 bytes, `facecast_protocol::datagram`), so that a single lost
+    /// datagram costs no frame. Doubles the payload; off by default
+    /// (`docs/robustness.md`, "Redundancy").
+    pub redundancy: bool,
 }
 
 /// What a two-way call's receiving half needs from the sending half, which owns the
@@ -149,6 +155,7 @@ impl SendOptions {
             output: StatusOutput::Auto,
             clock: SenderClock::start(),
             peer: None,
+            redundancy: false,
         }
     }
 }
@@ -224,6 +231,7 @@ impl SendReport {
 
     fn add(&mut self, s: &SessionStats) {
         self.tx.frames += s.tx.frames;
+        self.tx.redundant += s.tx.redundant;
         self.tx.udp_datagrams += s.tx.udp_datagrams;
         self.tx.udp_bytes += s.tx.udp_bytes;
         self.tx.acks += s.tx.acks;
@@ -256,6 +264,9 @@ struct Link {
     session: Arc<Session>,
     /// The calibration last sent on this session.
     calibration: Option<Arc<Calibration>>,
+    /// The packet last sent on this session, with its sequence number and epoch: the
+    /// redundant copy the next datagram carries.
+    previous: Option<(u64, Epoch, [u8; PACKET_LEN])>,
     /// Counters at the last status update.
     last: SessionStats,
 }
@@ -475,7 +486,7 @@ async fn run_inner<S: Source + 'static>(
                 }
                 stall_at = Some(Instant::now() + stall_after);
                 if let Some(l) = link.as_mut() {
-                    match send_frame(l, &t).await {
+                    match send_frame(l, &t, opts.redundancy).await {
                         Ok(calibrated) => {
                             report.frames_sent += 1;
                             report.calibrations_sent += u64::from(calibrated);
@@ -597,6 +608,7 @@ async fn run_inner<S: Source + 'static>(
                             last: session.stats(),
                             session,
                             calibration: None,
+                            previous: None,
                         });
                         if !started {
                             started = true;
@@ -700,8 +712,10 @@ async fn run_inner<S: Source + 'static>(
 }
 
 /// Send one frame, with the calibration of its epoch first when this session has not
-/// had it yet; true when a calibration was sent.
-async fn send_frame(l: &mut Link, t: &Tracked) -> facecast_session::Result<bool> {
+/// had it yet; true when a calibration was sent. With `redundancy` the datagram also
+/// carries the previous frame's packet when that frame went out on this session just
+/// before, in the same epoch (the pairing `facecast_protocol::datagram` requires).
+async fn send_frame(l: &mut Link, t: &Tracked, redundancy: bool) -> facecast_session::Result<bool> {
     let needed = l.calibration.as_ref().is_none_or(|c| **c != *t.calibration);
     if needed {
         l.session
@@ -709,7 +723,16 @@ async fn send_frame(l: &mut Link, t: &Tracked) -> facecast_session::Result<bool>
             .await?;
         l.calibration = Some(t.calibration.clone());
     }
-    l.session.send_frame(&encode(&t.params, &t.calibration))?;
+    let packet = encode(&t.params, &t.calibration);
+    let (seq, epoch) = (t.params.sequence, t.params.epoch);
+    let datagram = match &l.previous {
+        Some((s, e, prev)) if redundancy && *e == epoch && s.wrapping_add(1) == seq => {
+            FrameDatagram::pair(&packet, prev)
+        }
+        _ => FrameDatagram::single(&packet),
+    };
+    l.session.send_datagram(&datagram)?;
+    l.previous = Some((seq, epoch, packet));
     Ok(needed)
 }
 
