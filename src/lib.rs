@@ -8,5 +8,6 @@ pub mod call;
 pub mod demo;
 pub mod eval;
 pub mod redundancy;
+pub mod soak;
 
 pub use facecast_protocol as protocol;

@@ -64,6 +64,25 @@ enum Command {
         #[arg(long, value_name = "report.json")]
         report: Option<std::path::PathBuf>,
     },
+    /// A long loopback call (the demo's, without recording) with memory, CPU and the
+    /// call's counters sampled every second; writes the samples, a report and a plot.
+    Soak {
+        /// Minutes the call lasts.
+        #[arg(long, default_value_t = 10.0, conflicts_with = "seconds")]
+        minutes: f64,
+        /// Seconds the call lasts (a short check), instead of --minutes.
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Frames per second of the camera and the call.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// Where samples.csv, soak.json and soak.png go.
+        #[arg(long, value_name = "DIR", default_value = "out/soak")]
+        out: std::path::PathBuf,
+        /// Write the plot here instead of DIR/soak.png.
+        #[arg(long, value_name = "PNG")]
+        plot: Option<std::path::PathBuf>,
+    },
 }
 
 #[derive(clap::Args)]
@@ -238,6 +257,28 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             report,
             frames,
         } => eval(&scripts, &avatar, report.as_deref(), frames)?,
+        Command::Soak {
+            minutes,
+            seconds,
+            fps,
+            out,
+            plot,
+        } => {
+            let secs = seconds.unwrap_or(minutes * 60.0);
+            if !(secs.is_finite() && secs > 0.0 && secs <= 24.0 * 3600.0) {
+                anyhow::bail!("the soak lasts {secs} s: give --minutes or --seconds between 0 and 24 hours");
+            }
+            let duration = std::time::Duration::from_secs_f64(secs);
+            let opts = facecast::soak::SoakOptions {
+                duration,
+                fps,
+                out,
+                plot,
+                warmup: (duration / 4).min(std::time::Duration::from_secs(60)),
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            };
+            emit(&facecast::soak::run_soak(&opts)?, None)?
+        }
         Command::Redundancy {
             scripts,
             frames,
