@@ -509,18 +509,16 @@ fn plot_samples(samples: &[Sample], warmup_s: f64, path: &Path) -> anyhow::Resul
     let t_max = samples.last().map_or(1.0, |s| s.t_s).max(1.0);
     let minutes = t_max >= 120.0;
     let x_of = |t: f64| LEFT + ((t / t_max) * (W - LEFT - RIGHT) as f64).round() as i64;
-    let panels: [(&str, [u8; 3], Box<dyn Fn(&Sample) -> f64>); 2] = [
-        ("RSS (MIB)", [31, 119, 180], Box::new(|s: &Sample| s.rss_mib)),
-        (
-            "CPU (% OF ONE CORE)",
-            [214, 39, 40],
-            Box::new(|s: &Sample| s.cpu_pct),
-        ),
+    let rss: fn(&Sample) -> f64 = |s| s.rss_mib;
+    let cpu: fn(&Sample) -> f64 = |s| s.cpu_pct;
+    let panels = [
+        ("RSS (MIB)", [31, 119, 180], rss),
+        ("CPU (% OF ONE CORE)", [214, 39, 40], cpu),
     ];
     for (k, (label, color, value)) in panels.iter().enumerate() {
         let top = TOP + k as i64 * (PANEL + GAP);
         let bottom = top + PANEL;
-        let vmax = samples.iter().map(|s| value(s)).fold(0.0, f64::max);
+        let vmax = samples.iter().map(value).fold(0.0, f64::max);
         let ymax = nice_ceiling(vmax.max(1.0) * 1.1);
         let y_of = |v: f64| bottom - ((v / ymax) * PANEL as f64).round() as i64;
         // Warm-up shading.
