@@ -407,9 +407,5 @@ impl std::fmt::Display for DemoReport {
 
 /// The simulated camera a script is rendered through, as the sender announces it.
 fn sim_camera(script: &facecast_sim::script::Script) -> Option<facecast_protocol::Pinhole> {
-    let c = facecast_sim::camera::Camera::with_size(script.width, script.height);
-    Some(facecast_protocol::Pinhole {
-        focal_px: c.focal_px,
-        principal: c.centre.to_array(),
-    })
+    Some(facecast_sim::camera::Camera::with_size(script.width, script.height).pinhole())
 }

@@ -502,11 +502,7 @@ pub fn evaluate_with(
     let frames = max_frames.map_or(sim.frame_count(), |n| n.min(sim.frame_count()));
     // The tracker calibrates through the camera, which the sender announces, as
     // `facecast-sender send` does with the simulated camera.
-    let c = sim.camera();
-    let camera = (geometry == Geometry::Pinhole).then_some(Pinhole {
-        focal_px: c.focal_px,
-        principal: c.centre.to_array(),
-    });
+    let camera = (geometry == Geometry::Pinhole).then_some(sim.camera().pinhole());
     let mut tracker = Tracker::new(TrackerConfig {
         camera,
         ..TrackerConfig::default()

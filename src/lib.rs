@@ -7,5 +7,7 @@ pub mod bench;
 pub mod call;
 pub mod demo;
 pub mod eval;
+pub mod redundancy;
+pub mod soak;
 
 pub use facecast_protocol as protocol;

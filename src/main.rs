@@ -51,6 +51,42 @@ enum Command {
         #[arg(long)]
         weak_perspective: bool,
     },
+    /// Measure the redundancy mode (each datagram also carries the previous frame's
+    /// packet) against concealment alone, in-process, under seeded Bernoulli and
+    /// bursty loss; every shipped script when none is named.
+    Redundancy {
+        /// A performance script (TOML); repeat for several. Default: every shipped one.
+        #[arg(long = "script", value_name = "SCRIPT.toml")]
+        scripts: Vec<std::path::PathBuf>,
+        /// Measure at most this many frames of each script.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+        frames: Option<u64>,
+        /// Seed of the loss patterns.
+        #[arg(long, default_value_t = 8)]
+        seed: u64,
+        /// Write the machine-readable report (JSON) here.
+        #[arg(long, value_name = "report.json")]
+        report: Option<std::path::PathBuf>,
+    },
+    /// A long loopback call (the demo's, without recording) with memory, CPU and the
+    /// call's counters sampled every second; writes the samples, a report and a plot.
+    Soak {
+        /// Minutes the call lasts.
+        #[arg(long, default_value_t = 10.0, conflicts_with = "seconds")]
+        minutes: f64,
+        /// Seconds the call lasts (a short check), instead of --minutes.
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Frames per second of the camera and the call.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// Where samples.csv, soak.json and soak.png go.
+        #[arg(long, value_name = "DIR", default_value = "out/soak")]
+        out: std::path::PathBuf,
+        /// Write the plot here instead of DIR/soak.png.
+        #[arg(long, value_name = "PNG")]
+        plot: Option<std::path::PathBuf>,
+    },
 }
 
 #[derive(clap::Args)]
@@ -232,6 +268,51 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 facecast::eval::Geometry::Pinhole
             };
             eval(&scripts, &avatar, report.as_deref(), frames, geometry)?
+        }
+        Command::Soak {
+            minutes,
+            seconds,
+            fps,
+            out,
+            plot,
+        } => {
+            let secs = seconds.unwrap_or(minutes * 60.0);
+            if !(secs.is_finite() && secs > 0.0 && secs <= 24.0 * 3600.0) {
+                anyhow::bail!("the soak lasts {secs} s: give --minutes or --seconds between 0 and 24 hours");
+            }
+            let duration = std::time::Duration::from_secs_f64(secs);
+            let opts = facecast::soak::SoakOptions {
+                duration,
+                fps,
+                out,
+                plot,
+                warmup: (duration / 4).min(std::time::Duration::from_secs(60)),
+                progress: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            };
+            emit(&facecast::soak::run_soak(&opts)?, None)?
+        }
+        Command::Redundancy {
+            scripts,
+            frames,
+            seed,
+            report,
+        } => {
+            let named = if scripts.is_empty() {
+                facecast::eval::shipped()?
+            } else {
+                facecast::eval::load(&scripts)?
+            };
+            let bar = indicatif::ProgressBar::new(named.len() as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("redundancy {bar:40} {pos}/{len} scripts {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            let r = facecast::redundancy::measure(&named, frames, seed, |name| {
+                bar.inc(1);
+                bar.set_message(name.to_string());
+            });
+            bar.finish_and_clear();
+            emit(&r?, report.as_deref())?
         }
     }
     Ok(())

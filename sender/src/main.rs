@@ -84,6 +84,10 @@ enum Command {
         /// perspective. The simulated camera knows its own.
         #[arg(long, value_name = "PIXELS")]
         focal_px: Option<f32>,
+        /// Also carry the previous frame's packet in each datagram (128 bytes), so a
+        /// single lost datagram costs no frame; doubles the payload.
+        #[arg(long)]
+        redundancy: bool,
     },
     /// Rebuild the tracker's model jets from simulated training subjects.
     LearnJets {
@@ -205,6 +209,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             frames,
             fps,
             focal_px,
+            redundancy,
         } => {
             let spec: facecast_sender::source::SourceSpec = source.parse()?;
             if let Some(f) = focal_px {
@@ -230,6 +235,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             opts.avatar = avatar;
             opts.frames = frames;
             opts.focal_px = focal_px;
+            opts.redundancy = redundancy;
             if fps.is_some() && matches!(spec, facecast_sender::source::SourceSpec::V4l(_)) {
                 eprintln!("note: --fps paces simulated and file sources; a camera runs at its own rate");
             }

@@ -35,6 +35,15 @@ impl Camera {
         centre: Vec2::new(319.5, 239.5),
     };
 
+    /// The camera as the protocol announces it in a sender's Hello (the simulated
+    /// camera knows its own intrinsics; see `facecast_protocol::camera`).
+    pub fn pinhole(&self) -> facecast_protocol::Pinhole {
+        facecast_protocol::Pinhole {
+            focal_px: self.focal_px,
+            principal: self.centre.to_array(),
+        }
+    }
+
     /// A camera of another size with the same field of view as [`Camera::DEFAULT`].
     pub fn with_size(width: usize, height: usize) -> Camera {
         Camera {

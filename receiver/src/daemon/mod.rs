@@ -6,6 +6,7 @@
 pub mod display;
 pub mod guard;
 pub mod listen;
+pub mod live;
 pub mod offline;
 pub mod stats;
 pub mod worker;

@@ -104,10 +104,6 @@ impl Source for SimSource {
     }
 
     fn camera(&self) -> Option<facecast_protocol::Pinhole> {
-        let c = self.sim.camera();
-        Some(facecast_protocol::Pinhole {
-            focal_px: c.focal_px,
-            principal: c.centre.to_array(),
-        })
+        Some(self.sim.camera().pinhole())
     }
 }
