@@ -51,6 +51,7 @@ mod config;
 mod connector;
 mod error;
 mod identity;
+pub mod relay;
 mod session;
 mod stats;
 mod trust;
@@ -61,6 +62,7 @@ pub use config::{ALPN, HANDSHAKE_TIMEOUT, IDLE_TIMEOUT, KEEP_ALIVE, Tuning, clie
 pub use connector::{Connector, connect};
 pub use error::{Error, Result};
 pub use identity::{CERT_FILE, CERT_NAME, Fingerprint, Identity, KEY_FILE, default_state_dir};
+pub use relay::{Impairment, Relay, RelayCounters};
 pub use session::Session;
 pub use stats::{Bitrate, DirectionStats, SessionStats, UDP_IPV4_HEADER, UDP_IPV6_HEADER};
 pub use trust::{ServerTrust, TrustOutcome};
