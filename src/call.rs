@@ -320,6 +320,7 @@ pub async fn run_call(
         origin: clock.origin(),
         peer_offset_ms: Some(offset_rx),
         stop,
+        shown: None,
     };
     let peer = session.remote_address().to_string();
     let received = receive_call(session.clone(), &hello, loaded, rx, side).await;

@@ -7,6 +7,14 @@
 //! tracker made of every frame beside the simulator's truth, so the report can give the
 //! tracking and animation error as well as the call's own figures.
 //!
+//! With an [`Impairment`] (`--loss`, `--delay`, `--jitter`, `--reorder`, `--duplicate`,
+//! `--seed`) the call goes through the impairment relay ([`facecast_session::relay`])
+//! on 127.0.0.1, and the report adds what the relay did, what quinn did with the
+//! frames, and the error of what the receiver SHOWED: for every frame sent, the
+//! animation data the receiver's pipeline produced for it (its own when it arrived,
+//! the concealment's when it did not) against the simulator's 3D truth, scored by
+//! `facecast_receiver::eval::ap_error_of_aps` (`docs/robustness.md`).
+//!
 //! It writes into the output directory: `avatar.y4m` (the rendered avatar, one picture
 //! per frame received), `stats.json` (the receiver's figures), `contact_sheet.png`
 //! (camera frames with the tracked points above the avatar frames) and, with
@@ -20,12 +28,17 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, bail};
+use facecast_protocol::NUM_POINTS;
+use facecast_protocol::record::FrameRecord;
 use facecast_receiver::daemon::listen::{ListenArgs, listen};
+use facecast_receiver::daemon::shown::{Shown, ShownTap};
 use facecast_receiver::daemon::stats::StatsFile;
+use facecast_receiver::eval::{EvalConfig, EvalError, ShownAps, ap_error_of_aps};
 use facecast_sender::daemon::{Capture, SendOptions, StatusOutput, run};
 use facecast_sender::overlay::{RgbImage, overlay};
 use facecast_sender::source::sim::{SimSource, load_script};
-use facecast_session::{Identity, ServerTrust};
+use facecast_session::relay::DirectionCounters;
+use facecast_session::{Identity, Impairment, Relay, ServerTrust};
 use serde::Serialize;
 
 use crate::eval::Scorer;
@@ -49,6 +62,12 @@ pub struct DemoOptions {
     pub avatar: String,
     /// Ends the call early when notified (the demo's window being closed).
     pub stop: Option<Arc<tokio::sync::Notify>>,
+    /// Route the call through the impairment relay: this impairment on the way to the
+    /// receiver, the same with its own seed ([`Impairment::reverse`]) on the way back.
+    pub impairment: Option<Impairment>,
+    /// Leave quinn's congestion control as it is (no floor under the window,
+    /// `Tuning::min_congestion_window`), to measure what the floor changes.
+    pub quinn_congestion: bool,
 }
 
 /// The demo's figures: the keys of BRIEF.md ("Machine-readable reports") and a few more.
@@ -78,8 +97,88 @@ pub struct DemoReport {
     pub fps: f64,
     /// Frames in which the tracker found a face.
     pub frames_with_face: u64,
+    /// Mean error of what the receiver showed for each frame sent (its own APs when it
+    /// arrived, the concealment's in its place when it did not), against the 3D truth,
+    /// inter-pupil distances; scored like `ap_error_iod_mean` (same points, same
+    /// rotation limit) but over every frame whose truth has a face, whatever the packet
+    /// or the network did.
+    pub shown_ap_error_iod_mean: Option<f64>,
+    /// Latency from capture to the frame's delivery into the receiver's pipeline, on
+    /// the one clock the demo's two ends share, ms: median and 99th percentile.
+    pub shown_latency_ms_p50: Option<f64>,
+    /// See `shown_latency_ms_p50`.
+    pub shown_latency_ms_p99: Option<f64>,
+    /// What quinn did with the frames on the sender's side.
+    pub quic: QuicFigures,
+    /// The impairment asked for and what the relay did, when there was one.
+    pub relay: Option<RelayFigures>,
     /// Where the files went.
     pub out: PathBuf,
+}
+
+/// quinn's side of the call (`facecast_sender::daemon::QuicReport`).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct QuicFigures {
+    /// Frames the sender handed to quinn.
+    pub frames_handed: u64,
+    /// DATAGRAM frames quinn put into packets (fewer: it dropped some unsent).
+    pub datagram_frames_sent: u64,
+    /// QUIC packets sent.
+    pub packets_sent: u64,
+    /// Packets quinn declared lost.
+    pub packets_lost: u64,
+    /// Congestion events.
+    pub congestion_events: u64,
+    /// Smallest congestion window seen, bytes.
+    pub min_cwnd_bytes: Option<u64>,
+}
+
+/// The impairment and the relay's counters.
+#[derive(Clone, Debug, Serialize)]
+pub struct RelayFigures {
+    /// Loss probability, each direction.
+    pub loss: f64,
+    /// Fixed one-way delay, ms.
+    pub delay_ms: f64,
+    /// Uniform jitter around it, ± ms.
+    pub jitter_ms: f64,
+    /// Reorder probability.
+    pub reorder: f64,
+    /// Duplicate probability.
+    pub duplicate: f64,
+    /// Seed of the way up (the way down uses its reverse).
+    pub seed: u64,
+    /// Sender to receiver.
+    pub up: RelayDirection,
+    /// Receiver to sender.
+    pub down: RelayDirection,
+}
+
+/// One direction of the relay (`facecast_session::relay::DirectionCounters`).
+#[derive(Clone, Debug, Serialize)]
+pub struct RelayDirection {
+    /// UDP datagrams that reached the relay.
+    pub received: u64,
+    /// Sent on, copies included.
+    pub forwarded: u64,
+    /// Dropped.
+    pub dropped: u64,
+    /// Extra copies.
+    pub duplicated: u64,
+    /// Held back to swap with the next one.
+    pub reordered: u64,
+}
+
+impl From<DirectionCounters> for RelayDirection {
+    fn from(c: DirectionCounters) -> RelayDirection {
+        RelayDirection {
+            received: c.received,
+            forwarded: c.forwarded,
+            dropped: c.dropped,
+            duplicated: c.duplicated,
+            reordered: c.reordered,
+        }
+    }
 }
 
 /// What the sender's tap keeps of each frame.
@@ -94,6 +193,10 @@ struct Collected {
     error: Option<anyhow::Error>,
     /// Camera frames with their tracking drawn, for the contact sheet, by sequence.
     shots: BTreeMap<u64, RgbImage>,
+    /// The truth of each frame sent, by sequence, for the shown error.
+    truth: BTreeMap<u64, FrameRecord>,
+    /// Capture time of each frame, sender clock µs, by sequence.
+    captured_us: BTreeMap<u64, u64>,
 }
 
 /// Run the demo.
@@ -123,6 +226,8 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     let bind = free_port().context("finding a free UDP port on 127.0.0.1")?;
     let stats_path = opts.out.join("stats.json");
     let record_path = opts.out.join("avatar.y4m");
+    // What the receiver showed, by the sequence number it stands for.
+    let shown: Arc<Mutex<BTreeMap<u64, Shown>>> = Arc::default();
     let listen_args = ListenArgs {
         bind,
         avatar: Some(opts.avatar.clone()),
@@ -134,6 +239,14 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         size: SIZE,
         once: true,
         quiet: true,
+        shown: Some({
+            let shown = shown.clone();
+            ShownTap::new(move |s| {
+                if let Ok(mut m) = shown.lock() {
+                    m.insert(s.sequence, *s);
+                }
+            })
+        }),
     };
 
     let collected = Arc::new(Mutex::new(Collected {
@@ -142,6 +255,8 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         span_us: None,
         error: None,
         shots: BTreeMap::new(),
+        truth: BTreeMap::new(),
+        captured_us: BTreeMap::new(),
     }));
     let tap_into = collected.clone();
     let capture = Capture::paced(
@@ -153,6 +268,7 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         c.frames += 1;
         let t = out.params.capture_time_us;
         c.span_us = Some(c.span_us.map_or((t, t), |(first, _)| (first, t)));
+        c.captured_us.insert(out.params.sequence, t);
         if shots.contains(&out.params.sequence) {
             c.shots.insert(out.params.sequence, overlay(frame, &out.params));
         }
@@ -161,6 +277,7 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
             // Truth is numbered by the simulator's frame; the scoring pairs it with the
             // packet by the sender's sequence number.
             t.frame = out.params.sequence;
+            c.truth.insert(t.frame, t.clone());
             if let Err(e) = c.scorer.push(out, t)
                 && c.error.is_none()
             {
@@ -168,7 +285,14 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
             }
         }
     });
+    if let Some(i) = &opts.impairment {
+        i.validate().map_err(|e| anyhow::anyhow!("the impairment: {e}"))?;
+    }
     let mut send = SendOptions::new(bind.to_string(), ServerTrust::Pin(fingerprint));
+    let origin = send.clock.origin();
+    if opts.quinn_congestion {
+        send.tuning.min_congestion_window = None;
+    }
     send.frames = Some(frames);
     send.avatar = Some(opts.avatar.clone());
     send.output = StatusOutput::Quiet;
@@ -179,8 +303,18 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         .build()
         .context("starting the async runtime")?;
     let progress = progress_bar(frames);
-    let (sent, stats) = rt.block_on(async {
+    let (sent, stats, relay) = rt.block_on(async {
         let receiver = tokio::spawn(listen(listen_args));
+        let relay = match opts.impairment {
+            Some(i) => match Relay::start(bind, i, i.reverse()).await {
+                Ok(r) => {
+                    send.connect = r.local_addr().to_string();
+                    Some(r)
+                }
+                Err(e) => return (Err(e), None, None),
+            },
+            None => None,
+        };
         let ticker = {
             let collected = collected.clone();
             let progress = progress.clone();
@@ -202,12 +336,16 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         let sent = run(send, capture, shutdown).await;
         let stats = receiver.await;
         ticker.abort();
-        (sent, stats)
+        let counters = relay.as_ref().map(|r| r.counters());
+        (Ok(sent), Some(stats), counters)
     });
     progress.finish_and_clear();
     let _ = std::fs::remove_dir_all(&state);
-    let sent = sent.context("the sender failed")?;
+    let sent = sent
+        .context("starting the impairment relay on 127.0.0.1")?
+        .context("the sender failed")?;
     let stats = stats
+        .context("the receiver never started")?
         .context("the receiver task failed")?
         .context("the receiver failed")?
         .context("the receiver saw no call")?;
@@ -226,7 +364,33 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
     let payload_up = (sent.frames_sent * 64 * 8) as f64 / flowed_s / 1000.0;
     let mut call = stats;
     call.frames_sent = Some(sent.frames_sent);
+    // Exact even if the Bye did not reach the receiver (docs/robustness.md).
+    call.settle_with_sender_count();
     call.payload_kbps_up = payload_up;
+    let shown = shown
+        .lock()
+        .map_err(|_| anyhow::anyhow!("the receiver's tap panicked"))?
+        .clone();
+    let shown_error = shown_ap_error(&shown, &c.truth, sent.frames_sent)?;
+    let (lat50, lat99) = shown_latency(&shown, &c.captured_us, origin);
+    let quic = QuicFigures {
+        frames_handed: sent.frames_sent,
+        datagram_frames_sent: sent.quic.datagram_frames,
+        packets_sent: sent.quic.sent_packets,
+        packets_lost: sent.quic.lost_packets,
+        congestion_events: sent.quic.congestion_events,
+        min_cwnd_bytes: sent.quic.min_cwnd,
+    };
+    let relay = opts.impairment.zip(relay).map(|(i, c)| RelayFigures {
+        loss: i.loss,
+        delay_ms: i.delay_ms,
+        jitter_ms: i.jitter_ms,
+        reorder: i.reorder,
+        duplicate: i.duplicate,
+        seed: i.seed,
+        up: c.up.into(),
+        down: c.down.into(),
+    });
     Ok(DemoReport {
         call,
         point_error_px_mean: score.point_error_px_mean,
@@ -236,8 +400,68 @@ pub fn run_demo(opts: &DemoOptions) -> anyhow::Result<DemoReport> {
         ap_baseline_iod_mean: (score.ap_tracked.points > 0).then_some(score.ap_tracked.baseline_iod_mean),
         fps: opts.fps,
         frames_with_face: sent.frames_with_face,
+        shown_ap_error_iod_mean: shown_error,
+        shown_latency_ms_p50: lat50,
+        shown_latency_ms_p99: lat99,
+        quic,
+        relay,
         out: opts.out.clone(),
     })
+}
+
+/// The error of what the receiver showed, for every frame sent (sequence numbers
+/// `0..sent`): the picture of that frame when it was delivered, or one the
+/// concealment rendered in its slot; otherwise the picture before it, which stayed on
+/// screen (the concealment holds); before the first picture, the neutral face the
+/// avatar waits in. Scored by the receiver's own AP scoring against the 3D truth.
+fn shown_ap_error(
+    shown: &BTreeMap<u64, Shown>,
+    truth: &BTreeMap<u64, FrameRecord>,
+    sent: u64,
+) -> anyhow::Result<Option<f64>> {
+    let mut frames = Vec::with_capacity(sent as usize);
+    for seq in 0..sent {
+        let mut aps = ShownAps {
+            sequence: seq,
+            deltas: Default::default(),
+            valid: [true; NUM_POINTS],
+            calib_ipd: 1.0,
+        };
+        if let Some((_, s)) = shown.range(..=seq).next_back() {
+            aps.deltas = s.state.deltas;
+            aps.calib_ipd = s.source_ipd;
+        }
+        frames.push(aps);
+    }
+    let truth: Vec<FrameRecord> = truth.values().cloned().collect();
+    match ap_error_of_aps(&frames, &truth, &EvalConfig::default()) {
+        Ok(r) => Ok((r.points > 0).then_some(r.ap_error_iod_mean)),
+        Err(EvalError::NoFace) => Ok(None),
+        Err(e) => Err(e).context("scoring what the receiver showed against the simulator's truth"),
+    }
+}
+
+/// Capture-to-delivery latency of the delivered frames, on the one clock both ends of
+/// the demo share: `(p50, p99)` in ms.
+fn shown_latency(
+    shown: &BTreeMap<u64, Shown>,
+    captured_us: &BTreeMap<u64, u64>,
+    origin: std::time::Instant,
+) -> (Option<f64>, Option<f64>) {
+    let mut ms: Vec<f64> = shown
+        .values()
+        .filter(|s| s.delivered)
+        .filter_map(|s| {
+            let cap = origin + std::time::Duration::from_micros(*captured_us.get(&s.sequence)?);
+            Some(s.at.saturating_duration_since(cap).as_secs_f64() * 1e3)
+        })
+        .collect();
+    if ms.is_empty() {
+        return (None, None);
+    }
+    ms.sort_by(f64::total_cmp);
+    let q = |p: f64| ms[((ms.len() - 1) as f64 * p).round() as usize];
+    (Some(q(0.5)), Some(q(0.99)))
 }
 
 fn progress_bar(frames: u64) -> indicatif::ProgressBar {

@@ -7,5 +7,6 @@ pub mod bench;
 pub mod call;
 pub mod demo;
 pub mod eval;
+pub mod sweep;
 
 pub use facecast_protocol as protocol;

@@ -25,6 +25,24 @@ enum Command {
     /// own face and renders the other's. `--listen ADDR` on one, `HOST:PORT --pin FP`
     /// on the other.
     Call(CallArgs),
+    /// The demo's call through the impairment relay at 0–50 % loss and 80 ± 40 ms of
+    /// jitter: error of what the receiver showed and latency against loss, as JSON, CSV
+    /// and a PNG plot (docs/robustness.md).
+    Sweep {
+        /// Where the tables, the plot and each call's files go.
+        #[arg(long, value_name = "DIR", default_value = "out/sweep")]
+        out: std::path::PathBuf,
+        /// Frames per call, at 30 fps.
+        #[arg(long, value_name = "N", default_value_t = 300, value_parser = clap::value_parser!(u64).range(30..))]
+        frames: u64,
+        /// Seed of the relay's draws.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The sender keeps quinn's congestion control as it is (no floor under the
+        /// window), for the before/after of docs/robustness.md.
+        #[arg(long)]
+        quinn_congestion: bool,
+    },
     /// Per-stage timings on this machine, one core per stage.
     Bench {
         /// Print the machine-readable report instead of the table.
@@ -70,6 +88,58 @@ struct DemoArgs {
     /// closing it ends the call.
     #[arg(long)]
     window: bool,
+    #[command(flatten)]
+    link: LinkArgs,
+}
+
+/// The impairment relay's settings (`docs/robustness.md`); any of them routes the
+/// call through the relay on 127.0.0.1, each direction impaired on its own.
+#[derive(clap::Args, Clone, Debug, Default)]
+struct LinkArgs {
+    /// Drop this fraction of the datagrams each way (0 to 1).
+    #[arg(long, value_name = "P")]
+    loss: Option<f64>,
+    /// Delay every datagram by this many ms each way.
+    #[arg(long, value_name = "MS")]
+    delay: Option<f64>,
+    /// Add a uniform ±MS to each datagram's delay (reorders when larger than the
+    /// frame interval).
+    #[arg(long, value_name = "MS")]
+    jitter: Option<f64>,
+    /// Hold back this fraction of the datagrams to swap with the next one (0 to 1).
+    #[arg(long, value_name = "P")]
+    reorder: Option<f64>,
+    /// Send this fraction of the datagrams twice (0 to 1).
+    #[arg(long, value_name = "P")]
+    duplicate: Option<f64>,
+    /// Seed of the relay's draws (the same seed drops the same datagrams).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    seed: u64,
+    /// The sender keeps quinn's congestion control as it is, without facecast's floor
+    /// under the window (to measure what the floor changes; docs/robustness.md).
+    #[arg(long)]
+    quinn_congestion: bool,
+}
+
+impl LinkArgs {
+    fn impairment(&self) -> anyhow::Result<Option<facecast_session::Impairment>> {
+        if [self.loss, self.delay, self.jitter, self.reorder, self.duplicate]
+            .iter()
+            .all(Option::is_none)
+        {
+            return Ok(None);
+        }
+        let i = facecast_session::Impairment {
+            loss: self.loss.unwrap_or(0.0),
+            delay_ms: self.delay.unwrap_or(0.0),
+            jitter_ms: self.jitter.unwrap_or(0.0),
+            reorder: self.reorder.unwrap_or(0.0),
+            duplicate: self.duplicate.unwrap_or(0.0),
+            seed: self.seed,
+        };
+        i.validate().map_err(|e| anyhow::anyhow!("--{e}"))?;
+        Ok(Some(i))
+    }
 }
 
 #[derive(clap::Args)]
@@ -151,6 +221,7 @@ impl Default for DemoArgs {
             avatar: "female".into(),
             report: None,
             window: false,
+            link: LinkArgs::default(),
         }
     }
 }
@@ -162,6 +233,8 @@ fn demo(args: DemoArgs) -> anyhow::Result<()> {
         out: args.out,
         avatar: args.avatar,
         stop: None,
+        impairment: args.link.impairment()?,
+        quinn_congestion: args.link.quinn_congestion,
     };
     let report = if args.window {
         demo_in_window(opts)?
@@ -203,6 +276,34 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command.unwrap_or(Command::Demo(DemoArgs::default())) {
         Command::Demo(args) => demo(args)?,
         Command::Call(args) => call(args)?,
+        Command::Sweep {
+            out,
+            frames,
+            seed,
+            quinn_congestion,
+        } => {
+            let opts = facecast::sweep::SweepOptions {
+                out,
+                frames,
+                seed,
+                quinn_congestion,
+            };
+            let n = facecast::sweep::POINTS.len();
+            let report = facecast::sweep::run_sweep(&opts, |k, r| {
+                eprintln!(
+                    "[{}/{n}] loss {:.0} %, {} ± {} ms: shown AP error {:.2} %, latency p99 {:.0} ms, {} of {} received",
+                    k + 1,
+                    r.loss * 100.0,
+                    r.delay_ms,
+                    r.jitter_ms,
+                    r.shown_ap_error_pct.unwrap_or(f64::NAN),
+                    r.latency_ms_p99.unwrap_or(f64::NAN),
+                    r.received,
+                    r.sent
+                );
+            })?;
+            emit(&report, None)?;
+        }
         Command::Bench { json } => {
             let report = facecast::bench::run()?;
             let text = if json {

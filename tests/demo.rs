@@ -63,3 +63,57 @@ fn a_bad_frame_rate_is_a_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--fps") && !err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn at_20_percent_loss_every_frame_is_accounted_for_and_the_shown_error_is_scored() {
+    let dir = std::env::temp_dir().join(format!("facecast-demo-loss-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = dir.join("report.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_facecast"))
+        .args(["demo", "--frames", "90", "--loss", "0.2", "--seed", "3", "--out"])
+        .arg(&dir)
+        .arg("--report")
+        .arg(&report)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let n = |k: &str| v[k].as_f64().unwrap_or_else(|| panic!("{k} missing: {v}"));
+    assert_eq!(n("frames_sent"), 90.0);
+    // Exact: every frame sent was shown from its packet or counted lost.
+    assert_eq!(n("frames_received") + n("frames_lost"), 90.0, "{v}");
+    assert!(n("frames_concealed") >= n("frames_lost"), "{v}");
+    // The relay really dropped about a fifth of the datagrams each way (seeded).
+    let dropped = v["relay"]["up"]["dropped"].as_f64().unwrap();
+    let through = v["relay"]["up"]["received"].as_f64().unwrap();
+    assert!((0.08..0.35).contains(&(dropped / through)), "{v}");
+    assert!(v["relay"]["down"]["dropped"].as_f64().unwrap() > 0.0, "{v}");
+    assert!((5.0..40.0).contains(&n("frames_lost")), "{v}");
+    // quinn sent every frame it was handed: loss is the link's, not congestion control's.
+    assert_eq!(
+        v["quic"]["datagram_frames_sent"], v["quic"]["frames_handed"],
+        "{v}"
+    );
+    // What the avatar showed, lost frames included, is scored against the truth: a few
+    // per cent of the inter-pupil distance, not a broken avatar.
+    let shown = n("shown_ap_error_iod_mean");
+    assert!(shown > 0.0 && shown < 0.2, "{v}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_loss_rate_is_a_clear_error() {
+    let out = Command::new(env!("CARGO_BIN_EXE_facecast"))
+        .args(["demo", "--loss", "1.5", "--out"])
+        .arg(std::env::temp_dir().join("facecast-demo-bad-loss"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--loss") && !err.contains("panicked"), "{err}");
+}

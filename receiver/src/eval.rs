@@ -261,14 +261,65 @@ pub fn ap_error(
     cfg: &EvalConfig,
 ) -> Result<ApErrorReport, EvalError> {
     let by_frame: BTreeMap<u64, &FrameRecord> = truth.iter().map(|r| (r.frame, r)).collect();
+    let mut any_face = false;
+    let mut scored = Vec::with_capacity(frames.len());
+    for p in frames {
+        let Some(rec) = by_frame.get(&p.sequence) else {
+            continue;
+        };
+        any_face |= rec.face;
+        let Ok(aps) = frame_aps_with(p, calib, cfg.camera) else {
+            continue;
+        };
+        scored.push(ShownAps {
+            sequence: p.sequence,
+            deltas: aps.deltas,
+            valid: aps.valid,
+            calib_ipd: calib.ipd,
+        });
+    }
+    if !any_face {
+        return Err(EvalError::NoFace);
+    }
+    ap_error_of_aps(&scored, truth, cfg)
+}
+
+/// The animation parameters of one frame to score: what a receiver derived (or, under
+/// loss, what its concealment showed in that frame's place).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShownAps {
+    /// The frame (the truth record's index).
+    pub sequence: u64,
+    /// APs `δv'` in calibration units.
+    pub deltas: [Vec3; NUM_POINTS],
+    /// Points that carry information; the others are not scored.
+    pub valid: [bool; NUM_POINTS],
+    /// The calibration's inter-pupil distance in the same units, which converts the
+    /// APs to the truth's millimetres.
+    pub calib_ipd: f32,
+}
+
+/// [`ap_error`] on APs given directly: the same scoring, points, baseline, regions and
+/// rotation limit. `facecast demo` scores what the receiver showed with it, lost frames
+/// included.
+///
+/// # Errors
+/// [`EvalError::MissingTruth`] when a truth record lacks its 3D points,
+/// [`EvalError::NoFace`] when no scored frame's truth has a face.
+pub fn ap_error_of_aps(
+    frames: &[ShownAps],
+    truth: &[FrameRecord],
+    cfg: &EvalConfig,
+) -> Result<ApErrorReport, EvalError> {
+    let by_frame: BTreeMap<u64, &FrameRecord> = truth.iter().map(|r| (r.frame, r)).collect();
     let mut sum = 0.0f64;
     let mut base = 0.0f64;
     let mut regions: BTreeMap<&'static str, (f64, f64, usize)> = BTreeMap::new();
     let (mut ex_sum, mut ex_base, mut ex_n) = (0.0f64, 0.0f64, 0usize);
     let mut report = ApErrorReport::default();
     let mut any_face = false;
-    for p in frames {
-        let Some(rec) = by_frame.get(&p.sequence) else {
+    for aps in frames {
+        let Some(rec) = by_frame.get(&aps.sequence) else {
             continue;
         };
         if !rec.face {
@@ -279,16 +330,13 @@ pub fn ap_error(
         if pose[1].abs() > cfg.max_rotation_deg || pose[2].abs() > cfg.max_rotation_deg {
             continue;
         }
-        let Ok(aps) = frame_aps_with(p, calib, cfg.camera) else {
-            continue;
-        };
         let front = points3d(rec, "points3d_front")?;
         let neutral = points3d(rec, "neutral3d_front")?;
         let ipd = (neutral[10] - neutral[11]).length() as f64;
         if ipd.is_nan() || ipd <= 0.0 {
             continue;
         }
-        let to_mm = ipd as f32 / calib.ipd;
+        let to_mm = ipd as f32 / aps.calib_ipd;
         let visible = rec.valid.unwrap_or([true; NUM_POINTS]);
         let truth_d: [Vec3; NUM_POINTS] = std::array::from_fn(|i| front[i] - neutral[i]);
         let expressive = truth_d

@@ -108,6 +108,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 size,
                 once,
                 quiet: false,
+                shown: None,
             };
             if window {
                 return listen_in_window(args);

@@ -8,7 +8,7 @@ use std::time::Instant;
 use facecast_protocol::Calibration;
 
 use crate::avatar::{Animator, Avatar, AvatarFrame};
-use crate::conceal::{ConcealConfig, Concealer, MonitorStats, OrderStats, Orderer, Status};
+use crate::conceal::{ConcealConfig, Concealer, FaceState, MonitorStats, OrderStats, Orderer, Status};
 
 /// Counters of both concealment stages.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -25,6 +25,8 @@ pub struct Pipeline {
     orderer: Orderer,
     concealer: Concealer,
     animator: Animator,
+    /// Sequence number of the last frame delivered.
+    last_sequence: Option<u64>,
 }
 
 impl Pipeline {
@@ -37,6 +39,7 @@ impl Pipeline {
             orderer,
             concealer: Concealer::new(cfg),
             animator,
+            last_sequence: None,
         }
     }
 
@@ -66,6 +69,7 @@ impl Pipeline {
                 self.animator.set_source(calib);
             }
             self.concealer.push(&d.params, calib, now);
+            self.last_sequence = Some(d.params.sequence);
         }
     }
 
@@ -73,6 +77,23 @@ impl Pipeline {
     pub fn frame_at(&mut self, now: Instant) -> AvatarFrame<'_> {
         let state = *self.concealer.state_at(now);
         self.animator.animate(&state)
+    }
+
+    /// The concealed animation data as of `now` (what [`Pipeline::frame_at`] animates),
+    /// APs in the source's calibration units (see [`Pipeline::source_ipd`]).
+    pub fn state_at(&mut self, now: Instant) -> FaceState {
+        *self.concealer.state_at(now)
+    }
+
+    /// The source subject's inter-pupil distance in its current calibration's units:
+    /// the scale of [`FaceState::deltas`].
+    pub fn source_ipd(&self) -> f32 {
+        self.animator.source_ipd()
+    }
+
+    /// Sequence number of the last frame delivered, if any.
+    pub fn last_sequence(&self) -> Option<u64> {
+        self.last_sequence
     }
 
     /// Where the concealment stands.

@@ -59,7 +59,14 @@ pub struct Tuning {
     /// Probe for a larger path MTU (RFC 8899). Frames are 64 bytes, so the probes (up
     /// to 1452 bytes each) are pure cost.
     pub mtu_discovery: bool,
+    /// Keep the congestion window at least this many bytes (see `FloorFactory`'s
+    /// reasons in this module); `None`: quinn's Cubic as it is, down to 2400 bytes.
+    pub min_congestion_window: Option<u64>,
 }
+
+/// The floor [`Tuning::default`] puts under the congestion window: quinn's initial
+/// window, 10 datagrams of 1200 bytes (RFC 9002 §7.2).
+pub const MIN_CONGESTION_WINDOW: u64 = 12_000;
 
 impl Default for Tuning {
     fn default() -> Tuning {
@@ -69,6 +76,7 @@ impl Default for Tuning {
             ack_eliciting_threshold: Some(32),
             max_ack_delay: Duration::from_millis(200),
             mtu_discovery: false,
+            min_congestion_window: Some(MIN_CONGESTION_WINDOW),
         }
     }
 }
@@ -83,6 +91,7 @@ impl Tuning {
             ack_eliciting_threshold: None,
             max_ack_delay: Duration::from_millis(25),
             mtu_discovery: true,
+            min_congestion_window: None,
         }
     }
 
@@ -101,6 +110,9 @@ impl Tuning {
             .datagram_send_buffer_size(32 * 64);
         if !self.mtu_discovery {
             t.mtu_discovery_config(None);
+        }
+        if let Some(floor) = self.min_congestion_window {
+            t.congestion_controller_factory(Arc::new(FloorFactory { floor }));
         }
         if let Some(threshold) = self.ack_eliciting_threshold {
             let mut ack = AckFrequencyConfig::default();
@@ -219,3 +231,104 @@ pub(crate) fn client_config(tls: rustls::ClientConfig, tuning: &Tuning) -> Resul
 
 /// The server name sent in the TLS ClientHello. Nobody checks it: trust is the pin.
 pub(crate) const SERVER_NAME: &str = CERT_NAME;
+
+/// A congestion controller that never shrinks its window below `floor` bytes: quinn's
+/// own (Cubic, RFC 9438) decides everything else.
+///
+/// Why: a call sends one 64-byte frame per video frame, about 30 small packets a
+/// second, far below any link's capacity and never more when packets are lost. On a
+/// lossy path Cubic's window falls to its minimum of two full-size datagrams
+/// (RFC 9002 §7.2, 2400 bytes), and quinn holds a packet back while the bytes in
+/// flight plus one full-size datagram would reach the window, so with a long RTT and
+/// lost packets (and ACKs) counting as in flight until detected, frames wait in quinn's
+/// send buffer: late frames, some dropped when the buffer fills (measured in
+/// `docs/robustness.md`, "Congestion control"). The floor is the initial window
+/// (RFC 9002 §7.2: what any new connection may send in its first RTT), so the call
+/// never puts more in flight than a fresh connection would, and a frame is never
+/// queued behind congestion control for less. RFC 9221 §5.4 leaves the treatment of
+/// DATAGRAM frames under congestion control to the application.
+#[derive(Debug)]
+pub(crate) struct FloorFactory {
+    pub(crate) floor: u64,
+}
+
+impl quinn::congestion::ControllerFactory for FloorFactory {
+    fn build(
+        self: Arc<Self>,
+        now: std::time::Instant,
+        current_mtu: u16,
+    ) -> Box<dyn quinn::congestion::Controller> {
+        let inner = Arc::new(quinn::congestion::CubicConfig::default()).build(now, current_mtu);
+        Box::new(Floor {
+            inner,
+            floor: self.floor,
+        })
+    }
+}
+
+struct Floor {
+    inner: Box<dyn quinn::congestion::Controller>,
+    floor: u64,
+}
+
+impl quinn::congestion::Controller for Floor {
+    fn on_sent(&mut self, now: std::time::Instant, bytes: u64, last_packet_number: u64) {
+        self.inner.on_sent(now, bytes, last_packet_number)
+    }
+
+    fn on_ack(
+        &mut self,
+        now: std::time::Instant,
+        sent: std::time::Instant,
+        bytes: u64,
+        app_limited: bool,
+        rtt: &quinn_proto::RttEstimator,
+    ) {
+        self.inner.on_ack(now, sent, bytes, app_limited, rtt)
+    }
+
+    fn on_end_acks(
+        &mut self,
+        now: std::time::Instant,
+        in_flight: u64,
+        app_limited: bool,
+        largest_packet_num_acked: Option<u64>,
+    ) {
+        self.inner
+            .on_end_acks(now, in_flight, app_limited, largest_packet_num_acked)
+    }
+
+    fn on_congestion_event(
+        &mut self,
+        now: std::time::Instant,
+        sent: std::time::Instant,
+        is_persistent_congestion: bool,
+        lost_bytes: u64,
+    ) {
+        self.inner
+            .on_congestion_event(now, sent, is_persistent_congestion, lost_bytes)
+    }
+
+    fn on_mtu_update(&mut self, new_mtu: u16) {
+        self.inner.on_mtu_update(new_mtu)
+    }
+
+    fn window(&self) -> u64 {
+        self.inner.window().max(self.floor)
+    }
+
+    fn clone_box(&self) -> Box<dyn quinn::congestion::Controller> {
+        Box::new(Floor {
+            inner: self.inner.clone_box(),
+            floor: self.floor,
+        })
+    }
+
+    fn initial_window(&self) -> u64 {
+        self.inner.initial_window().max(self.floor)
+    }
+
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
+}

@@ -58,7 +58,9 @@ mod trust;
 
 pub use acceptor::{Acceptor, Incoming, Pending};
 pub use admission::AdmissionPolicy;
-pub use config::{ALPN, HANDSHAKE_TIMEOUT, IDLE_TIMEOUT, KEEP_ALIVE, Tuning, client_tls, codes};
+pub use config::{
+    ALPN, HANDSHAKE_TIMEOUT, IDLE_TIMEOUT, KEEP_ALIVE, MIN_CONGESTION_WINDOW, Tuning, client_tls, codes,
+};
 pub use connector::{Connector, connect};
 pub use error::{Error, Result};
 pub use identity::{CERT_FILE, CERT_NAME, Fingerprint, Identity, KEY_FILE, default_state_dir};

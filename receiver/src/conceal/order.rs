@@ -219,6 +219,13 @@ impl Orderer {
                 gap
             }
             _ => {
+                // A frame counted lost in a gap can still come as the first of a new
+                // epoch (a calibration arrived between): it is shown after all, so it is
+                // not lost.
+                if let Some(k) = self.missing.iter().position(|&s| s == p.sequence) {
+                    self.missing.remove(k);
+                    self.stats.lost -= 1;
+                }
                 self.missing.clear();
                 0
             }
@@ -369,5 +376,73 @@ mod tests {
         o.push_datagram(&packet(&c, 1));
         let d = o.poll_frame().unwrap();
         assert!(d.new_epoch && d.params.sequence == 1);
+    }
+}
+
+#[cfg(test)]
+mod accounting {
+    use super::*;
+    use facecast_protocol::{NUM_POINTS, Pose, encode};
+
+    fn packet(calib: &Calibration, seq: u64) -> [u8; PACKET_LEN] {
+        let mut p = FrameParams::no_face(seq, seq * 33_333, calib.epoch);
+        p.face = true;
+        p.pose = Pose::FRONTAL;
+        p.translation = [320.0, 240.0];
+        p.scale = 110.0 / calib.ipd;
+        p.points = calib.project(p.pose, p.translation, p.scale);
+        p.valid = [true; NUM_POINTS];
+        encode(&p, calib)
+    }
+
+    /// A frame counted lost, then delivered as the first frame after a calibration
+    /// (the sender switched epochs between), is not lost.
+    #[test]
+    fn a_gap_filled_after_a_calibration_is_not_lost() {
+        let c = Calibration::generic();
+        let mut o = Orderer::new();
+        o.push_datagram(&packet(&c, 100));
+        o.push_datagram(&packet(&c, 102));
+        assert_eq!(o.stats().lost, 1);
+        o.push_calibration(c.clone()).unwrap();
+        o.push_datagram(&packet(&c, 101));
+        let st = o.stats();
+        assert_eq!((st.delivered, st.lost, st.late), (3, 0, 0));
+    }
+
+    /// Frames jittered by up to three frame intervals and a quarter lost: every
+    /// sequence number is delivered, counted lost, or counted late, once.
+    #[test]
+    fn delivered_lost_and_late_never_count_a_frame_twice() {
+        let c = Calibration::generic();
+        for seed in 0..200u64 {
+            let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+            let mut rnd = || {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                x
+            };
+            const N: u64 = 300;
+            let mut arrivals: Vec<(u64, u64)> = (0..N)
+                .filter_map(|s| {
+                    let lost = rnd() % 4 == 0;
+                    let at = s * 33 + rnd() % 100;
+                    (!lost).then_some((at, s))
+                })
+                .collect();
+            arrivals.sort();
+            let mut o = Orderer::new();
+            for &(_, s) in &arrivals {
+                o.push_datagram(&packet(&c, s));
+            }
+            let st = o.stats();
+            let first = arrivals.iter().map(|a| a.1).min().unwrap();
+            let last = arrivals.iter().map(|a| a.1).max().unwrap();
+            assert!(
+                st.delivered + st.lost + st.late <= last - first + 1,
+                "seed {seed}: {st:?} over {first}..={last}"
+            );
+        }
     }
 }

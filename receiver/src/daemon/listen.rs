@@ -18,6 +18,7 @@ use facecast_protocol::control::{Bye, Control, Hello, RefuseReason};
 use facecast_session::{Acceptor, AdmissionPolicy, Identity, Incoming, Session, default_state_dir};
 use tokio::sync::{mpsc, watch};
 
+use super::shown::{Shown, ShownTap};
 use super::stats::{Latency, StatsFile};
 pub use super::worker::Recording;
 use super::worker::Worker;
@@ -51,10 +52,14 @@ pub struct ListenArgs {
     pub token: Option<String>,
     /// Render size.
     pub size: (u32, u32),
-    /// Stop after the first call ends (scripts, `facecast demo`).
+    /// Stop after the first call that got past its handshake ends (scripts,
+    /// `facecast demo`).
     pub once: bool,
     /// Print nothing but errors: no banner, no status line (the caller reports).
     pub quiet: bool,
+    /// Called for every picture rendered, with the animation data shown
+    /// (`facecast demo` scores it against the truth).
+    pub shown: Option<ShownTap>,
 }
 
 /// Shared by the accept loop and the call.
@@ -124,9 +129,12 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<Option<StatsFile>> {
             _ = sigterm.recv() => break,
             r = async { call.as_mut().expect("guarded").await }, if call.is_some() => {
                 call = None;
+                // A caller whose handshake failed (a lossy link timing it out) will
+                // try again: `once` waits for a call that got through.
+                let through = matches!(r, Ok(Ok(_)));
                 last = finish_call(r, &args, last)?;
                 calls += 1;
-                if args.once {
+                if args.once && through {
                     break;
                 }
             }
@@ -307,6 +315,7 @@ async fn run_call(inc: Incoming, ctx: Shared) -> anyhow::Result<StatsFile> {
         origin: Instant::now(),
         peer_offset_ms: None,
         stop: ctx.stop.clone(),
+        shown: ctx.args.shown.clone(),
     };
     let r = receive_call(session, &hello, loaded, rx, side).await;
     reader.abort();
@@ -337,6 +346,8 @@ pub struct ReceiveSide {
     pub peer_offset_ms: Option<watch::Receiver<Option<f64>>>,
     /// Becomes true when the daemon stops.
     pub stop: watch::Receiver<bool>,
+    /// Called for every picture rendered ([`ListenArgs::shown`]).
+    pub shown: Option<ShownTap>,
 }
 
 /// The receiving half of one established call: the peer's datagrams and control
@@ -366,7 +377,14 @@ pub async fn receive_call(
         avatar: loaded.avatar.name().to_string(),
         ..StatsFile::default()
     };
-    let mut pipeline = Pipeline::new(loaded.avatar, ConcealConfig::default());
+    let conceal = ConcealConfig::default();
+    let mut pipeline = Pipeline::new(loaded.avatar, conceal);
+    let tap = side.shown.clone();
+    // While frames are missing for longer than the long-loss timeout, pictures go on at
+    // the sender's frame rate so that the ease to neutral is shown (and recorded);
+    // shorter gaps hold the last picture, which is what the concealment shows then.
+    let interval = Duration::from_secs_f64(1.0 / f64::from(hello.fps).clamp(1.0, 120.0));
+    let mut gap = Gap::default();
     let t0 = Instant::now();
     let origin = side.origin;
     let base = session.stats();
@@ -374,7 +392,7 @@ pub async fn receive_call(
     let mut status = Status::new(!side.quiet);
     let mut tick = tokio::time::interval(Duration::from_millis(500));
     let mut bye = false;
-    let on_frame = |bytes: [u8; 64], pipeline: &mut Pipeline, latency: &mut Latency| {
+    let on_frame = |bytes: [u8; 64], pipeline: &mut Pipeline, latency: &mut Latency, gap: &mut Gap| {
         let now = Instant::now();
         if let Ok(h) = peek(&bytes) {
             latency.push(
@@ -384,7 +402,7 @@ pub async fn receive_call(
         }
         let before = pipeline.stats().order.delivered;
         pipeline.push_datagram(&bytes, now);
-        render_delivered(pipeline, &worker, before, now);
+        render_delivered(pipeline, &worker, before, now, tap.as_ref(), gap);
     };
     loop {
         tokio::select! {
@@ -400,7 +418,7 @@ pub async fn receive_call(
                 break;
             }
             f = session.recv_frame() => match f {
-                Ok(bytes) => on_frame(bytes, &mut pipeline, &mut latency),
+                Ok(bytes) => on_frame(bytes, &mut pipeline, &mut latency, &mut gap),
                 Err(e) => {
                     if !side.quiet {
                         eprintln!("\ncall from {from} ended: {e}");
@@ -414,7 +432,7 @@ pub async fn receive_call(
                     let (now, before) = (Instant::now(), pipeline.stats().order.delivered);
                     match pipeline.push_calibration(c, now) {
                         // Datagrams that overtook it are delivered now.
-                        Ok(()) => render_delivered(&mut pipeline, &worker, before, now),
+                        Ok(()) => render_delivered(&mut pipeline, &worker, before, now, tap.as_ref(), &mut gap),
                         Err(why) => eprintln!("\nignored the calibration of epoch {epoch}: {why}"),
                     }
                 }
@@ -427,11 +445,14 @@ pub async fn receive_call(
                 None => break,
             },
             _ = tick.tick() => status.show(&session, &pipeline, &latency),
+            _ = Gap::wait(gap.deadline(interval)) => {
+                gap.conceal(&mut pipeline, &worker, Instant::now(), interval, conceal.reset_after, tap.as_ref());
+            }
         }
     }
     if bye {
         while let Ok(Ok(bytes)) = tokio::time::timeout(AFTER_BYE, session.recv_frame()).await {
-            on_frame(bytes, &mut pipeline, &mut latency);
+            on_frame(bytes, &mut pipeline, &mut latency, &mut gap);
         }
     }
     let s = session.stats();
@@ -443,6 +464,7 @@ pub async fn receive_call(
     let counters = worker.counters.clone();
     tokio::task::spawn_blocking(move || worker.finish()).await??;
     stats.set_pipeline(&pipeline.stats());
+    stats.settle_with_sender_count();
     stats.payload_kbps_up = rate.payload_kbps_rx;
     stats.wire_kbps_up = rate.wire_kbps_rx;
     stats.wire_kbps_down = rate.wire_kbps_tx;
@@ -462,14 +484,99 @@ pub async fn receive_call(
 
 /// Render one picture per frame the pipeline delivered since `before` (several at
 /// once when held datagrams are released), so a recording keeps one picture per
-/// frame received and its frame rate stays the sender's.
-fn render_delivered(pipeline: &mut Pipeline, worker: &Worker, before: u64, now: Instant) {
+/// frame received and its frame rate stays the sender's (plus, in a loss longer than
+/// the long-loss timeout, the pictures of the ease to neutral, see [`Gap`]).
+fn render_delivered(
+    pipeline: &mut Pipeline,
+    worker: &Worker,
+    before: u64,
+    now: Instant,
+    tap: Option<&ShownTap>,
+    gap: &mut Gap,
+) {
     let delivered = pipeline.stats().order.delivered.saturating_sub(before);
     if delivered > 0 {
+        gap.delivered(now);
+        if let (Some(tap), Some(sequence)) = (tap, pipeline.last_sequence()) {
+            tap.call(&Shown {
+                sequence,
+                delivered: true,
+                at: now,
+                status: pipeline.status(),
+                state: pipeline.state_at(now),
+                source_ipd: pipeline.source_ipd(),
+            });
+        }
         let posed = pipeline.frame_at(now).posed;
         for _ in 0..delivered {
             worker.submit(posed);
         }
+    }
+}
+
+/// Pictures while frames are missing: after the long-loss timeout the concealment
+/// eases the avatar to neutral, and these pictures show it, one per frame interval,
+/// until the neutral pose is reached (then the avatar waits, unchanged).
+#[derive(Debug, Default)]
+struct Gap {
+    /// Arrival of the last delivered frame.
+    last_delivery: Option<Instant>,
+    /// When the last picture (or check) was made.
+    last_picture: Option<Instant>,
+    /// The neutral pose has been shown since the last delivery.
+    neutral: bool,
+}
+
+impl Gap {
+    fn delivered(&mut self, now: Instant) {
+        *self = Gap {
+            last_delivery: Some(now),
+            last_picture: Some(now),
+            neutral: false,
+        };
+    }
+
+    /// One frame interval after the last picture, while there may be a gap to fill.
+    fn deadline(&self, interval: Duration) -> Option<Instant> {
+        self.last_picture.filter(|_| !self.neutral).map(|t| t + interval)
+    }
+
+    async fn wait(at: Option<Instant>) {
+        match at {
+            Some(t) => tokio::time::sleep_until(t.into()).await,
+            None => std::future::pending().await,
+        }
+    }
+
+    fn conceal(
+        &mut self,
+        pipeline: &mut Pipeline,
+        worker: &Worker,
+        now: Instant,
+        interval: Duration,
+        reset_after: Duration,
+        tap: Option<&ShownTap>,
+    ) {
+        self.last_picture = Some(now);
+        let Some(last) = self.last_delivery else { return };
+        let idle = now.saturating_duration_since(last);
+        if idle <= reset_after {
+            return;
+        }
+        let state = pipeline.state_at(now);
+        let status = pipeline.status();
+        if let (Some(tap), Some(seq)) = (tap, pipeline.last_sequence()) {
+            tap.call(&Shown {
+                sequence: seq + (idle.as_secs_f64() / interval.as_secs_f64()).round() as u64,
+                delivered: false,
+                at: now,
+                status,
+                state,
+                source_ipd: pipeline.source_ipd(),
+            });
+        }
+        worker.submit(pipeline.frame_at(now).posed);
+        self.neutral = status == crate::conceal::Status::Waiting;
     }
 }
 

@@ -6,6 +6,7 @@
 pub mod display;
 pub mod listen;
 pub mod offline;
+pub mod shown;
 pub mod stats;
 pub mod worker;
 

@@ -15,8 +15,14 @@ pub struct StatsFile {
     pub frames_received: u64,
     /// Frames the concealment stood in for: lost, late, malformed and held poses.
     pub frames_concealed: u64,
-    /// Sequence numbers that never arrived.
+    /// Frames sent that the avatar never showed from their own data: they never
+    /// arrived, or arrived after a later frame had been shown (`frames_late`). With the
+    /// sender's count (its Bye) this is exact: `frames_received + frames_lost =
+    /// frames_sent` ([`StatsFile::settle_with_sender_count`]).
     pub frames_lost: u64,
+    /// Of `frames_lost`, those that did arrive, but after a later frame (reordered by
+    /// the network); the receiver plays frames as they come, without a jitter buffer.
+    pub frames_late: u64,
     /// Frame payload, sender to receiver, kbit/s (1000 bit/s).
     pub payload_kbps_up: f64,
     /// UDP bytes with UDP/IP headers, sender to receiver, kbit/s.
@@ -43,9 +49,27 @@ impl StatsFile {
     /// Fill the frame counts from the pipeline's counters.
     pub fn set_pipeline(&mut self, s: &PipelineStats) {
         self.frames_received = s.order.delivered;
-        self.frames_lost = s.order.lost;
+        self.frames_lost = s.order.lost + s.order.late;
+        self.frames_late = s.order.late;
         self.frames_malformed = s.order.malformed;
         self.frames_concealed = s.order.lost + s.order.late + s.order.malformed + s.monitor.outlier_poses;
+    }
+
+    /// Make the loss count exact with the sender's count of frames sent (its Bye):
+    /// every frame sent was either shown from its own packet (`frames_received`,
+    /// distinct: QUIC delivers a datagram once) or not, so `frames_lost = frames_sent −
+    /// frames_received`. The gaps in the sequence numbers alone miss the frames lost
+    /// before the first frame delivered, after the last one and across a change of
+    /// calibration epoch (where the orderer starts the sequence over), and under heavy
+    /// reordering around such a change can count a frame or two twice; they stand only
+    /// when no Bye came. What the gap count missed is concealed too (the avatar held or
+    /// eased in its place).
+    pub fn settle_with_sender_count(&mut self) {
+        let Some(sent) = self.frames_sent else { return };
+        let lost = sent.saturating_sub(self.frames_received);
+        self.frames_concealed = (self.frames_concealed + lost).saturating_sub(self.frames_lost);
+        self.frames_lost = lost;
+        self.frames_late = self.frames_late.min(lost);
     }
 
     /// Write as pretty JSON.
@@ -147,6 +171,40 @@ mod tests {
         }
         assert_eq!(l.quantile_synced(0.0, 3000.0), Some(20.0));
         assert_eq!(l.quantile_synced(1.0, 3000.0), Some(30.0));
+    }
+
+    #[test]
+    fn the_senders_count_makes_the_loss_exact() {
+        let mut s = StatsFile {
+            frames_sent: Some(100),
+            frames_received: 80,
+            // Gaps saw 15 (3 of them late), one frame held as an outlier.
+            frames_lost: 15,
+            frames_late: 3,
+            frames_concealed: 16,
+            ..StatsFile::default()
+        };
+        s.settle_with_sender_count();
+        assert_eq!((s.frames_lost, s.frames_late, s.frames_concealed), (20, 3, 21));
+        s.settle_with_sender_count();
+        assert_eq!((s.frames_lost, s.frames_concealed), (20, 21));
+        // An over-count of the gaps is corrected too; without a Bye nothing changes.
+        let mut over = StatsFile {
+            frames_sent: Some(100),
+            frames_received: 80,
+            frames_lost: 22,
+            frames_concealed: 22,
+            ..StatsFile::default()
+        };
+        over.settle_with_sender_count();
+        assert_eq!(over.frames_received + over.frames_lost, 100);
+        assert!(over.frames_concealed >= over.frames_lost);
+        let mut none = StatsFile {
+            frames_lost: 4,
+            ..StatsFile::default()
+        };
+        none.settle_with_sender_count();
+        assert_eq!(none.frames_lost, 4);
     }
 
     #[test]

@@ -120,6 +120,8 @@ pub struct SendOptions {
     /// For a two-way call in-process: each new session and the peer's control
     /// messages the sender does not handle itself.
     pub peer: Option<PeerTap>,
+    /// QUIC transport tuning (facecast's by default; measurements compare others).
+    pub tuning: facecast_session::Tuning,
 }
 
 /// What a two-way call's receiving half needs from the sending half, which owns the
@@ -149,6 +151,7 @@ impl SendOptions {
             output: StatusOutput::Auto,
             clock: SenderClock::start(),
             peer: None,
+            tuning: facecast_session::Tuning::default(),
         }
     }
 }
@@ -207,6 +210,58 @@ pub struct SendReport {
     pub header_bytes: u32,
     /// The tracker's last status.
     pub last_status: Option<Status>,
+    /// What quinn did with the frames and how it saw the path, over all sessions.
+    pub quic: QuicReport,
+}
+
+/// quinn's own counters (`quinn::ConnectionStats`), summed over the sessions of a call:
+/// whether congestion control let every frame out (`datagram_frames` against
+/// [`SendReport::frames_sent`], the frames handed to quinn) and what it made of the
+/// path (`docs/robustness.md`, "Congestion control").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct QuicReport {
+    /// DATAGRAM frames quinn put into packets. Fewer than the frames handed to it means
+    /// it dropped some from its send buffer while congestion control held them back.
+    pub datagram_frames: u64,
+    /// QUIC packets sent.
+    pub sent_packets: u64,
+    /// Packets quinn declared lost (RFC 9002 §6).
+    pub lost_packets: u64,
+    /// Congestion events (each one shrinks the window, RFC 9002 §7.3.2).
+    pub congestion_events: u64,
+    /// The smallest congestion window seen (sampled every second and at the end),
+    /// bytes.
+    pub min_cwnd: Option<u64>,
+}
+
+impl QuicReport {
+    /// The counters of one session so far.
+    fn of(session: &Session) -> QuicReport {
+        let q = session.connection_stats();
+        QuicReport {
+            datagram_frames: q.frame_tx.datagram,
+            sent_packets: q.path.sent_packets,
+            lost_packets: q.path.lost_packets,
+            congestion_events: q.path.congestion_events,
+            min_cwnd: Some(q.path.cwnd),
+        }
+    }
+
+    fn sample_cwnd(&mut self, cwnd: Option<u64>) {
+        self.min_cwnd = match (self.min_cwnd, cwnd) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+    }
+
+    /// Add a finished session's counters.
+    fn add(&mut self, o: QuicReport) {
+        self.datagram_frames += o.datagram_frames;
+        self.sent_packets += o.sent_packets;
+        self.lost_packets += o.lost_packets;
+        self.congestion_events += o.congestion_events;
+        self.sample_cwnd(o.min_cwnd);
+    }
 }
 
 impl SendReport {
@@ -391,7 +446,7 @@ async fn run_inner<S: Source + 'static>(
     };
     let hello = hello_for(fps, size, &opts)?;
     let stall_after = STALL_AFTER.max(Duration::from_secs_f64(5.0 / fps));
-    let mut connector = Connector::new(opts.trust.clone());
+    let mut connector = Connector::new(opts.trust.clone()).tuning(opts.tuning.clone());
     if let Some(id) = &opts.identity {
         connector = connector.identity(id.clone());
     }
@@ -427,6 +482,7 @@ async fn run_inner<S: Source + 'static>(
         connected: Duration::ZERO,
         header_bytes: facecast_session::UDP_IPV4_HEADER,
         last_status: None,
+        quic: QuicReport::default(),
     };
     let mut link: Option<Link> = None;
     let mut attempt = Some(connect());
@@ -669,6 +725,7 @@ async fn run_inner<S: Source + 'static>(
                     snap.payload_kbps = b.payload_kbps_tx;
                     snap.wire_kbps = b.wire_kbps_tx;
                     snap.rtt = s.rtt;
+                    report.quic.sample_cwnd(QuicReport::of(&l.session).min_cwnd);
                 }
                 if started {
                     out.status(&snap);
@@ -717,6 +774,7 @@ async fn send_frame(l: &mut Link, t: &Tracked) -> facecast_session::Result<bool>
 fn lose(link: &mut Option<Link>, report: &mut SendReport, out: &mut Printer, target: &str, why: &str) {
     if let Some(l) = link.take() {
         report.add(&l.session.stats());
+        report.quic.add(QuicReport::of(&l.session));
         l.session.close("the sender lost the session");
         out.event(&format!("lost the receiver at {target}: {why}; reconnecting"));
     }
@@ -745,6 +803,7 @@ async fn say_bye_two_way(
     });
     let sent = l.session.send_control(&bye).await.is_ok();
     report.add(&l.session.stats());
+    report.quic.add(QuicReport::of(&l.session));
     if sent && !peer_said_bye {
         await_peer_bye(&l, peer).await;
     }
@@ -786,6 +845,7 @@ async fn say_bye(l: Link, reason: &str, report: &mut SendReport) {
     });
     let sent = l.session.send_control(&bye).await.is_ok();
     report.add(&l.session.stats());
+    report.quic.add(QuicReport::of(&l.session));
     if sent {
         let _ = tokio::time::timeout(BYE_WAIT, l.session.closed()).await;
     }
