@@ -106,7 +106,8 @@ impl Tuning {
             // About 8 s of frames at 30 fps, then the oldest are dropped: a receiver
             // that far behind wants the newest frames, not a backlog.
             .datagram_receive_buffer_size(Some(256 * 64))
-            // Frames that congestion control holds back go stale fast; keep about 1 s.
+            // Frames that congestion control holds back go stale fast; keep about 0.7 s
+            // (quinn counts 32 bytes of bookkeeping per datagram: 21 frames).
             .datagram_send_buffer_size(32 * 64);
         if !self.mtu_discovery {
             t.mtu_discovery_config(None);
