@@ -321,6 +321,7 @@ pub async fn run_call(
         origin: clock.origin(),
         peer_clock: PeerClock::Offset(offset_rx),
         stop,
+        shown: None,
     };
     let peer = session.remote_address().to_string();
     let received = receive_call(session.clone(), &hello, loaded, rx, side).await;

@@ -9,5 +9,6 @@ pub mod demo;
 pub mod eval;
 pub mod redundancy;
 pub mod soak;
+pub mod sweep;
 
 pub use facecast_protocol as protocol;

@@ -329,7 +329,7 @@ fn run_arm(
                 (next_at, k)
             }
         };
-        let state = pipe.shown_at(now);
+        let state = pipe.state_at(now);
         let calib = pipe.calibration();
         let e = shown_error(&state.deltas, calib, &p.truth[shown], &cfg)?;
         if let Some(e) = e {

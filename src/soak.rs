@@ -230,6 +230,7 @@ pub fn run_soak(opts: &SoakOptions) -> anyhow::Result<SoakReport> {
         once: true,
         quiet: true,
         same_clock: Some(clock.origin()),
+        shown: None,
     };
     let live = Arc::new(Mutex::new(PipelineStats::default()));
     facecast_receiver::daemon::live::observe(live.clone());

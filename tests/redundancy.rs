@@ -115,6 +115,7 @@ fn redundant_datagrams_cross_real_quic_and_are_counted() {
         once: true,
         quiet: true,
         same_clock: None,
+        shown: None,
     };
     let mut send = SendOptions::new(bind.to_string(), ServerTrust::Pin(identity.fingerprint()));
     send.frames = Some(FRAMES);

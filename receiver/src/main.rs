@@ -109,6 +109,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 once,
                 quiet: false,
                 same_clock: None,
+                shown: None,
             };
             if window {
                 return listen_in_window(args);

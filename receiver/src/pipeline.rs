@@ -25,6 +25,8 @@ pub struct Pipeline {
     orderer: Orderer,
     concealer: Concealer,
     animator: Animator,
+    /// Sequence number of the last frame delivered.
+    last_sequence: Option<u64>,
 }
 
 impl Pipeline {
@@ -37,6 +39,7 @@ impl Pipeline {
             orderer,
             concealer: Concealer::new(cfg),
             animator,
+            last_sequence: None,
         }
     }
 
@@ -66,6 +69,7 @@ impl Pipeline {
                 self.animator.set_source(calib);
             }
             self.concealer.push(&d.params, calib, now);
+            self.last_sequence = Some(d.params.sequence);
         }
     }
 
@@ -75,11 +79,21 @@ impl Pipeline {
         self.animator.animate(&state)
     }
 
-    /// The animation data shown at `now` (live, held or easing to neutral), in the
-    /// units of [`Pipeline::calibration`], before adaptation to the avatar: what
-    /// `facecast redundancy` scores against the truth.
-    pub fn shown_at(&mut self, now: Instant) -> FaceState {
+    /// The concealed animation data as of `now` (what [`Pipeline::frame_at`] animates),
+    /// APs in the source's calibration units (see [`Pipeline::source_ipd`]).
+    pub fn state_at(&mut self, now: Instant) -> FaceState {
         *self.concealer.state_at(now)
+    }
+
+    /// The source subject's inter-pupil distance in its current calibration's units:
+    /// the scale of [`FaceState::deltas`].
+    pub fn source_ipd(&self) -> f32 {
+        self.animator.source_ipd()
+    }
+
+    /// Sequence number of the last frame delivered, if any.
+    pub fn last_sequence(&self) -> Option<u64> {
+        self.last_sequence
     }
 
     /// The current calibration of the incoming stream.

@@ -21,6 +21,7 @@ use tokio::sync::{mpsc, watch};
 use tokio::task::JoinSet;
 
 use super::guard::{ControlCounters, MAX_SETUPS, read_control};
+use super::shown::{Shown, ShownTap};
 use super::stats::{Clocks, Latency, StatsFile};
 pub use super::worker::Recording;
 use super::worker::Worker;
@@ -54,13 +55,17 @@ pub struct ListenArgs {
     pub token: Option<String>,
     /// Render size.
     pub size: (u32, u32),
-    /// Stop after the first call ends (scripts, `facecast demo`).
+    /// Stop after the first call that got past its handshake ends (scripts,
+    /// `facecast demo`).
     pub once: bool,
     /// Print nothing but errors: no banner, no status line (the caller reports).
     pub quiet: bool,
     /// The zero of the caller's capture clock, when the caller runs in this process
     /// (`facecast demo`): latency is then measured on that one clock.
     pub same_clock: Option<Instant>,
+    /// Called for every picture rendered, with the animation data shown
+    /// (`facecast demo` scores it against the truth).
+    pub shown: Option<ShownTap>,
 }
 
 /// Shared by the accept loop and the call.
@@ -135,9 +140,12 @@ pub async fn listen(args: ListenArgs) -> anyhow::Result<Option<StatsFile>> {
             _ = sigterm.recv() => break,
             r = async { call.as_mut().expect("guarded").await }, if call.is_some() => {
                 call = None;
+                // A caller whose handshake failed (a lossy link timing it out) will
+                // try again: `once` waits for a call that got through.
+                let through = matches!(r, Ok(Ok(_)));
                 last = finish_call(r, &args, last)?;
                 calls += 1;
-                if args.once {
+                if args.once && through {
                     break;
                 }
             }
@@ -316,6 +324,7 @@ async fn run_call(pending: Pending, ctx: Shared) -> anyhow::Result<StatsFile> {
             None => PeerClock::Unknown,
         },
         stop: ctx.stop.clone(),
+        shown: ctx.args.shown.clone(),
     };
     let r = receive_call(session.clone(), &hello, loaded, rx, side).await;
     reader.abort();
@@ -347,6 +356,8 @@ pub struct ReceiveSide {
     pub peer_clock: PeerClock,
     /// Becomes true when the daemon stops.
     pub stop: watch::Receiver<bool>,
+    /// Called for every picture rendered ([`ListenArgs::shown`]).
+    pub shown: Option<ShownTap>,
 }
 
 /// How the peer's capture clock relates to the receiving side's clock, which decides
@@ -400,11 +411,17 @@ pub async fn receive_call(
         }
     });
     stats.sender_focal_px = camera.map(|c| c.focal_px);
-    let cfg = ConcealConfig {
+    let conceal = ConcealConfig {
         camera,
         ..ConcealConfig::default()
     };
-    let mut pipeline = Pipeline::new(loaded.avatar, cfg);
+    let mut pipeline = Pipeline::new(loaded.avatar, conceal);
+    let tap = side.shown.clone();
+    // While frames are missing for longer than the long-loss timeout, pictures go on at
+    // the sender's frame rate so that the ease to neutral is shown (and recorded);
+    // shorter gaps hold the last picture, which is what the concealment shows then.
+    let interval = Duration::from_secs_f64(1.0 / f64::from(hello.fps).clamp(1.0, 120.0));
+    let mut gap = Gap::default();
     let t0 = Instant::now();
     let origin = side.origin;
     let base = session.stats();
@@ -412,7 +429,7 @@ pub async fn receive_call(
     let mut status = Status::new(!side.quiet);
     let mut tick = tokio::time::interval(Duration::from_millis(500));
     let mut bye = false;
-    let on_frame = |d: FrameDatagram, pipeline: &mut Pipeline, latency: &mut Latency| {
+    let on_frame = |d: FrameDatagram, pipeline: &mut Pipeline, latency: &mut Latency, gap: &mut Gap| {
         let now = Instant::now();
         let capture_ms = peek(d.current()).ok().map(|h| {
             latency.push(
@@ -422,7 +439,7 @@ pub async fn receive_call(
         });
         let before = pipeline.stats().order.delivered;
         pipeline.push_datagram(d.as_bytes(), now);
-        render_delivered(pipeline, &worker, before, now, capture_ms);
+        render_delivered(pipeline, &worker, before, now, capture_ms, tap.as_ref(), gap);
     };
     loop {
         tokio::select! {
@@ -440,7 +457,7 @@ pub async fn receive_call(
                 break;
             }
             f = session.recv_datagram() => match f {
-                Ok(bytes) => on_frame(bytes, &mut pipeline, &mut latency),
+                Ok(bytes) => on_frame(bytes, &mut pipeline, &mut latency, &mut gap),
                 Err(e) => {
                     if !side.quiet {
                         eprintln!("\ncall from {from} ended: {e}");
@@ -454,7 +471,7 @@ pub async fn receive_call(
                     let (now, before) = (Instant::now(), pipeline.stats().order.delivered);
                     match pipeline.push_calibration(c, now) {
                         // Datagrams that overtook it are delivered now.
-                        Ok(()) => render_delivered(&mut pipeline, &worker, before, now, None),
+                        Ok(()) => render_delivered(&mut pipeline, &worker, before, now, None, tap.as_ref(), &mut gap),
                         Err(why) => eprintln!("\nignored the calibration of epoch {epoch}: {why}"),
                     }
                 }
@@ -470,11 +487,14 @@ pub async fn receive_call(
                 status.show(&session, &pipeline, &latency);
                 super::live::publish(&pipeline.stats());
             }
+            _ = Gap::wait(gap.deadline(interval)) => {
+                gap.conceal(&mut pipeline, &worker, Instant::now(), interval, conceal.reset_after, tap.as_ref());
+            }
         }
     }
     if bye {
         while let Ok(Ok(bytes)) = tokio::time::timeout(AFTER_BYE, session.recv_datagram()).await {
-            on_frame(bytes, &mut pipeline, &mut latency);
+            on_frame(bytes, &mut pipeline, &mut latency, &mut gap);
         }
     }
     let s = session.stats();
@@ -486,6 +506,7 @@ pub async fn receive_call(
     let counters = worker.counters.clone();
     tokio::task::spawn_blocking(move || worker.finish()).await??;
     stats.set_pipeline(&pipeline.stats());
+    stats.settle_with_sender_count();
     stats.payload_kbps_up = rate.payload_kbps_rx;
     stats.wire_kbps_up = rate.wire_kbps_rx;
     stats.wire_kbps_down = rate.wire_kbps_tx;
@@ -511,7 +532,8 @@ pub async fn receive_call(
 
 /// Render one picture per frame the pipeline delivered since `before` (several at
 /// once when held datagrams are released), so a recording keeps one picture per
-/// frame received and its frame rate stays the sender's.
+/// frame received and its frame rate stays the sender's (plus, in a loss longer than
+/// the long-loss timeout, the pictures of the ease to neutral, see [`Gap`]).
 ///
 /// The last picture is stamped with `capture_ms`, the capture time of the datagram that
 /// caused it, for the capture-to-rendered latency.
@@ -521,13 +543,92 @@ fn render_delivered(
     before: u64,
     now: Instant,
     capture_ms: Option<u64>,
+    tap: Option<&ShownTap>,
+    gap: &mut Gap,
 ) {
     let delivered = pipeline.stats().order.delivered.saturating_sub(before);
     if delivered > 0 {
+        gap.delivered(now);
+        if let (Some(tap), Some(sequence)) = (tap, pipeline.last_sequence()) {
+            tap.call(&Shown {
+                sequence,
+                delivered: true,
+                at: now,
+                status: pipeline.status(),
+                state: pipeline.state_at(now),
+                source_ipd: pipeline.source_ipd(),
+            });
+        }
         let posed = pipeline.frame_at(now).posed;
         for k in 1..=delivered {
             worker.submit(posed, capture_ms.filter(|_| k == delivered));
         }
+    }
+}
+
+/// Pictures while frames are missing: after the long-loss timeout the concealment
+/// eases the avatar to neutral, and these pictures show it, one per frame interval,
+/// until the neutral pose is reached (then the avatar waits, unchanged).
+#[derive(Debug, Default)]
+struct Gap {
+    /// Arrival of the last delivered frame.
+    last_delivery: Option<Instant>,
+    /// When the last picture (or check) was made.
+    last_picture: Option<Instant>,
+    /// The neutral pose has been shown since the last delivery.
+    neutral: bool,
+}
+
+impl Gap {
+    fn delivered(&mut self, now: Instant) {
+        *self = Gap {
+            last_delivery: Some(now),
+            last_picture: Some(now),
+            neutral: false,
+        };
+    }
+
+    /// One frame interval after the last picture, while there may be a gap to fill.
+    fn deadline(&self, interval: Duration) -> Option<Instant> {
+        self.last_picture.filter(|_| !self.neutral).map(|t| t + interval)
+    }
+
+    async fn wait(at: Option<Instant>) {
+        match at {
+            Some(t) => tokio::time::sleep_until(t.into()).await,
+            None => std::future::pending().await,
+        }
+    }
+
+    fn conceal(
+        &mut self,
+        pipeline: &mut Pipeline,
+        worker: &Worker,
+        now: Instant,
+        interval: Duration,
+        reset_after: Duration,
+        tap: Option<&ShownTap>,
+    ) {
+        self.last_picture = Some(now);
+        let Some(last) = self.last_delivery else { return };
+        let idle = now.saturating_duration_since(last);
+        if idle <= reset_after {
+            return;
+        }
+        let state = pipeline.state_at(now);
+        let status = pipeline.status();
+        if let (Some(tap), Some(seq)) = (tap, pipeline.last_sequence()) {
+            tap.call(&Shown {
+                sequence: seq + (idle.as_secs_f64() / interval.as_secs_f64()).round() as u64,
+                delivered: false,
+                at: now,
+                status,
+                state,
+                source_ipd: pipeline.source_ipd(),
+            });
+        }
+        worker.submit(pipeline.frame_at(now).posed, None);
+        self.neutral = status == crate::conceal::Status::Waiting;
     }
 }
 

@@ -8,6 +8,7 @@ pub mod guard;
 pub mod listen;
 pub mod live;
 pub mod offline;
+pub mod shown;
 pub mod stats;
 pub mod worker;
 
