@@ -7,6 +7,7 @@ pub mod bench;
 pub mod call;
 pub mod demo;
 pub mod eval;
+pub mod plot;
 pub mod redundancy;
 pub mod soak;
 pub mod sweep;

@@ -28,12 +28,13 @@ use facecast_receiver::PipelineStats;
 use facecast_receiver::daemon::listen::{ListenArgs, listen};
 use facecast_receiver::daemon::stats::StatsFile;
 use facecast_sender::daemon::{Capture, SendOptions, SenderClock, StatusOutput, run};
-use facecast_sender::overlay::RgbImage;
 use facecast_sender::source::{Source, SourceError};
 use facecast_session::{Identity, ServerTrust};
 use facecast_sim::script::Script;
 use facecast_sim::simulator::Simulator;
 use serde::Serialize;
+
+use crate::plot::{Canvas, nice_ceiling};
 
 /// Render size of the avatar, as the demo's.
 const SIZE: (u32, u32) = (640, 480);
@@ -408,101 +409,6 @@ fn write_csv(samples: &[Sample], path: &Path) -> anyhow::Result<()> {
     w.flush().with_context(|| format!("writing {}", path.display()))
 }
 
-/// A 3×5 bitmap font for the plot's labels: each glyph is five rows of three bits.
-fn glyph(c: char) -> [u8; 5] {
-    match c.to_ascii_uppercase() {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 2, 2],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '.' => [0, 0, 0, 0, 2],
-        '%' => [5, 1, 2, 4, 5],
-        '-' => [0, 0, 7, 0, 0],
-        '/' => [1, 1, 2, 4, 4],
-        '(' => [1, 2, 2, 2, 1],
-        ')' => [4, 2, 2, 2, 4],
-        'A' => [2, 5, 7, 5, 5],
-        'B' => [6, 5, 6, 5, 6],
-        'C' => [7, 4, 4, 4, 7],
-        'D' => [6, 5, 5, 5, 6],
-        'E' => [7, 4, 6, 4, 7],
-        'F' => [7, 4, 6, 4, 4],
-        'I' => [7, 2, 2, 2, 7],
-        'K' => [5, 5, 6, 5, 5],
-        'M' => [5, 7, 7, 5, 5],
-        'N' => [6, 5, 5, 5, 5],
-        'O' => [7, 5, 5, 5, 7],
-        'P' => [7, 5, 7, 4, 4],
-        'R' => [6, 5, 6, 5, 5],
-        'S' => [7, 4, 7, 1, 7],
-        'T' => [7, 2, 2, 2, 2],
-        'U' => [5, 5, 5, 5, 7],
-        'W' => [5, 5, 7, 7, 5],
-        'Y' => [5, 5, 2, 2, 2],
-        _ => [0; 5],
-    }
-}
-
-/// A small canvas over [`RgbImage`]: pixels, lines, text.
-struct Canvas(RgbImage);
-
-impl Canvas {
-    fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
-        if x >= 0 && y >= 0 && (x as usize) < self.0.width && (y as usize) < self.0.height {
-            let w = self.0.width;
-            self.0.pixels[y as usize * w + x as usize] = c;
-        }
-    }
-
-    /// A line by Bresenham's algorithm, `thick` pixels wide.
-    fn line(&mut self, (x0, y0): (i64, i64), (x1, y1): (i64, i64), c: [u8; 3], thick: i64) {
-        let (dx, dy) = ((x1 - x0).abs(), -(y1 - y0).abs());
-        let (sx, sy) = (if x0 < x1 { 1 } else { -1 }, if y0 < y1 { 1 } else { -1 });
-        let (mut x, mut y, mut err) = (x0, y0, dx + dy);
-        loop {
-            for t in 0..thick {
-                self.set(x, y + t, c);
-            }
-            if x == x1 && y == y1 {
-                break;
-            }
-            let e2 = 2 * err;
-            if e2 >= dy {
-                err += dy;
-                x += sx;
-            }
-            if e2 <= dx {
-                err += dx;
-                y += sy;
-            }
-        }
-    }
-
-    /// Text at `(x, y)` (top left), glyphs scaled by `s`.
-    fn text(&mut self, x: i64, y: i64, s: i64, text: &str, c: [u8; 3]) {
-        for (k, ch) in text.chars().enumerate() {
-            let g = glyph(ch);
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..3 {
-                    if bits & (4 >> col) != 0 {
-                        for dy in 0..s {
-                            for dx in 0..s {
-                                self.set(x + (k as i64 * 4 + col) * s + dx, y + row as i64 * s + dy, c);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
 /// Two panels over time: RSS (MiB) above, CPU (% of one core) below; the warm-up left
 /// out of the growth fit is shaded.
 fn plot_samples(samples: &[Sample], warmup_s: f64, path: &Path) -> anyhow::Result<()> {
@@ -514,7 +420,7 @@ fn plot_samples(samples: &[Sample], warmup_s: f64, path: &Path) -> anyhow::Resul
     const GAP: i64 = 60;
     let h = TOP + 2 * PANEL + GAP + 50;
     let (bg, axis, grid, ink) = ([255; 3], [40; 3], [225; 3], [60; 3]);
-    let mut cv = Canvas(RgbImage::new(W as usize, h as usize, bg));
+    let mut cv = Canvas::new(W as usize, h as usize, bg);
     let t_max = samples.last().map_or(1.0, |s| s.t_s).max(1.0);
     let minutes = t_max >= 120.0;
     let x_of = |t: f64| LEFT + ((t / t_max) * (W - LEFT - RIGHT) as f64).round() as i64;
@@ -580,19 +486,7 @@ fn plot_samples(samples: &[Sample], warmup_s: f64, path: &Path) -> anyhow::Resul
     }
     let xlabel = if minutes { "TIME (MIN)" } else { "TIME (S)" };
     cv.text(W / 2 - 40, h - 22, 2, xlabel, ink);
-    let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    cv.0.write_png(std::io::BufWriter::new(file))
-        .with_context(|| format!("writing {}", path.display()))
-}
-
-/// The smallest of 1, 2, 5 × 10ᵏ at least `v`.
-fn nice_ceiling(v: f64) -> f64 {
-    let p = 10f64.powf(v.log10().floor());
-    [1.0, 2.0, 2.5, 5.0, 10.0]
-        .iter()
-        .map(|m| m * p)
-        .find(|&c| c >= v)
-        .unwrap_or(10.0 * p)
+    cv.write_png(path)
 }
 
 impl std::fmt::Display for SoakReport {

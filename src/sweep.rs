@@ -10,6 +10,7 @@ use facecast_session::Impairment;
 use serde::Serialize;
 
 use crate::demo::{DemoOptions, DemoReport, run_demo};
+use crate::plot::{Canvas, nice_ceiling};
 
 /// What to sweep.
 #[derive(Clone, Debug)]
@@ -262,7 +263,7 @@ impl std::fmt::Display for SweepReport {
 /// at 80 ± 40 ms in orange. Axes carry tick numbers in a small built-in digit font.
 fn plot(rows: &[SweepRow], path: &Path) -> anyhow::Result<()> {
     let (w, h) = (1000usize, 420usize);
-    let mut img = Canvas::new(w, h);
+    let mut img = Canvas::new(w, h, [255; 3]);
     let series = |jittered: bool| -> Vec<&SweepRow> {
         rows.iter().filter(|r| (r.jitter_ms > 0.0) == jittered).collect()
     };
@@ -293,14 +294,14 @@ fn plot(rows: &[SweepRow], path: &Path) -> anyhow::Result<()> {
                 .collect()
         };
         let e = pts(&|r| r.shown_ap_error_pct, &panels[0]);
-        img.polyline(&e, colour);
+        img.polyline(&e, colour, 2);
         for &(x, y) in &e {
             img.dot(x, y, 4, colour, true);
         }
         let p50 = pts(&|r| r.latency_ms_p50, &panels[1]);
         let p99 = pts(&|r| r.latency_ms_p99, &panels[1]);
-        img.polyline(&p50, colour);
-        img.polyline(&p99, colour);
+        img.polyline(&p50, colour, 2);
+        img.polyline(&p99, colour, 2);
         for &(x, y) in &p50 {
             img.dot(x, y, 4, colour, true);
         }
@@ -309,16 +310,6 @@ fn plot(rows: &[SweepRow], path: &Path) -> anyhow::Result<()> {
         }
     }
     img.write_png(path)
-}
-
-/// 1, 2 or 5 times a power of ten, at least `v`.
-fn nice_ceiling(v: f64) -> f64 {
-    let p = 10f64.powf(v.log10().floor());
-    [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * p)
-        .find(|c| *c >= v)
-        .unwrap_or(10.0 * p)
 }
 
 /// One plot's frame: pixel box and data ranges (x from 0, y from 0).
@@ -356,22 +347,24 @@ impl Panel {
         for k in 0..=5 {
             let (x, _) = self.at(self.x_max * k as f64 / 5.0, 0.0);
             let (_, y) = self.at(0.0, self.y_max * k as f64 / 5.0);
-            img.line((x, self.y0), (x, self.y0 + self.h), grey);
-            img.line((self.x0, y), (self.x0 + self.w, y), grey);
+            img.line((x, self.y0), (x, self.y0 + self.h), grey, 1);
+            img.line((self.x0, y), (self.x0 + self.w, y), grey, 1);
             img.text(
                 x - 6,
                 self.y0 + self.h + 8,
+                2,
                 &format!("{}", (self.x_max * k as f64 / 5.0) as i64),
                 black,
             );
             let label = fmt_tick(self.y_max * k as f64 / 5.0);
-            img.text(self.x0 - 8 - 8 * label.len() as i64, y - 5, &label, black);
+            img.text(self.x0 - 8 - 8 * label.len() as i64, y - 5, 2, &label, black);
         }
-        img.line((self.x0, self.y0), (self.x0, self.y0 + self.h), black);
+        img.line((self.x0, self.y0), (self.x0, self.y0 + self.h), black, 1);
         img.line(
             (self.x0, self.y0 + self.h),
             (self.x0 + self.w, self.y0 + self.h),
             black,
+            1,
         );
     }
 }
@@ -381,116 +374,5 @@ fn fmt_tick(v: f64) -> String {
         format!("{}", v.round() as i64)
     } else {
         format!("{v:.1}")
-    }
-}
-
-/// An RGB picture to draw the plot in.
-struct Canvas {
-    w: usize,
-    h: usize,
-    px: Vec<[u8; 3]>,
-}
-
-/// Digits and '.' in a 5×7 font, one row per byte (bit 4 is the left column).
-const FONT: [(char, [u8; 7]); 11] = [
-    ('0', [0x0E, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0E]),
-    ('1', [0x04, 0x0C, 0x04, 0x04, 0x04, 0x04, 0x0E]),
-    ('2', [0x0E, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1F]),
-    ('3', [0x1F, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0E]),
-    ('4', [0x02, 0x06, 0x0A, 0x12, 0x1F, 0x02, 0x02]),
-    ('5', [0x1F, 0x10, 0x1E, 0x01, 0x01, 0x11, 0x0E]),
-    ('6', [0x06, 0x08, 0x10, 0x1E, 0x11, 0x11, 0x0E]),
-    ('7', [0x1F, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08]),
-    ('8', [0x0E, 0x11, 0x11, 0x0E, 0x11, 0x11, 0x0E]),
-    ('9', [0x0E, 0x11, 0x11, 0x0F, 0x01, 0x02, 0x0C]),
-    ('.', [0x00, 0x00, 0x00, 0x00, 0x00, 0x0C, 0x0C]),
-];
-
-impl Canvas {
-    fn new(w: usize, h: usize) -> Canvas {
-        Canvas {
-            w,
-            h,
-            px: vec![[255; 3]; w * h],
-        }
-    }
-
-    fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
-        if x >= 0 && y >= 0 && (x as usize) < self.w && (y as usize) < self.h {
-            self.px[y as usize * self.w + x as usize] = c;
-        }
-    }
-
-    /// Bresenham's line, two pixels thick.
-    fn line(&mut self, (x0, y0): (i64, i64), (x1, y1): (i64, i64), c: [u8; 3]) {
-        let (dx, dy) = ((x1 - x0).abs(), -(y1 - y0).abs());
-        let (sx, sy) = (if x0 < x1 { 1 } else { -1 }, if y0 < y1 { 1 } else { -1 });
-        let (mut x, mut y, mut err) = (x0, y0, dx + dy);
-        loop {
-            self.set(x, y, c);
-            self.set(x + 1, y, c);
-            if x == x1 && y == y1 {
-                break;
-            }
-            let e2 = 2 * err;
-            if e2 >= dy {
-                err += dy;
-                x += sx;
-            }
-            if e2 <= dx {
-                err += dx;
-                y += sy;
-            }
-        }
-    }
-
-    fn polyline(&mut self, pts: &[(i64, i64)], c: [u8; 3]) {
-        for w in pts.windows(2) {
-            self.line(w[0], w[1], c);
-        }
-    }
-
-    fn dot(&mut self, cx: i64, cy: i64, r: i64, c: [u8; 3], filled: bool) {
-        for y in -r..=r {
-            for x in -r..=r {
-                let d = x * x + y * y;
-                if d <= r * r && (filled || d >= (r - 1) * (r - 1)) {
-                    self.set(cx + x, cy + y, c);
-                }
-            }
-        }
-    }
-
-    fn text(&mut self, x: i64, y: i64, s: &str, c: [u8; 3]) {
-        for (k, ch) in s.chars().enumerate() {
-            let Some((_, rows)) = FONT.iter().find(|(f, _)| *f == ch) else {
-                continue;
-            };
-            for (r, bits) in rows.iter().enumerate() {
-                for col in 0..5 {
-                    if bits & (0x10 >> col) != 0 {
-                        self.set(x + 8 * k as i64 + col, y + r as i64, c);
-                    }
-                }
-            }
-        }
-    }
-
-    fn write_png(&self, path: &Path) -> anyhow::Result<()> {
-        let file = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mut img = facecast_sender::overlay::RgbImage::new(self.w, self.h, [255; 3]);
-        img.pixels.clone_from(&self.px);
-        img.write_png(std::io::BufWriter::new(file))
-            .with_context(|| format!("writing {}", path.display()))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn nice_ceilings() {
-        assert_eq!(super::nice_ceiling(3.0), 5.0);
-        assert_eq!(super::nice_ceiling(130.0), 200.0);
-        assert_eq!(super::nice_ceiling(1.0), 1.0);
     }
 }
