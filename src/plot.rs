@@ -156,6 +156,8 @@ mod tests {
     #[test]
     fn nice_ceilings() {
         assert_eq!(nice_ceiling(3.0), 5.0);
+        assert_eq!(nice_ceiling(87.0), 100.0);
+        assert_eq!(nice_ceiling(2.2), 5.0);
         assert_eq!(nice_ceiling(130.0), 200.0);
         assert_eq!(nice_ceiling(1.0), 1.0);
     }

@@ -33,6 +33,7 @@ use facecast_protocol::{FrameDatagram, GrayFrame, NUM_POINTS, PACKET_LEN, encode
 use facecast_receiver::conceal::{ConcealConfig, FaceState};
 use facecast_receiver::eval::{EvalConfig, params_from_truth, shown_error, true_points_calibration};
 use facecast_receiver::{Avatar, Pipeline};
+use facecast_session::relay::SplitMix64;
 use facecast_sim::simulator::Simulator;
 use serde::Serialize;
 
@@ -114,25 +115,6 @@ pub fn conditions() -> Vec<LossModel> {
         mean_burst: 3.0,
     }));
     v
-}
-
-/// SplitMix64 (Steele, Lea, Flood 2014): a small seeded generator, enough for drawing
-/// losses reproducibly.
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 /// How the receiver is fed.

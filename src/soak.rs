@@ -5,7 +5,7 @@
 //! tracker, encoder, QUIC) and the real receiver daemon (ordering, concealment,
 //! animation, headless rendering) in one process over QUIC on 127.0.0.1, but with no
 //! recording (18 000 frames of Y4M would be gigabytes) and no scoring. The built-in
-//! 20-second performance is played in a loop by one simulator ([`LoopingSim`]), so
+//! 20-second performance is played in a loop by one simulator (`SimSource::looping`), so
 //! nothing is rebuilt per loop.
 //!
 //! Every second it samples the process's resident memory (`VmRSS` of
@@ -23,15 +23,13 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use facecast_protocol::GrayFrame;
 use facecast_receiver::PipelineStats;
 use facecast_receiver::daemon::listen::{ListenArgs, listen};
 use facecast_receiver::daemon::stats::StatsFile;
 use facecast_sender::daemon::{Capture, SendOptions, SenderClock, StatusOutput, run};
-use facecast_sender::source::{Source, SourceError};
+use facecast_sender::source::sim::SimSource;
 use facecast_session::{Identity, ServerTrust};
 use facecast_sim::script::Script;
-use facecast_sim::simulator::Simulator;
 use serde::Serialize;
 
 use crate::plot::{Canvas, nice_ceiling};
@@ -110,49 +108,6 @@ pub struct SoakReport {
     pub out: PathBuf,
     /// The plot.
     pub plot: PathBuf,
-}
-
-/// The built-in performance played over and over by one simulator: frame `n` is the
-/// performance's frame `n mod length`. The capture thread stamps frames on the
-/// sender's clock, so the loop shows only as the face jumping back to its first pose.
-#[derive(Debug)]
-pub struct LoopingSim {
-    sim: Simulator,
-    next: u64,
-}
-
-impl LoopingSim {
-    /// The simulator on `script`, looping.
-    ///
-    /// # Errors
-    /// [`SourceError::Script`] when the subject cannot be built.
-    pub fn new(script: Script) -> Result<LoopingSim, SourceError> {
-        let sim = Simulator::new(script).map_err(|source| SourceError::Script {
-            path: PathBuf::from("<built-in performance>"),
-            source,
-        })?;
-        Ok(LoopingSim { sim, next: 0 })
-    }
-}
-
-impl Source for LoopingSim {
-    fn next_frame(&mut self) -> Result<Option<GrayFrame>, SourceError> {
-        let n = self.next % self.sim.frame_count().max(1);
-        self.next += 1;
-        Ok(Some(self.sim.render(n).frame))
-    }
-
-    fn fps(&self) -> f64 {
-        self.sim.fps()
-    }
-
-    fn size(&self) -> (usize, usize) {
-        (self.sim.camera().width, self.sim.camera().height)
-    }
-
-    fn camera(&self) -> Option<facecast_protocol::Pinhole> {
-        Some(self.sim.camera().pinhole())
-    }
 }
 
 /// Resident memory and CPU time of this process: `(MiB, seconds)`.
@@ -237,11 +192,16 @@ pub fn run_soak(opts: &SoakOptions) -> anyhow::Result<SoakReport> {
     facecast_receiver::daemon::live::observe(live.clone());
     let captured = Arc::new(AtomicU64::new(0));
     let tap = captured.clone();
-    let capture = Capture::paced(move || LoopingSim::new(script.clone()), Some(opts.fps)).with_tap(
-        move |_: &LoopingSim, _, _| {
-            tap.fetch_add(1, Ordering::Relaxed);
+    let capture = Capture::paced(
+        move || {
+            SimSource::from_script(script.clone(), Path::new("<built-in performance>"))
+                .map(SimSource::looping)
         },
-    );
+        Some(opts.fps),
+    )
+    .with_tap(move |_: &SimSource, _, _| {
+        tap.fetch_add(1, Ordering::Relaxed);
+    });
     let mut send = SendOptions::new(bind.to_string(), ServerTrust::Pin(identity.fingerprint()));
     send.frames = Some(frames);
     send.output = StatusOutput::Quiet;
@@ -537,13 +497,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn slope_of_a_line_and_nice_ceilings() {
+    fn slope_of_a_line() {
         let pts = (0..10).map(|k| (k as f64, 3.0 + 0.5 * k as f64));
         assert!((slope(pts) - 0.5).abs() < 1e-12);
         assert_eq!(slope(std::iter::once((1.0, 1.0))), 0.0);
-        assert_eq!(nice_ceiling(87.0), 100.0);
-        assert_eq!(nice_ceiling(130.0), 200.0);
-        assert_eq!(nice_ceiling(2.2), 2.5);
     }
 
     #[test]

@@ -241,12 +241,14 @@ impl Relay {
 }
 
 /// SplitMix64 (Steele, Lea, Flood 2014): small, seeded, and good enough for drawing
-/// link fates; not for anything secret.
+/// link fates (here and in `facecast redundancy`'s loss patterns); not for anything
+/// secret.
 #[derive(Clone, Debug)]
-struct Rng(u64);
+pub struct SplitMix64(pub u64);
 
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
+impl SplitMix64 {
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -255,7 +257,7 @@ impl Rng {
     }
 
     /// Uniform in `[0, 1)`.
-    fn unit(&mut self) -> f64 {
+    pub fn unit(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 }
@@ -273,13 +275,16 @@ struct Fate {
 /// its fate, so the k-th datagram's fate depends on the seed and k only.
 #[derive(Debug)]
 struct Dice {
-    rng: Rng,
+    rng: SplitMix64,
     seed: u64,
 }
 
 impl Dice {
     fn new(seed: u64) -> Dice {
-        Dice { rng: Rng(seed), seed }
+        Dice {
+            rng: SplitMix64(seed),
+            seed,
+        }
     }
 
     fn roll(&mut self, imp: &Impairment) -> Fate {

@@ -9,11 +9,14 @@ use facecast_sim::simulator::{SimError, Simulator};
 
 use super::{Source, SourceError};
 
-/// The simulator playing a performance; it ends with the performance.
+/// The simulator playing a performance; it ends with the performance, or, made
+/// [`SimSource::looping`], plays it over and over.
 #[derive(Debug)]
 pub struct SimSource {
     sim: Simulator,
     last_truth: Option<FrameRecord>,
+    looping: bool,
+    next: u64,
 }
 
 /// Load a script file, or the built-in performance for `None`; `seed` overrides the
@@ -62,6 +65,8 @@ impl SimSource {
         Ok(SimSource {
             sim,
             last_truth: None,
+            looping: false,
+            next: 0,
         })
     }
 
@@ -78,7 +83,20 @@ impl SimSource {
         Ok(SimSource {
             sim,
             last_truth: None,
+            looping: false,
+            next: 0,
         })
+    }
+
+    /// The same source playing the performance over and over (frame `n` is the
+    /// performance's frame `n mod length`), for calls longer than it (`facecast soak`).
+    /// The capture thread stamps frames on the sender's clock, so the loop shows only as
+    /// the face jumping back to its first pose.
+    pub fn looping(self) -> SimSource {
+        SimSource {
+            looping: true,
+            ..self
+        }
     }
 
     /// The truth of the frame last returned.
@@ -89,10 +107,14 @@ impl SimSource {
 
 impl Source for SimSource {
     fn next_frame(&mut self) -> Result<Option<GrayFrame>, SourceError> {
-        Ok(self.sim.next_frame().map(|f| {
-            self.last_truth = Some(f.truth);
-            f.frame
-        }))
+        let len = self.sim.frame_count();
+        if len == 0 || (!self.looping && self.next >= len) {
+            return Ok(None);
+        }
+        let f = self.sim.render(self.next % len);
+        self.next += 1;
+        self.last_truth = Some(f.truth);
+        Ok(Some(f.frame))
     }
 
     fn fps(&self) -> f64 {
