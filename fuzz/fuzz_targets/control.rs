@@ -162,6 +162,14 @@ fn arbitrary_control(u: &mut Unstructured) -> arbitrary::Result<Control> {
             frame_height: u.arbitrary()?,
             call_token: maybe_text(u)?,
             avatar: maybe_text(u)?,
+            camera: if u.arbitrary()? {
+                Some(facecast_protocol::Pinhole {
+                    focal_px: value(u)?,
+                    principal: [value(u)?, value(u)?],
+                })
+            } else {
+                None
+            },
         }),
         1 => Control::Welcome(Welcome {
             version: u.arbitrary()?,

@@ -83,7 +83,7 @@ pub struct Hello {
     pub avatar: Option<String>,
     /// The sender's camera, when it knows it: its calibrations are then metric and the
     /// receiver inverts this pinhole rather than weak perspective (see [`Pinhole`]). A
-    /// receiver ignores a camera that fails [`Pinhole::validate`].
+    /// Hello whose camera fails [`Pinhole::validate`] is invalid.
     pub camera: Option<Pinhole>,
 }
 
@@ -273,6 +273,9 @@ impl Control {
                 }
                 if !text(&h.call_token) || !text(&h.avatar) {
                     return Err(ControlError::Invalid("Hello token or avatar name too long"));
+                }
+                if let Some(c) = &h.camera {
+                    c.validate().map_err(ControlError::Invalid)?;
                 }
             }
             Control::Welcome(w) if w.avatar.len() > MAX_TEXT_LEN => {
@@ -528,6 +531,28 @@ mod tests {
             Control::Hello(h).to_frame(),
             Err(ControlError::Invalid(_))
         ));
+    }
+
+    #[test]
+    fn a_hello_with_a_camera_no_lens_has_is_invalid() {
+        for focal_px in [f32::NAN, 0.0, -1050.0, f32::INFINITY] {
+            let h = Hello {
+                camera: Some(Pinhole {
+                    focal_px,
+                    principal: [319.5, 239.5],
+                }),
+                ..Hello::new(30.0, 640, 480)
+            };
+            assert!(
+                matches!(Control::Hello(h).to_frame(), Err(ControlError::Invalid(_))),
+                "{focal_px}"
+            );
+        }
+        let good = Hello {
+            camera: Some(Pinhole::centred(1050.0, 640, 480)),
+            ..Hello::new(30.0, 640, 480)
+        };
+        assert!(Control::Hello(good).to_frame().is_ok());
     }
 
     proptest::proptest! {

@@ -402,14 +402,8 @@ pub async fn receive_call(
         ..StatsFile::default()
     };
     // A sender that knows its camera sends metric calibrations and wants its pinhole
-    // inverted; one that sends a camera no real lens has is taken at the paper's word.
-    let camera = hello.camera.filter(|c| match c.validate() {
-        Ok(()) => true,
-        Err(why) => {
-            eprintln!("\ncall from {from}: ignored the caller's camera: {why}");
-            false
-        }
-    });
+    // inverted (a camera no real lens has made the Hello invalid at decoding).
+    let camera = hello.camera;
     stats.sender_focal_px = camera.map(|c| c.focal_px);
     let conceal = ConcealConfig {
         camera,

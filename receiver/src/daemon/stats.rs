@@ -57,8 +57,8 @@ pub struct StatsFile {
     pub duration_s: f64,
     /// The avatar shown.
     pub avatar: String,
-    /// The focal length of the sender's camera, pixels, when its Hello gave a valid
-    /// one: MP → AP then inverted that pinhole rather than weak perspective.
+    /// The focal length of the sender's camera, pixels, when its Hello gave one: MP →
+    /// AP then inverted that pinhole rather than weak perspective.
     pub sender_focal_px: Option<f32>,
     /// Datagrams over the caller's rate limit (4× its Hello's frame rate), dropped
     /// before decoding (`docs/security.md`).
