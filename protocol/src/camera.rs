@@ -8,6 +8,7 @@
 //! its depth, not measured flat on the image) and the receiver inverts the pinhole
 //! instead of weak perspective. Without it both ends keep to the paper's model.
 
+use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// Smallest and largest focal length accepted, pixels (a 170° fisheye on a 64-pixel
@@ -56,6 +57,21 @@ impl Pinhole {
             return Err("the principal point is not a finite pixel position");
         }
         Ok(())
+    }
+
+    /// The camera-frame position of the eye-corner centroid, calibration units, when it
+    /// is imaged at `t` with `s` pixels per unit there: `((t − pp) / s, f / s)`. This
+    /// is the one pinhole model both ends use: the tracker fits the pose through it,
+    /// the receiver inverts it.
+    pub fn centre(&self, t: Vec2, s: f32) -> Vec3 {
+        ((t - Vec2::from(self.principal)) / s).extend(self.focal_px / s)
+    }
+
+    /// Where a point `d` from that centroid (camera axes, calibration units) lands,
+    /// pixels; a point at or behind the camera is held just in front of it.
+    pub fn project(&self, t: Vec2, s: f32, d: Vec3) -> Vec2 {
+        let q = self.centre(t, s) + d;
+        Vec2::from(self.principal) + self.focal_px * q.truncate() / q.z.max(1e-3)
     }
 
     /// The metric front-view layout of a point measured flat on the image at

@@ -78,11 +78,7 @@ impl PoseFit {
 /// unit there: the centre's camera position is `((t − pp) / s, f / s)`, the same
 /// pinhole `facecast_receiver`'s MP → AP inverts.
 fn pinhole(cam: &Pinhole, th: &[f32; 6], d: Vec3) -> Vec2 {
-    let s = th[3].max(1e-6);
-    let pp = Vec2::from(cam.principal);
-    let centre = ((Vec2::new(th[4], th[5]) - pp) / s).extend(cam.focal_px / s);
-    let q = centre + d;
-    pp + cam.focal_px * q.truncate() / q.z.max(1e-3)
+    cam.project(Vec2::new(th[4], th[5]), th[3].max(1e-6), d)
 }
 
 fn residuals(

@@ -86,16 +86,18 @@ impl ViewTransform {
 
     /// The same transform seen through a pinhole camera (see [`Pinhole`]).
     pub fn with_camera(self, camera: Option<Pinhole>) -> ViewTransform {
-        let camera = camera.filter(|c| c.focal_px.is_finite() && c.focal_px > 0.0);
+        let camera = camera.filter(|c| c.validate().is_ok());
         ViewTransform { camera, ..self }
     }
 
     /// The centroid's camera-frame position under the pinhole, and the focal length.
     fn pinhole(&self) -> Option<(Vec3, Vec2, f32)> {
         self.camera.map(|cam| {
-            let pp = Vec2::from(cam.principal);
-            let z = cam.focal_px / self.s;
-            (((self.t - pp) / self.s).extend(z), pp, cam.focal_px)
+            (
+                cam.centre(self.t, self.s),
+                Vec2::from(cam.principal),
+                cam.focal_px,
+            )
         })
     }
 
@@ -104,11 +106,12 @@ impl ViewTransform {
         self.r.transpose()
     }
 
-    /// Where a model-frame point lands in the image (equation 4, weak perspective).
+    /// Where a model-frame point lands in the image (equation 4, weak perspective; or
+    /// through the sender's pinhole).
     pub fn to_image(&self, v: Vec3) -> Vec2 {
         let d = self.r * (v - self.c);
-        match self.pinhole() {
-            Some((c, pp, f)) => pp + f * (c.truncate() + d.truncate()) / (c.z + d.z),
+        match self.camera {
+            Some(cam) => cam.project(self.t, self.s, d),
             None => self.t + self.s * d.truncate(),
         }
     }
