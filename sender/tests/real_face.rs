@@ -28,6 +28,9 @@ use facecast_protocol::points::{FEATURE_POINTS, PointKind};
 use facecast_protocol::{FrameParams, GrayFrame, NUM_POINTS};
 use facecast_sender::overlay::{RgbImage, overlay};
 use facecast_track::features::layout_guess;
+use facecast_track::fields::{Fields, Pyramid};
+use facecast_track::gabor::Bank;
+use facecast_track::jet;
 use facecast_track::{ModelJets, Status, Tracker, TrackerConfig};
 use glam::{Mat2, Vec2};
 
@@ -520,6 +523,89 @@ fn real_face_report() {
         group_mean(mt, |_| true),
         group_mean(mb, |_| true),
     );
+    // Why the detection goes wrong: the bunch's best phase similarity where each point
+    // really is (the best within 3 px of the truth, the annotation's uncertainty)
+    // against the similarity at the point detected. A point whose truth scores lower
+    // than the wrong spot is a model problem (jets that do not describe this face's
+    // texture), not a search problem.
+    let mut fields = Fields::default();
+    fields.split(&run.frames[first]).expect("a frame");
+    let mut pyr = Pyramid::default();
+    pyr.build(&fields);
+    let bank = Bank::for_ipd(t0[10].distance(t0[11]));
+    let det = run.outs[first].0.points.map(Vec2::from);
+    // The points whose mean similarity decides whether a pupil pair is a face (the
+    // tracker's `RIGID`: brow ends, eye corners, nostrils).
+    const RIGID: [usize; 10] = [0, 2, 3, 5, 6, 7, 8, 9, 12, 13];
+    let mut rigid = [0.0f32; 3];
+    println!("\n| # | point | bunch similarity at truth | at detection | at layout guess |");
+    println!("|---|---|---|---|---|");
+    for (i, fp) in FEATURE_POINTS.iter().enumerate() {
+        if i == 10 || i == 11 {
+            continue;
+        }
+        let at = |p: Vec2| {
+            let j = jet::compute(&pyr, &bank, p);
+            model
+                .faces
+                .iter()
+                .map(|f| f[i].phase_similarity(&j))
+                .fold(f32::MIN, f32::max)
+        };
+        let best_near = |p: Vec2| {
+            let mut best = f32::MIN;
+            for dy in -6..=6 {
+                for dx in -6..=6 {
+                    let d = Vec2::new(dx as f32, dy as f32) * 0.5;
+                    if d.length() <= 3.0 {
+                        best = best.max(at(p + d));
+                    }
+                }
+            }
+            best
+        };
+        let row = [best_near(t0[i]), at(det[i]), best_near(guess[i])];
+        if RIGID.contains(&i) {
+            for (r, v) in rigid.iter_mut().zip(row) {
+                *r += v / RIGID.len() as f32;
+            }
+        }
+        println!(
+            "| {i} | {} | {:.2} | {:.2} | {:.2} |",
+            fp.name, row[0], row[1], row[2]
+        );
+    }
+    println!(
+        "| | **rigid points' mean** (acquisition needs {:.2}) | {:.2} | {:.2} | {:.2} |",
+        TrackerConfig::default().acquire_min_similarity,
+        rigid[0],
+        rigid[1],
+        rigid[2]
+    );
+
+    // The detection's reach (how far from the layout's guess a point may move): too
+    // short for the smiling mouth's corners, long enough to reach the hair fringe.
+    for reach in [0.08, 0.15, 0.25] {
+        let r = score(&track_sequence(TrackerConfig {
+            detect_reach: reach,
+            ..TrackerConfig::default()
+        }));
+        if r.first_face.is_none() {
+            println!("detect_reach {reach:.2}: no face found");
+            continue;
+        }
+        let pick =
+            |keep: &dyn Fn(usize) -> bool| mean((0..NUM_POINTS).filter(|&i| keep(i)).map(|i| r.detection[i]));
+        println!(
+            "detect_reach {reach:.2}: detection brows {:.1} px, eyes and nostrils {:.1} px, mouth {:.1} px, all {:.1} px; tracking all {:.1} px",
+            pick(&|i| i <= 5),
+            pick(&|i| (6..=13).contains(&i)),
+            pick(&|i| i >= 14),
+            pick(&|_| true),
+            group_mean(&r.tracker, |_| true),
+        );
+    }
+
     // Per-frame mean, to see drift.
     let per_frame: Vec<String> = s
         .tracker
