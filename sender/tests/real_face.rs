@@ -82,6 +82,24 @@ const NOISE_STD: f32 = 1.5;
 /// The frames held still at the start, in which the tracker calibrates.
 const STILL: f32 = 10.0;
 
+/// What the camera makes of the face: its size, the bright pupil's level and the noise.
+#[derive(Clone, Copy, Debug)]
+struct Scene {
+    /// Inter-pupil distance before the motion, pixels.
+    ipd: f32,
+    /// Grey level of the bright pupil.
+    bright: f32,
+    /// Read noise per field, grey levels.
+    noise: f32,
+}
+
+/// The scene the test asserts on.
+const SCENE: Scene = Scene {
+    ipd: IPD_PX,
+    bright: BRIGHT_PUPIL,
+    noise: NOISE_STD,
+};
+
 /// The scene: the grey photograph, as floats.
 struct Photo {
     w: usize,
@@ -170,10 +188,10 @@ fn pupils_photo() -> [Vec2; 2] {
 /// The known motion at time `s` in frames (the odd field of frame `k` is at `s = k`):
 /// still for [`STILL`] frames, then a smooth mix of shift (±24 px, ±10 px), roll
 /// (±5°) and scale (±6 %) about the pupils' midpoint.
-fn motion(s: f32) -> Sim2 {
+fn motion(scene: &Scene, s: f32) -> Sim2 {
     let [pr, pl] = pupils_photo();
     let mid = (pr + pl) / 2.0;
-    let s0 = IPD_PX / pr.distance(pl);
+    let s0 = scene.ipd / pr.distance(pl);
     let u = ((s - STILL) / 15.0).clamp(0.0, 1.0);
     let ramp = u * u * (3.0 - 2.0 * u);
     let q = (s - STILL).max(0.0);
@@ -222,11 +240,11 @@ fn ir_level(v: Option<f32>) -> f32 {
 
 /// Frame `k` of the sequence: odd rows the off-axis field at `s = k`, even rows the
 /// on-axis field with bright pupils at `s = k − ½` (captured first).
-fn render(photo: &Photo, k: usize, noise: &mut Noise) -> GrayFrame {
+fn render(scene: &Scene, photo: &Photo, k: usize, noise: &mut Noise) -> GrayFrame {
     let mut data = vec![0u8; W * H];
     for parity in 0..2 {
         let s = k as f32 - if parity == 0 { 0.5 } else { 0.0 };
-        let tf = motion(s);
+        let tf = motion(scene, s);
         let inv = tf.inverse();
         let pupils = pupils_photo().map(|p| tf.apply(p));
         let radius = PUPIL_OVER_IPD * pupils[0].distance(pupils[1]);
@@ -238,10 +256,10 @@ fn render(photo: &Photo, k: usize, noise: &mut Noise) -> GrayFrame {
                     // The retro-reflection: a disc with its edge softened over a pixel.
                     for c in pupils {
                         let cover = (radius + 0.5 - p.distance(c)).clamp(0.0, 1.0);
-                        v += (BRIGHT_PUPIL - v).max(0.0) * cover;
+                        v += (scene.bright - v).max(0.0) * cover;
                     }
                 }
-                v += NOISE_STD * noise.gauss();
+                v += scene.noise * noise.gauss();
                 data[y * W + x] = v.round().clamp(0.0, 255.0) as u8;
             }
         }
@@ -251,29 +269,31 @@ fn render(photo: &Photo, k: usize, noise: &mut Noise) -> GrayFrame {
 }
 
 /// The truth of frame `k`: the annotation moved by the odd field's transform.
-fn truth(k: usize) -> [Vec2; NUM_POINTS] {
-    let tf = motion(k as f32);
+fn truth(scene: &Scene, k: usize) -> [Vec2; NUM_POINTS] {
+    let tf = motion(scene, k as f32);
     ANNOTATION.map(|p| tf.apply(Vec2::from(p)))
 }
 
 /// One run of the tracker over the sequence, with what the scoring needs.
 struct Run {
+    scene: Scene,
     frames: Vec<GrayFrame>,
     outs: Vec<(FrameParams, Status)>,
     calibrated_at: Option<usize>,
 }
 
-fn track_sequence(cfg: TrackerConfig) -> Run {
+fn track_sequence(cfg: TrackerConfig, scene: Scene) -> Run {
     let photo = Photo::load();
     let mut noise = Noise(0x5EED_FACE);
     let mut tracker = Tracker::new(cfg);
     let mut run = Run {
+        scene,
         frames: Vec::new(),
         outs: Vec::new(),
         calibrated_at: None,
     };
     for k in 0..FRAMES {
-        let frame = render(&photo, k, &mut noise);
+        let frame = render(&scene, &photo, k, &mut noise);
         let out = tracker.track(&frame).expect("a well-formed frame");
         if out.calibration.is_some() && run.calibrated_at.is_none() {
             run.calibrated_at = Some(k);
@@ -315,17 +335,17 @@ fn score(run: &Run) -> Scores {
     };
     let Some(first) = first else { return s };
     let held = run.outs[first].0.points.map(Vec2::from);
-    let from_first = motion(first as f32).inverse();
+    let from_first = motion(&run.scene, first as f32).inverse();
     for (k, (p, _)) in run.outs.iter().enumerate().skip(first) {
         if !p.face {
             s.dropped += 1;
             continue;
         }
         s.face_frames += 1;
-        let t = truth(k);
+        let t = truth(&run.scene, k);
         let e: [f32; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(p.points[i]).distance(t[i]));
         let b: [f32; NUM_POINTS] = std::array::from_fn(|i| held[i].distance(t[i]));
-        let tf = motion(k as f32);
+        let tf = motion(&run.scene, k as f32);
         let d: [f32; NUM_POINTS] =
             std::array::from_fn(|i| Vec2::from(p.points[i]).distance(tf.apply(from_first.apply(held[i]))));
         if k == first {
@@ -390,7 +410,7 @@ const CURRENT_CORNERS_DETECTION_PX: f32 = 6.0;
 
 #[test]
 fn real_face_tracks() {
-    let run = track_sequence(TrackerConfig::default());
+    let run = track_sequence(TrackerConfig::default(), SCENE);
     let s = score(&run);
     let first = s.first_face.expect("the tracker finds the real face");
     assert!(first <= 2, "the face is found at frame {first}, not at once");
@@ -447,7 +467,7 @@ fn real_face_tracks() {
 #[test]
 #[ignore = "prints the per-point table and writes docs/images/real_face_track.png: cargo test --release -p facecast-sender --test real_face -- --ignored --nocapture"]
 fn real_face_report() {
-    let run = track_sequence(TrackerConfig::default());
+    let run = track_sequence(TrackerConfig::default(), SCENE);
     let s = score(&run);
     let Some(first) = s.first_face else {
         println!("no face found in {FRAMES} frames");
@@ -474,15 +494,18 @@ fn real_face_report() {
     let mb = moving(&s.baseline, first);
     // The generic layout placed by the true pupils of the first frame: where the
     // detection starts from, and what it would give without the jets.
-    let t0 = truth(first);
+    let t0 = truth(&SCENE, first);
     let model = ModelJets::builtin().expect("the shipped bunch loads");
     let guess = layout_guess([t0[10], t0[11]], &model.mean_layout());
     let layout: [f32; NUM_POINTS] = std::array::from_fn(|i| guess[i].distance(t0[i]));
     // The same sequence tracked without the bunch: features start on the layout.
-    let bare = score(&track_sequence(TrackerConfig {
-        model: None,
-        ..TrackerConfig::default()
-    }));
+    let bare = score(&track_sequence(
+        TrackerConfig {
+            model: None,
+            ..TrackerConfig::default()
+        },
+        SCENE,
+    ));
     println!(
         "\n| # | point | layout px | detection px | tracking mean px | tracking max px | drift mean px | held baseline px | no-bunch tracking px |"
     );
@@ -586,10 +609,13 @@ fn real_face_report() {
     // The detection's reach (how far from the layout's guess a point may move): too
     // short for the smiling mouth's corners, long enough to reach the hair fringe.
     for reach in [0.08, 0.15, 0.25] {
-        let r = score(&track_sequence(TrackerConfig {
-            detect_reach: reach,
-            ..TrackerConfig::default()
-        }));
+        let r = score(&track_sequence(
+            TrackerConfig {
+                detect_reach: reach,
+                ..TrackerConfig::default()
+            },
+            SCENE,
+        ));
         if r.first_face.is_none() {
             println!("detect_reach {reach:.2}: no face found");
             continue;
@@ -606,6 +632,33 @@ fn real_face_report() {
         );
     }
 
+    // Other cameras and distances: the face smaller and larger, a dimmer bright pupil
+    // (a small pupil, an older eye), more noise.
+    for scene in [
+        Scene { ipd: 85.0, ..SCENE },
+        Scene { ipd: 135.0, ..SCENE },
+        Scene {
+            bright: 150.0,
+            ..SCENE
+        },
+        Scene { noise: 4.0, ..SCENE },
+    ] {
+        let run = track_sequence(TrackerConfig::default(), scene);
+        let r = score(&run);
+        match r.first_face {
+            None => println!("{scene:?}: no face found"),
+            Some(f) => println!(
+                "{scene:?}: face from frame {f}, calibrated at {:?}, {} dropped; detection all {:.1} px, tracking all {:.1} px ({:.1} % of the IPD), drift {:.2} px",
+                run.calibrated_at,
+                r.dropped,
+                mean(r.detection.iter().copied()),
+                group_mean(&r.tracker, |_| true),
+                100.0 * group_mean(&r.tracker, |_| true) / scene.ipd,
+                group_mean(&r.drift, |_| true),
+            ),
+        }
+    }
+
     // Per-frame mean, to see drift.
     let per_frame: Vec<String> = s
         .tracker
@@ -620,7 +673,7 @@ fn real_face_report() {
     let k = (STILL as usize + 20).min(FRAMES - 1);
     let (p, _) = &run.outs[k];
     let mut img: RgbImage = overlay(&run.frames[k], p);
-    for t in truth(k) {
+    for t in truth(&SCENE, k) {
         for d in -2..=2 {
             img.put(t.x.round() as i32 + d, t.y.round() as i32, [0, 255, 0]);
             img.put(t.x.round() as i32, t.y.round() as i32 + d, [0, 255, 0]);
