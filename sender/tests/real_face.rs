@@ -539,6 +539,11 @@ fn real_face_report() {
     row("corners, pupils, nostrils", &is_fixed);
     row("contour points", &|i| !is_fixed(i));
     row("all", &|_| true);
+    row("pupils", &|i| i == 10 || i == 11);
+    row("eye corners", &|i| (6..=9).contains(&i));
+    row("nostrils", &|i| i == 12 || i == 13);
+    row("brows", &|i| i <= 5);
+    row("mouth", &|i| i >= 14);
     println!(
         "\nall points p95 {:.2} px, drift p95 {:.2} px; while moving: tracking {:.2} px, held baseline {:.2} px",
         percentile(s.tracker.iter().flatten().copied().collect(), 0.95),
