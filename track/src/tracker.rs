@@ -56,8 +56,8 @@ pub struct TrackerConfig {
     /// How far the initial detection may move a point from the layout's guess, as a
     /// fraction of the inter-pupil distance.
     pub detect_reach: f32,
-    /// A pupil pair becomes a face only when the rigid points found around it (brow
-    /// ends, eye corners, nostrils) match their jets at least this well on average: a
+    /// A pupil pair becomes a face only when the rigid points found around it (eye
+    /// corners and nostrils) match their jets at least this well on average: a
     /// pair of bright spots that are not a face's pupils (a pupil and a glint at the
     /// frame's edge, glare) has no face around it.
     pub acquire_min_similarity: f32,
@@ -171,6 +171,14 @@ pub struct TrackOutput {
 /// Rigid points (they move with the head, not with expression): the loss test asks
 /// whether these still look like the calibrated face.
 const RIGID: [usize; 10] = [0, 2, 3, 5, 6, 7, 8, 9, 12, 13];
+
+/// The points whose match against the bunch makes a pupil pair a face: eye corners and
+/// nostrils. Not the brow ends: the bunch is learned on simulated brows (broad dark
+/// bands), and on a real face's thin brow it scores −0.21–0.23 at the truth while a hair
+/// fringe above scores up to 0.8, so a test that counts the brows accepts a real face
+/// only when they land on the wrong spot (`sender/tests/real_face.rs`,
+/// docs/tracker.md "A real face").
+const ACQUIRE: [usize; 6] = [6, 7, 8, 9, 12, 13];
 
 /// The rigid points a blink leaves alone (brow ends, nostrils): closing lids change the
 /// eye corners' patches, so whether the face is still there while both pupils are gone
@@ -510,7 +518,7 @@ impl Tracker {
         };
         points[10] = centers[0];
         points[11] = centers[1];
-        let rs = RIGID.iter().map(|&i| det_sims[i]).sum::<f32>() / RIGID.len() as f32;
+        let rs = ACQUIRE.iter().map(|&i| det_sims[i]).sum::<f32>() / ACQUIRE.len() as f32;
         // A pair taken on a candidate's own centre must show a clearer face.
         let needed = if pupils.iter().all(|p| p.is_some()) {
             self.cfg.acquire_min_similarity
