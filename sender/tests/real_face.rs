@@ -464,6 +464,27 @@ fn real_face_tracks() {
     );
 }
 
+/// Acquisition must not hang on the brows: with a short detection reach the brows stay
+/// near the layout's guess instead of reaching the hair fringe the simulated brows' jets
+/// prefer, and the face must still be found by its eye corners and nostrils (before
+/// the acquisition test left the brows out, it was not found at all).
+#[test]
+fn real_face_is_found_without_the_brows_matching() {
+    let run = track_sequence(
+        TrackerConfig {
+            detect_reach: 0.08,
+            ..TrackerConfig::default()
+        },
+        SCENE,
+    );
+    let s = score(&run);
+    assert_eq!(s.first_face, Some(0), "the face is found at once");
+    assert!(run.calibrated_at.is_some(), "and calibrated");
+    assert_eq!(s.dropped, 0, "and never lost");
+    let brows = mean((0..6).map(|i| s.detection[i]));
+    assert!(brows <= 15.0, "the brows stay off the fringe: {brows:.1} px");
+}
+
 #[test]
 #[ignore = "prints the per-point table and writes docs/images/real_face_track.png: cargo test --release -p facecast-sender --test real_face -- --ignored --nocapture"]
 fn real_face_report() {
@@ -562,10 +583,13 @@ fn real_face_report() {
     pyr.build(&fields);
     let bank = Bank::for_ipd(t0[10].distance(t0[11]));
     let det = run.outs[first].0.points.map(Vec2::from);
-    // The points whose mean similarity decides whether a pupil pair is a face (the
-    // tracker's `RIGID`: brow ends, eye corners, nostrils).
+    // The rigid points (the tracker's `RIGID`: brow ends, eye corners, nostrils), whose
+    // mean similarity decided whether a pupil pair is a face, and the eye corners and
+    // nostrils alone (`ACQUIRE`), which decide it now.
     const RIGID: [usize; 10] = [0, 2, 3, 5, 6, 7, 8, 9, 12, 13];
+    const ACQUIRE: [usize; 6] = [6, 7, 8, 9, 12, 13];
     let mut rigid = [0.0f32; 3];
+    let mut acquire = [0.0f32; 3];
     println!("\n| # | point | bunch similarity at truth | at detection | at layout guess |");
     println!("|---|---|---|---|---|");
     for (i, fp) in FEATURE_POINTS.iter().enumerate() {
@@ -598,17 +622,26 @@ fn real_face_report() {
                 *r += v / RIGID.len() as f32;
             }
         }
+        if ACQUIRE.contains(&i) {
+            for (r, v) in acquire.iter_mut().zip(row) {
+                *r += v / ACQUIRE.len() as f32;
+            }
+        }
         println!(
             "| {i} | {} | {:.2} | {:.2} | {:.2} |",
             fp.name, row[0], row[1], row[2]
         );
     }
     println!(
-        "| | **rigid points' mean** (acquisition needs {:.2}) | {:.2} | {:.2} | {:.2} |",
+        "| | **rigid points' mean** | {:.2} | {:.2} | {:.2} |",
+        rigid[0], rigid[1], rigid[2]
+    );
+    println!(
+        "| | **eye corners and nostrils' mean** (acquisition needs {:.2}) | {:.2} | {:.2} | {:.2} |",
         TrackerConfig::default().acquire_min_similarity,
-        rigid[0],
-        rigid[1],
-        rigid[2]
+        acquire[0],
+        acquire[1],
+        acquire[2]
     );
 
     // The detection's reach (how far from the layout's guess a point may move): too
