@@ -264,6 +264,53 @@ impl LocalDiff {
         self.data[j * self.w + i]
     }
 
+    /// The blob a pupil near `c` is: of the 8-connected components of the window's
+    /// positive `weights` (row-major, like [`LocalDiff::data`]), the one whose weight,
+    /// discounted by how far its centroid lies from `c` (against `scale` frame pixels),
+    /// is largest. Returns its mask.
+    pub fn component(&self, weights: &[f32], c: Vec2, scale: f32) -> Vec<bool> {
+        let (w, h) = (self.w, self.h);
+        let mut label = vec![usize::MAX; w * h];
+        let mut best = (f32::MIN, usize::MAX);
+        let mut stack = Vec::new();
+        let mut n = 0;
+        for start in 0..w * h {
+            if weights[start] <= 0.0 || label[start] != usize::MAX {
+                continue;
+            }
+            let (mut sw, mut sx, mut sy) = (0f32, 0f32, 0f32);
+            label[start] = n;
+            stack.push(start);
+            while let Some(t) = stack.pop() {
+                let (i, j) = ((t % w) as isize, (t / w) as isize);
+                let wt = weights[t];
+                sw += wt;
+                sx += wt * (self.x0 + i) as f32;
+                sy += wt * 2.0 * (self.r0 + j) as f32;
+                for dj in -1..=1 {
+                    for di in -1..=1 {
+                        let (a, b) = (i + di, j + dj);
+                        if a < 0 || b < 0 || a >= w as isize || b >= h as isize {
+                            continue;
+                        }
+                        let u = b as usize * w + a as usize;
+                        if weights[u] > 0.0 && label[u] == usize::MAX {
+                            label[u] = n;
+                            stack.push(u);
+                        }
+                    }
+                }
+            }
+            let d = Vec2::new(sx / sw, sy / sw).distance(c) / (0.5 * scale).max(1.0);
+            let score = sw / (1.0 + d * d);
+            if score > best.0 {
+                best = (score, n);
+            }
+            n += 1;
+        }
+        label.iter().map(|&l| l == best.1).collect()
+    }
+
     /// A noise-robust peak: the mean of the six largest differences (a single noisy
     /// pixel would raise the coverage thresholds and shrink the pupil).
     fn peak(&self) -> f32 {
@@ -332,6 +379,34 @@ fn dark_at_frame(fields: &Fields, x: f32, y: f32) -> f32 {
 /// sets it from the pupil's calibrated brightness. `comp` is the head's motion from
 /// the bright field to the dark one (see [`LocalDiff`]).
 pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32, comp: Vec2) -> Option<Pupil> {
+    shift(fields, start, radius, min_peak, comp, false)
+}
+
+/// [`mean_shift`] on the pupil's own blob only, for tracking from a prediction: glare
+/// of the on-axis ring on a lens lights the bright field as a pupil does and may reach
+/// into the window beside it, and a centroid over both is dragged off the pupil (on
+/// the `glasses` script, onto the glare 23 px above it, and the face with it). Of the
+/// window's blobs the one largest for its distance from the estimate is taken
+/// ([`LocalDiff::component`]). Acquisition keeps [`mean_shift`]: a fast face's pupil
+/// split between the fields must fail there, not be taken by one of its halves.
+pub fn mean_shift_isolated(
+    fields: &Fields,
+    start: Vec2,
+    radius: f32,
+    min_peak: f32,
+    comp: Vec2,
+) -> Option<Pupil> {
+    shift(fields, start, radius, min_peak, comp, true)
+}
+
+fn shift(
+    fields: &Fields,
+    start: Vec2,
+    radius: f32,
+    min_peak: f32,
+    comp: Vec2,
+    isolate: bool,
+) -> Option<Pupil> {
     // One window, twice the search radius, holds every step of the shift.
     let local = LocalDiff::new(fields, start, 2.0 * radius, comp);
     let rx = radius.max(3.0);
@@ -352,16 +427,30 @@ pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32, comp
             return None;
         }
         let floor = 0.25 * peak;
+        let weights: Vec<f32> = (0..local.h)
+            .flat_map(|j| (0..local.w).map(move |i| (i, j)))
+            .map(|(i, j)| in_window(i, j).map_or(0.0, |_| (local.at(i, j) - floor).max(0.0)))
+            .collect();
+        let blob = if isolate {
+            local.component(&weights, c, rx)
+        } else {
+            vec![true; weights.len()]
+        };
         let (mut sw, mut sx, mut sy) = (0f32, 0f32, 0f32);
         for j in 0..local.h {
             for i in 0..local.w {
-                let Some((x, y)) = in_window(i, j) else { continue };
-                let wgt = local.at(i, j) - floor;
-                if wgt > 0.0 {
-                    sw += wgt;
-                    sx += wgt * x;
-                    sy += wgt * y;
+                let t = j * local.w + i;
+                if !blob[t] {
+                    continue;
                 }
+                let (x, y) = (
+                    (local.x0 + i as isize) as f32,
+                    2.0 * (local.r0 + j as isize) as f32,
+                );
+                let wgt = weights[t];
+                sw += wgt;
+                sx += wgt * x;
+                sy += wgt * y;
             }
         }
         if sw <= 0.0 {
@@ -374,26 +463,59 @@ pub fn mean_shift(fields: &Fields, start: Vec2, radius: f32, min_peak: f32, comp
             break;
         }
     }
-    fit(&LocalDiff::new(fields, c, rx, comp), min_peak)
+    let local = LocalDiff::new(fields, c, rx, comp);
+    if isolate {
+        fit_isolated(&local, min_peak)
+    } else {
+        fit(&local, min_peak)
+    }
 }
 
 /// The pupil's ellipse by moments of its soft coverage in a window: a pixel at or above
 /// 3/4 of the local peak counts fully, one at or below 1/4 not at all, linearly between,
 /// which recovers sub-pixel edges of a blurred disc.
 pub fn fit(local: &LocalDiff, min_peak: f32) -> Option<Pupil> {
+    fit_blob(local, min_peak, false)
+}
+
+/// [`fit`] on the blob nearest the window's centre alone (see [`mean_shift_isolated`]).
+pub fn fit_isolated(local: &LocalDiff, min_peak: f32) -> Option<Pupil> {
+    fit_blob(local, min_peak, true)
+}
+
+fn fit_blob(local: &LocalDiff, min_peak: f32, isolate: bool) -> Option<Pupil> {
     let peak = local.peak();
     if peak < min_peak {
         return None;
     }
     let lo = 0.25 * peak;
     let hi = 0.75 * peak;
+    let coverage: Vec<f32> = local
+        .data
+        .iter()
+        .map(|&v| ((v - lo) / (hi - lo)).clamp(0.0, 1.0))
+        .collect();
+    // The moments of the pupil's blob alone (see [`LocalDiff::component`]).
+    let centre = Vec2::new(
+        local.x0 as f32 + 0.5 * (local.w as f32 - 1.0),
+        2.0 * (local.r0 as f32 + 0.5 * (local.h as f32 - 1.0)),
+    );
+    let blob = if isolate {
+        local.component(&coverage, centre, 0.5 * local.w as f32)
+    } else {
+        vec![true; coverage.len()]
+    };
     let mut m = Moments::default();
     let mut widest = 0f32;
     for j in 0..local.h {
         let mut row = 0f32;
         let y = 2.0 * (local.r0 + j as isize) as f64;
         for i in 0..local.w {
-            let cov = ((local.at(i, j) - lo) / (hi - lo)).clamp(0.0, 1.0);
+            let cov = if blob[j * local.w + i] {
+                coverage[j * local.w + i]
+            } else {
+                0.0
+            };
             if cov > 0.0 {
                 m.add((local.x0 + i as isize) as f64, y, cov as f64);
                 row += cov;
@@ -535,6 +657,43 @@ pub(crate) mod tests {
         let fields = fields_of(&p, 4);
         let c = candidates(&fields, &PupilConfig::default());
         assert!(best_pair(&c, &PupilConfig::default(), None).is_none(), "{c:?}");
+    }
+
+    #[test]
+    fn a_lens_reflection_beside_the_pupil_does_not_take_it() {
+        // The on-axis ring reflected by a lens lights the bright field only, as a pupil
+        // does: a disc 22 px above the pupil, reaching into the search window.
+        let p = Pattern::frontal(320.0, 240.0, 116.0);
+        let mut frame = render(&p, 7);
+        let glare = p.pupils[0] - Vec2::new(-8.0, 22.0);
+        for y in (0..frame.height).step_by(2) {
+            for x in 0..frame.width {
+                let d = Vec2::new(x as f32, y as f32).distance(glare);
+                if d < 9.0 {
+                    let v = &mut frame.data[y * frame.width + x];
+                    *v = v.saturating_add(200);
+                }
+            }
+        }
+        let mut fields = Fields::default();
+        fields.split(&frame).unwrap();
+        for start in [p.pupils[0], p.pupils[0] + Vec2::new(2.0, -3.0)] {
+            let got = mean_shift_isolated(&fields, start, 0.12 * 116.0, 25.0, Vec2::ZERO)
+                .expect("the pupil is seen");
+            assert!(
+                got.center.distance(p.pupils[0]) < 0.5,
+                "{} vs {}",
+                got.center,
+                p.pupils[0]
+            );
+            assert!(got.ellipse.axis_ratio() > 0.8, "{:?}", got.ellipse);
+        }
+        // Over the whole window, the reflection spoils the pupil.
+        let whole = mean_shift(&fields, p.pupils[0], 0.12 * 116.0, 25.0, Vec2::ZERO);
+        assert!(
+            whole.is_none_or(|m| m.center.distance(p.pupils[0]) > 1.0),
+            "{whole:?}"
+        );
     }
 
     #[test]

@@ -550,7 +550,7 @@ impl Tracker {
             let radius = (0.12 * ipd_img).max(6.0);
             // The head's last velocity tells how far it moved between the fields.
             let comp = face.head_vel * self.cfg.field_lag_s;
-            measured[e] = pupil::mean_shift(&self.fields, pred, radius, min_peak, comp)
+            measured[e] = pupil::mean_shift_isolated(&self.fields, pred, radius, min_peak, comp)
                 .filter(|p| p.center.distance(pred) < 0.3 * ipd_img);
             if measured[e].is_none() {
                 glare[e] = pupil::glare_at(&self.fields, pred, radius);
@@ -619,7 +619,8 @@ impl Tracker {
             for e in 0..2 {
                 if let Some(m) = measured[e] {
                     let radius = (0.12 * ipd_img).max(6.0);
-                    let again = pupil::mean_shift(&self.fields, m.center, radius, 0.0, head_vel * lag);
+                    let again =
+                        pupil::mean_shift_isolated(&self.fields, m.center, radius, 0.0, head_vel * lag);
                     if let Some(a) = again.filter(|a| a.peak >= 0.8 * m.peak) {
                         measured[e] = Some(a);
                         face.pupils[e].pos += a.center - m.center;
