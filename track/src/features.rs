@@ -257,7 +257,8 @@ impl ModelJets {
 /// Find each jet point near its guess by similarity against the bunch: from a few
 /// starts around the guess, every model jet is located by phase displacement, and the
 /// best-matching result wins (Wiskott's bunch graph search, one node at a time). Points
-/// are limited to `reach` pixels from their guess.
+/// are limited to `reach` pixels from their guess. The mid-lip points then take their
+/// place across the lip from its outline in this image ([`lip_edge`]).
 pub fn detect(
     pyr: &Pyramid,
     bank: &Bank,
@@ -318,6 +319,15 @@ pub fn detect(
                 }
             }
         }
+        if let (Some(k), true) = (contour_index(i), best.0 > f32::MIN)
+            && LIP_POINTS.contains(&i)
+        {
+            let (_, n) = model.contour.start(k, &out, best.1);
+            let range = LIP_EDGE_REACH * guess[10].distance(guess[11]);
+            if let Some(p) = lip_edge(&pyr.levels[0], best.1, n, range) {
+                best.1 = p;
+            }
+        }
         if best.0 > f32::MIN {
             out[i] = best.1;
             sims[i] = best.0 + prior(best.1.distance(guess[i]), reach);
@@ -326,6 +336,72 @@ pub fn detect(
         }
     }
     (out, sims)
+}
+
+/// The mid-lip points, whose place across the lip is taken from the lip's own edge
+/// after the bunch match ([`lip_edge`]).
+const LIP_POINTS: [usize; 6] = [15, 16, 17, 19, 20, 21];
+
+/// How far across the lip (in inter-pupil distances) its edge is looked for from the
+/// bunch's match.
+const LIP_EDGE_REACH: f32 = 0.03;
+
+/// The smallest bend of the profile across the lip (grey levels, second difference over
+/// [`LIP_EDGE_SPAN`]) that counts as the lip's edge; below it the bunch's match stands.
+const LIP_EDGE_MIN_BEND: f32 = 2.0;
+
+/// Half the span of the second difference across the lip, frame pixels: the shading from
+/// skin into lip is several pixels wide.
+const LIP_EDGE_SPAN: f32 = 1.5;
+
+/// Where the lip's edge is across it near `p`: where the dark field's profile along the
+/// unit normal `n` bends most strongly upwards (its largest second difference) within
+/// `range` frame pixels, to a fraction of a pixel. `None` without a clear one (a flat
+/// profile, or the largest bend at the range's end).
+///
+/// Why: the bunch match is where other faces' lip patches fit best, and lips differ in
+/// thickness, so on the shipped scripts the upper lip came out up to 2.6 px off (the
+/// same in every frame afterwards, since the calibration keeps it). Across a lip the
+/// skin's shading ramps down into the lip, which is flat, and back up past the lower
+/// lip: the lip's outline is where a ramp meets the flat lip, a knee of the profile
+/// that is the subject's own (measured with the dump_errors CSV of
+/// `sender/tests/accuracy.rs` and profiles across the true points). The profile is
+/// averaged over 9 px along the lip against noise.
+fn lip_edge(level: &crate::fields::Level, p: Vec2, n: Vec2, range: f32) -> Option<Vec2> {
+    let sample = |q: Vec2| -> f32 {
+        let x = (q.x - level.origin_x) / level.step;
+        let y = (q.y - level.origin_y) / level.step;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (ax, ay) = (x - x0, y - y0);
+        let at = |i: isize, j: isize| {
+            let i = i.clamp(0, level.width as isize - 1) as usize;
+            let j = j.clamp(0, level.height as isize - 1) as usize;
+            level.data[j * level.width + i]
+        };
+        let (i, j) = (x0 as isize, y0 as isize);
+        (at(i, j) * (1.0 - ax) + at(i + 1, j) * ax) * (1.0 - ay)
+            + (at(i, j + 1) * (1.0 - ax) + at(i + 1, j + 1) * ax) * ay
+    };
+    let u = n.perp();
+    let profile = |t: f32| -> f32 { (-4..=4).map(|a| sample(p + t * n + a as f32 * u)).sum::<f32>() / 9.0 };
+    const STEP: f32 = 0.5;
+    let steps = (range / STEP).ceil() as i32;
+    let bend = |t: f32| profile(t + LIP_EDGE_SPAN) - 2.0 * profile(t) + profile(t - LIP_EDGE_SPAN);
+    let g: Vec<f32> = (-steps..=steps).map(|k| bend(k as f32 * STEP)).collect();
+    let (kbest, &gbest) = g.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    if gbest < LIP_EDGE_MIN_BEND || kbest == 0 || kbest == g.len() - 1 {
+        return None;
+    }
+    // A parabola through the peak and its neighbours.
+    let (a, b, c) = (g[kbest - 1], gbest, g[kbest + 1]);
+    let den = a - 2.0 * b + c;
+    let frac = if den < 0.0 {
+        (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    let t = ((kbest as i32 - steps) as f32 + frac) * STEP;
+    Some(p + t * n)
 }
 
 /// How far below the best match's score a match still joins the detection's consensus.
@@ -682,6 +758,37 @@ mod tests {
 #[cfg(test)]
 mod contour_tests {
     use super::*;
+
+    #[test]
+    fn the_lip_edge_is_the_knee_where_the_shading_meets_the_lip() {
+        // Skin shading down into a flat lip whose outline is at frame y = 200.3: a ramp
+        // of 8 grey levels per frame pixel above it, flat below.
+        let edge = 200.3f32;
+        let mut level = crate::fields::Level {
+            width: 100,
+            height: 200,
+            step: 2.0,
+            origin_x: 0.5,
+            origin_y: 1.0,
+            data: vec![0.0; 100 * 200],
+        };
+        for j in 0..level.height {
+            let y = level.origin_y + level.step * j as f32;
+            for i in 0..level.width {
+                level.data[j * level.width + i] = 120.0 + 8.0 * (edge - y).max(0.0);
+            }
+        }
+        for start in [197.8f32, 200.0, 202.5] {
+            let p = lip_edge(&level, Vec2::new(100.0, start), Vec2::Y, 3.5).expect("an edge");
+            // The level has a pixel every 2 frame pixels and its bilinear profile bends
+            // at its pixels, so a sharp knee is found to within one of them.
+            assert!((p.y - edge).abs() < 0.8, "from {start}: {p}");
+            assert!((p.x - 100.0).abs() < 1e-4, "moves across only");
+        }
+        // A flat patch has none.
+        level.data.iter_mut().for_each(|v| *v = 120.0);
+        assert!(lip_edge(&level, Vec2::new(100.0, 200.0), Vec2::Y, 3.5).is_none());
+    }
 
     #[test]
     fn contour_parameters_round_trip_through_the_start() {
