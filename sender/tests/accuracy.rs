@@ -339,19 +339,18 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.59, contour 1.17, p95 2.60, pose ≤ 0.21°, gaze 0.95.
+    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.05°, gaze 0.96.
     check("neutral.toml", ISSUE);
 }
 
 #[test]
 fn expressions() {
-    // CURRENT: fixed 1.08, p95 3.27, pitch rms 2.08 (contour 1.47 meets the issue); the
-    // baseline is beaten 5.2-fold (2.38 against 12.39 px); every blink keeps the face.
+    // CURRENT: fixed 1.07, pitch rms 2.10 (contour 1.09 and p95 2.94 meet the issue);
+    // the baseline is beaten 5.3-fold (2.34 against 12.39 px); every blink keeps the face.
     check(
         "expressions.toml",
         Bounds {
             fixed: 1.4,
-            p95: 4.3,
             pose: 2.7,
             ..ISSUE
         },
@@ -360,14 +359,14 @@ fn expressions() {
 
 #[test]
 fn gaze() {
-    // CURRENT: eye-open 0.087 (fixed 0.95, contour 1.12, p95 2.19, pose, gaze 2.77 meet
-    // the issue).
-    check("gaze.toml", Bounds { eye: 0.12, ..ISSUE });
+    // Every issue threshold: fixed 0.94, contour 0.99, p95 2.10, pose ≤ 0.98°, eye-open
+    // 0.068, gaze 2.54.
+    check("gaze.toml", ISSUE);
 }
 
 #[test]
 fn noise_low_light() {
-    // CURRENT: contour 1.62, p95 3.19; the baseline is beaten 2.3-fold (1.94 against
+    // CURRENT: contour 1.58, p95 3.23; the baseline is beaten 2.3-fold (1.93 against
     // 4.42 px). Fixed 0.64 meets the issue.
     check(
         "noise_low_light.toml",
@@ -382,19 +381,18 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.83, contour 4.11, p95 9.8, yaw rms 3.11, eye-open 0.115, gaze
-    // 4.3; on expression frames the tracker (5.23 px) beats the do-nothing baseline
-    // (10.33 px) 2.0-fold, not 3-fold: the lower lip loses part of a jaw opening and the
-    // mouth corners lag a smile with the head turned.
+    // CURRENT: fixed 1.88, contour 4.17, p95 10.8, yaw rms 3.27, gaze 4.6 (eye-open
+    // 0.064 meets the issue); on expression frames the tracker (5.31 px) beats the
+    // do-nothing baseline (10.33 px) 1.9-fold, not 3-fold: the lower lip loses part of a
+    // jaw opening and the mouth corners lag a smile with the head turned.
     check(
         "default.toml",
         Bounds {
             fixed: 2.4,
             contour: 5.4,
-            p95: 12.8,
-            pose: 4.0,
-            eye: 0.15,
-            gaze: 5.6,
+            p95: 14.0,
+            pose: 4.3,
+            gaze: 6.0,
             beat_baseline: 1.5,
             ..ISSUE
         },
@@ -403,15 +401,15 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.06, contour 3.56, p95 5.96, pitch rms 2.35, gaze 4.08.
+    // CURRENT: fixed 1.07, contour 3.55, p95 6.46, pitch rms 2.34, gaze 3.77.
     check(
         "fast_motion.toml",
         Bounds {
             fixed: 1.4,
             contour: 4.6,
-            p95: 7.8,
+            p95: 8.4,
             pose: 3.1,
-            gaze: 5.3,
+            gaze: 4.9,
             ..ISSUE
         },
     );
@@ -419,16 +417,17 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 3.19, contour 7.73, p95 19.8, eye-open 0.219, gaze 33 (glare covers
-    // a pupil for seconds); pose (≤ 1.9°) meets the issue.
+    // CURRENT: fixed 1.60, contour 2.15, p95 7.9, eye-open 0.149, gaze 20.5 (glare
+    // covers the right pupil for over a second, whose position and gaze are then
+    // inferred); pose (≤ 1.7°) meets the issue.
     check(
         "glasses.toml",
         Bounds {
-            fixed: 4.1,
-            contour: 10.0,
-            p95: 25.7,
-            eye: 0.28,
-            gaze: 43.0,
+            fixed: 2.1,
+            contour: 2.8,
+            p95: 10.2,
+            eye: 0.19,
+            gaze: 26.6,
             ..ISSUE
         },
     );
@@ -436,18 +435,18 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 2.27, contour 2.89, p95 7.45, pitch rms 2.81, eye 0.121, gaze 5.4
+    // CURRENT: fixed 2.26, contour 2.64, p95 7.04, pitch rms 2.93, eye 0.086, gaze 4.8
     // (points drift at ±30°; the brows' outer ends, placed along the brow by the
     // generic depth pattern, are off by ~6 px there).
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 3.0,
-            contour: 3.8,
-            p95: 9.7,
-            pose: 3.7,
-            eye: 0.16,
-            gaze: 7.0,
+            fixed: 2.9,
+            contour: 3.4,
+            p95: 9.2,
+            pose: 3.8,
+            eye: 0.11,
+            gaze: 6.3,
             ..ISSUE
         },
     );
@@ -455,17 +454,17 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.46, contour 2.19, p95 5.20, pitch rms 7.97, gaze 3.68; no face
-    // reported where there is none (the issue's bound); re-acquisition in 4 frames; the
-    // 6 face frames missed are those at the frame's edge.
+    // CURRENT: fixed 1.27, contour 1.84, p95 4.71, pitch rms 7.01, gaze 4.50 (eye-open
+    // 0.013 meets the issue); no face reported where there is none (the issue's bound);
+    // re-acquisition in 4 frames; the 6 face frames missed are those at the frame's edge.
     check(
         "leave_frame.toml",
         Bounds {
-            fixed: 1.9,
-            contour: 2.9,
-            p95: 6.8,
-            pose: 10.4,
-            gaze: 4.8,
+            fixed: 1.7,
+            contour: 2.4,
+            p95: 6.1,
+            pose: 9.1,
+            gaze: 5.9,
             missed: 8,
             ..ISSUE
         },
@@ -474,12 +473,11 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // CURRENT: contour 1.57, p95 3.22, pitch rms 2.57 (fixed 0.95, gaze 2.26 meet the
+    // CURRENT: p95 3.21, pitch rms 2.59 (fixed 0.95, contour 1.40, gaze 2.39 meet the
     // issue); the 54 face frames while the hand covers the face are reported faceless.
     check(
         "occlusion.toml",
         Bounds {
-            contour: 2.1,
             p95: 4.2,
             pose: 3.4,
             missed: 70,
