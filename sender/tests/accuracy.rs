@@ -401,7 +401,7 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.07, contour 3.55, p95 6.46, pitch rms 2.34, gaze 3.77.
+    // CURRENT: fixed 1.07, contour 3.47, p95 6.43, pitch rms 2.34, gaze 3.66.
     check(
         "fast_motion.toml",
         Bounds {
@@ -417,17 +417,17 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 1.60, contour 2.15, p95 7.9, eye-open 0.149, gaze 20.5 (glare
-    // covers the right pupil for over a second, whose position and gaze are then
-    // inferred); pose (≤ 1.7°) meets the issue.
+    // CURRENT: fixed 1.40, contour 2.03, p95 6.8, eye-open 0.134, gaze 15.2 (glare
+    // covers the right pupil for over a second; the pupil then follows the glare and
+    // its gaze is off); pose (≤ 1.8°) meets the issue.
     check(
         "glasses.toml",
         Bounds {
-            fixed: 2.1,
-            contour: 2.8,
-            p95: 10.2,
-            eye: 0.19,
-            gaze: 26.6,
+            fixed: 1.8,
+            contour: 2.6,
+            p95: 8.9,
+            eye: 0.17,
+            gaze: 19.7,
             ..ISSUE
         },
     );

@@ -34,6 +34,15 @@ pub struct PupilConfig {
     pub max_tilt_deg: f32,
     /// Largest area ratio of the two pupils of a pair.
     pub max_area_ratio: f32,
+    /// Smallest [`dark_contrast`] of a pupil measured while tracking ([`dark_enough`]):
+    /// below it the blob is glare on glasses, not a pupil. Lower than a detection
+    /// candidate's 0.28: a tracked pupil may be partly lidded or blurred by motion
+    /// (behind the lenses of `glasses` pupils measure 0.10–0.19, the glare beside them
+    /// 0.01–0.07; bare pupils 0.19–0.39).
+    pub min_dark_tracking: f32,
+    /// Below this [`dark_contrast`] a tracked pupil may be glare beside the pupil: a
+    /// dark pupil candidate near the prediction then takes over.
+    pub clear_dark_tracking: f32,
 }
 
 impl Default for PupilConfig {
@@ -48,6 +57,8 @@ impl Default for PupilConfig {
             ipd_range: [30.0, 300.0],
             max_tilt_deg: 40.0,
             max_area_ratio: 4.0,
+            min_dark_tracking: 0.085,
+            clear_dark_tracking: 0.2,
         }
     }
 }
@@ -333,6 +344,23 @@ fn robust_peak(values: impl Iterator<Item = f32>) -> f32 {
 /// under off-axis light) and a glare spot of the on-axis ring on glasses does not.
 pub fn dark_pupil(fields: &Fields, b: &Blob) -> bool {
     dark_contrast(fields, b) >= 0.28
+}
+
+/// Whether a measured pupil is dark enough in the dark field to be one
+/// ([`dark_contrast`] of its ellipse at least `min`), read where the head moved it to
+/// in the dark field (`comp`, as for [`mean_shift`]).
+pub fn dark_enough(fields: &Fields, p: &Pupil, min: f32, comp: Vec2) -> bool {
+    let b = Blob {
+        ellipse: Ellipse {
+            center: p.ellipse.center + comp,
+            ..p.ellipse
+        },
+        area: p.area,
+        contrast: p.peak,
+        peak: p.peak,
+        dark: 0.0,
+    };
+    dark_contrast(fields, &b) >= min
 }
 
 /// How much darker the dark field is inside a blob than around it, relative to around
@@ -688,6 +716,13 @@ pub(crate) mod tests {
             );
             assert!(got.ellipse.axis_ratio() > 0.8, "{:?}", got.ellipse);
         }
+        // The pupil is dark in the dark field, the reflection is not.
+        let at = |c: Vec2| mean_shift_isolated(&fields, c, 0.12 * 116.0, 25.0, Vec2::ZERO).unwrap();
+        let (pupil, glare) = (at(p.pupils[0]), at(glare));
+        assert!(glare.center.distance(p.pupils[0]) > 15.0, "{glare:?}");
+        let cfg = PupilConfig::default();
+        assert!(dark_enough(&fields, &pupil, cfg.clear_dark_tracking, Vec2::ZERO));
+        assert!(!dark_enough(&fields, &glare, cfg.min_dark_tracking, Vec2::ZERO));
         // Over the whole window, the reflection spoils the pupil.
         let whole = mean_shift(&fields, p.pupils[0], 0.12 * 116.0, 25.0, Vec2::ZERO);
         assert!(

@@ -533,6 +533,10 @@ impl Tracker {
         let mut measured: [Option<Pupil>; 2] = [None, None];
         let mut glare = [false; 2];
         let mut at_edge = [false; 2];
+        let mut candidates: Option<Vec<pupil::Blob>> = None;
+        // Pupils handed over from glare to a candidate this frame: their jump is not
+        // the head's motion.
+        let mut handed = [false; 2];
         for e in 0..2 {
             face.pupils[e].predict(dt, Vec2::ZERO);
             let pred = face.pupils[e].pos;
@@ -552,14 +556,51 @@ impl Tracker {
             let comp = face.head_vel * self.cfg.field_lag_s;
             measured[e] = pupil::mean_shift_isolated(&self.fields, pred, radius, min_peak, comp)
                 .filter(|p| p.center.distance(pred) < 0.3 * ipd_img);
-            if measured[e].is_none() {
+            // A pupil is black in the dark field; the on-axis ring's reflection on a lens
+            // is not (it lights the bright field alone). Mean shift follows such glare
+            // while it covers the pupil and then drifts off with the lens (`glasses`:
+            // both pupils 20–28 px off on the glare for 30 frames after it uncovered
+            // them). A blob that is not clearly dark hands over to a pupil candidate
+            // (a dark one) near the prediction, if there is one; a blob that is not dark
+            // at all is glare, and the pupil counts as covered.
+            if let Some(m) = measured[e]
+                && !pupil::dark_enough(&self.fields, &m, self.cfg.pupil.clear_dark_tracking, comp)
+            {
+                let cands =
+                    candidates.get_or_insert_with(|| pupil::candidates(&self.fields, &self.cfg.pupil));
+                let near = cands
+                    .iter()
+                    .filter(|c| c.ellipse.center.distance(pred) < 0.3 * ipd_img)
+                    .filter(|c| c.ellipse.center.distance(m.center) > c.ellipse.major.max(2.0))
+                    .min_by(|a, b| {
+                        a.ellipse
+                            .center
+                            .distance(pred)
+                            .total_cmp(&b.ellipse.center.distance(pred))
+                    });
+                if let Some(c) = near
+                    && let Some(p) =
+                        pupil::mean_shift_isolated(&self.fields, c.ellipse.center, radius, min_peak, comp)
+                {
+                    measured[e] = Some(p);
+                    handed[e] = true;
+                }
+            }
+            if measured[e].is_some_and(|p| {
+                !pupil::dark_enough(&self.fields, &p, self.cfg.pupil.min_dark_tracking, comp)
+            }) {
+                measured[e] = None;
+                glare[e] = true;
+            }
+            if measured[e].is_none() && !glare[e] {
                 glare[e] = pupil::glare_at(&self.fields, pred, radius);
             }
         }
-        let head = match (measured[0], measured[1]) {
+        let moved: [Option<Pupil>; 2] = std::array::from_fn(|e| measured[e].filter(|_| !handed[e]));
+        let head = match (moved[0], moved[1]) {
             (Some(r), Some(l)) => Similarity::between(before, [r.center, l.center]),
             (Some(p), None) | (None, Some(p)) => {
-                let e = if measured[0].is_some() { 0 } else { 1 };
+                let e = if moved[0].is_some() { 0 } else { 1 };
                 let d = p.center - before[e];
                 Similarity {
                     from: Vec2::ZERO,
