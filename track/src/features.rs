@@ -76,7 +76,8 @@ impl ContourParams {
 /// place along it taken from the face model (see [`FeatureTracks::measure`]).
 pub const BROW_ENDS: [(usize, usize); 2] = [(0, 2), (5, 3)];
 
-fn contour_index(i: usize) -> Option<usize> {
+/// The index in [`CONTOUR`] of contour point `i`, if it is one.
+pub fn contour_index(i: usize) -> Option<usize> {
     CONTOUR.iter().position(|&(c, _, _)| c == i)
 }
 
@@ -407,6 +408,94 @@ pub struct FeatureTracks {
     /// Whether the brows' outer ends take their place along the brow from the face
     /// model ([`BROW_ENDS`]): only once the model is the subject's own calibration.
     pub brow_ends_from_model: bool,
+    /// Each mid-lip point's offset across the mouth from its lip's inner edge (the
+    /// slit's, [`crate::mouth`]), in inter-pupil distances, by [`CONTOUR`] index
+    /// (entries 0 and 1, the brows, unused): measured on the subject when the tracks
+    /// start and again at calibration. `None` where no slit was seen then.
+    pub lips: [Option<f32>; 8],
+}
+
+/// Where the slit is looked for across the mouth, and how wide the lips' tissue is, in
+/// inter-pupil distances; how dark it must be, in grey levels.
+const SLIT_REACH: f32 = 0.35;
+const SLIT_TISSUE: f32 = 0.12;
+const SLIT_MIN_CONTRAST: f32 = 10.0;
+/// A slit this much darker than the lips (grey levels, and as a fraction of the lips'
+/// brightness) is an open mouth, whose edges are sharp; below, a closed mouth's line
+/// and the lips' shading blur into one shallow band whose edges wander, and the jets
+/// measure the lips instead.
+const SLIT_OPEN_CONTRAST: f32 = 30.0;
+const SLIT_OPEN_RELATIVE: f32 = 0.66;
+/// An open mouth's slit is at least this wide (inter-pupil distances; a closed mouth's
+/// line, blurred by the field's row pitch, is half of it) and straddles the corners'
+/// line within this much (a dark band wholly below it is the lower lip's shading).
+const SLIT_OPEN_WIDTH: f32 = 0.08;
+const SLIT_STRADDLE: f32 = 0.03;
+/// Farthest a mid-lip point measured on the slit may be from where the neutral model
+/// puts it (at the corners' measured line), inter-pupil distances: a 0.6 jaw opening
+/// moves the lower lip by about 0.2. (No bound from its prediction: a lip that lagged
+/// an opening must be able to catch up.)
+const SLIT_REACH_NEUTRAL: f32 = 0.3;
+/// Farthest a mouth point's jet measurement may be from its neutral place before it is
+/// taken for lost (see [`FeatureTracks::measure`]), inter-pupil distances.
+const MOUTH_REACH: f32 = 0.3;
+/// The upper to lower lip distance (inter-pupil distances) within which the slit is
+/// looked for between them: about 0.22 closed, 0.37 at a 0.6 jaw opening.
+const SLIT_SPAN: (f32, f32) = (0.08, 0.5);
+
+/// The lower-lip point across the mouth from each upper-lip point, by [`CONTOUR`] index
+/// (15 ↔ 21, 16 ↔ 20, 17 ↔ 19), and the reverse.
+fn lip_pair(k: usize) -> usize {
+    match k {
+        2 => 7,
+        3 => 6,
+        4 => 5,
+        5 => 4,
+        6 => 3,
+        7 => 2,
+        _ => k,
+    }
+}
+
+/// The slit across mid-lip point `k` (a [`CONTOUR`] index ≥ 2), at its place along the
+/// corners' line in `ends`, looked for between where `lips` puts the upper and lower
+/// lip there; with the line's foot point and unit normal.
+fn slit_at(
+    pyr: &Pyramid,
+    contour: &ContourParams,
+    k: usize,
+    ends: &[Vec2; NUM_POINTS],
+    lips: &[Vec2; NUM_POINTS],
+    ipd: f32,
+) -> (Option<crate::mouth::Slit>, Vec2, Vec2) {
+    let (c, a, b) = CONTOUR[k];
+    let ab = ends[b] - ends[a];
+    let u = ab / ab.length().max(1e-6);
+    let n = u.perp();
+    let on = ends[a] + contour.0[k] * ab;
+    let here = (lips[c] - on).dot(n);
+    let there = (lips[CONTOUR[lip_pair(k)].0] - on).dot(n);
+    // Lips lost (crossed, or further apart than any jaw opening puts them) give no
+    // window: the jets and the neutral model find them again first.
+    let span = if k < 5 { there - here } else { here - there };
+    if !(SLIT_SPAN.0 * ipd..=SLIT_SPAN.1 * ipd).contains(&span) {
+        return (None, on, n);
+    }
+    let slit = crate::mouth::measure(
+        &pyr.levels[0],
+        on,
+        n,
+        u,
+        // Between the lips, nearer the upper's outer contour (the upper lip is the
+        // thinner): the chin's and the philtrum's shading, beyond them, can be darker
+        // than a closed mouth's line.
+        (here + 0.2 * (there - here), here + 0.7 * (there - here)),
+        SLIT_REACH * ipd,
+        SLIT_TISSUE * ipd,
+        2.0,
+        SLIT_MIN_CONTRAST,
+    );
+    (slit, on, n)
 }
 
 impl FeatureTracks {
@@ -435,7 +524,29 @@ impl FeatureTracks {
             last: reference,
             contour,
             brow_ends_from_model: false,
+            lips: [None; 8],
         }
+        .with_lips(points)
+    }
+
+    /// [`FeatureTracks::with_lips`] in place (at calibration).
+    pub fn measure_lips(&mut self, points: &[Vec2; NUM_POINTS]) {
+        *self = std::mem::replace(self, self.clone()).with_lips(points);
+    }
+
+    /// Measure the mid-lip points' thickness at `points` (the detected or calibrated
+    /// neutral face, [`FeatureTracks::lips`]): a closed mouth's inner lip edges are its
+    /// line, which runs through the corners.
+    pub fn with_lips(mut self, points: &[Vec2; NUM_POINTS]) -> FeatureTracks {
+        let ipd = points[10].distance(points[11]).max(1.0);
+        for k in 2..CONTOUR.len() {
+            let (c, a, b) = CONTOUR[k];
+            let ab = points[b] - points[a];
+            let n = (ab / ab.length().max(1e-6)).perp();
+            let on = points[a] + self.contour.0[k] * ab;
+            self.lips[k] = Some((points[c] - on).dot(n) / ipd);
+        }
+        self
     }
 
     /// Equation 2 for every point: its own (non-rigid) velocity plus the head motion
@@ -473,7 +584,7 @@ impl FeatureTracks {
         // its calibrated jet poorly is also looked for from where the neutral face model
         // puts it, which recovers a point that slid off its feature.
         let anchor = cfg.anchor_reach * bank.scale * crate::gabor::NORM_IPD;
-        let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
+        let one_jet = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
             let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
             if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
@@ -502,6 +613,19 @@ impl FeatureTracks {
                 similarity: s_ref,
             }
         };
+        // A mouth point further from its neutral place than any expression moves it
+        // has slid onto another feature (the chin's shading, a lip of the wrong side),
+        // where it can match its jet well enough never to be recovered by similarity:
+        // it is looked for from the neutral model's position instead.
+        let reach = MOUTH_REACH * bank.scale * crate::gabor::NORM_IPD;
+        let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
+            let m = one_jet(i, start, normal, fallback);
+            if i >= 14 && m.pos.distance(fallback) > reach {
+                let (pos, similarity) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
+                return Measured { pos, similarity };
+            }
+            m
+        };
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && contour_index(i).is_none()) {
             let brow_end = BROW_ENDS
                 .iter()
@@ -520,11 +644,34 @@ impl FeatureTracks {
                 None => one(i, self.filters[i].pos, None, neutral[i]),
             });
         }
+        let predicted = self.positions();
+        let ipd = bank.scale * crate::gabor::NORM_IPD;
         let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
         for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {
             let (start, n) = self.contour.start(k, &ends, self.filters[c].pos);
             let (fallback, _) = self.contour.start(k, &ends, neutral[c]);
-            out[c] = Some(one(c, start, Some(n), fallback));
+            let mut m = one(c, start, Some(n), fallback);
+            // A mid-lip point sits its calibrated lip thickness from the slit's edge.
+            if let Some(thick) = self.lips[k] {
+                let (slit, on, n) = slit_at(pyr, &self.contour, k, &ends, &predicted, ipd);
+                let open = |s: &crate::mouth::Slit| {
+                    s.contrast >= SLIT_OPEN_CONTRAST.max(SLIT_OPEN_RELATIVE * s.tissue)
+                        && s.bottom - s.top >= SLIT_OPEN_WIDTH * ipd
+                        && s.top <= SLIT_STRADDLE * ipd
+                        && s.bottom >= -SLIT_STRADDLE * ipd
+                };
+                if let Some(s) = slit.filter(open) {
+                    let upper = k < 5;
+                    let edge = if upper { s.top } else { s.bottom };
+                    let p = on + (edge + thick * ipd) * n;
+                    // Further from the neutral face than any expression moves it, the
+                    // slit's edge is another dark structure (a fold, a nostril).
+                    if p.distance(fallback) <= SLIT_REACH_NEUTRAL * ipd {
+                        m.pos = p;
+                    }
+                }
+            }
+            out[c] = Some(m);
         }
         out
     }

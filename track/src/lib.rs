@@ -15,6 +15,7 @@ pub mod gabor;
 pub mod gaze;
 pub mod jet;
 pub mod kalman;
+pub mod mouth;
 pub mod pattern;
 pub mod pose;
 pub mod pupil;

@@ -639,8 +639,14 @@ impl Tracker {
             8 | 9 => measured[1].is_none(),
             _ => false,
         };
+        // The mid-lip points do not weigh in the frame's pose: a jaw opening moves the
+        // lower lip by a fifth of the inter-pupil distance, and the lips pulled the pitch
+        // with it, and with the pose the neutral model the mouth corners are looked for
+        // from (default: lower lip and corners 3–10 px further off).
         let weights: [f32; NUM_POINTS] = std::array::from_fn(|i| {
-            if sims[i] >= self.cfg.verify.min_similarity {
+            if features::contour_index(i).is_some_and(|k| k >= 2) {
+                0.0
+            } else if sims[i] >= self.cfg.verify.min_similarity {
                 POSE_WEIGHTS[i]
                     * if unseen_corner(i) {
                         UNSEEN_CORNER_WEIGHT
@@ -799,6 +805,7 @@ impl Tracker {
                     face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);
                 }
                 self.reference = Some(face.features.reference);
+                face.features.measure_lips(&points);
                 face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
                 let init = PoseFit::from_corners(&points, &new_layout).through(self.cfg.camera);

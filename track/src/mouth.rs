@@ -1,0 +1,204 @@
+//! The mouth's slit: the dark line between the lips (closed) or the dark opening
+//! (open), measured directly in the dark field along the normal of the mouth corners'
+//! line.
+//!
+//! A lip point's jet is learned on the neutral face, and an open jaw or a smile changes
+//! its patch beyond recognition (the dark opening fills it): matched against that jet, a
+//! lower lip stays where the closed mouth had it (17 px off at a 0.6 jaw opening on
+//! `default`). The slit does not change its nature: it is the darkest structure of the
+//! lower face under the active-IR light, closed or open, and its edges are the lips'
+//! inner contours. The outer contour points (the protocol's mid-lip points) sit a lip's
+//! thickness away from them, which a jaw opening leaves nearly as it was; that thickness
+//! is measured on the subject at calibration, so nothing here is learned from truth.
+
+use glam::Vec2;
+
+use crate::fields::Level;
+
+/// Bilinear sample of a pyramid level at frame point `p` (clamped to the level).
+fn sample(level: &Level, p: Vec2) -> f32 {
+    let x = ((p.x - level.origin_x) / level.step).clamp(0.0, level.width as f32 - 1.001);
+    let y = ((p.y - level.origin_y) / level.step).clamp(0.0, level.height as f32 - 1.001);
+    let (i, j) = (x.floor() as usize, y.floor() as usize);
+    let (fx, fy) = (x - i as f32, y - j as f32);
+    let w = level.width;
+    let d = &level.data;
+    let a = d[j * w + i] * (1.0 - fx) + d[j * w + i + 1] * fx;
+    let b = d[(j + 1) * w + i] * (1.0 - fx) + d[(j + 1) * w + i + 1] * fx;
+    a * (1.0 - fy) + b * fy
+}
+
+/// The slit's two edges across one point of the mouth, as offsets along `n` from `on`
+/// (frame pixels; `n` points down the face, so `top < bottom`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Slit {
+    /// Offset of the upper lip's inner edge.
+    pub top: f32,
+    /// Offset of the lower lip's inner edge.
+    pub bottom: f32,
+    /// Grey levels between the lips' tissue and the slit's darkest point.
+    pub contrast: f32,
+    /// The lips' tissue brightness (the dimmer side's), grey levels.
+    pub tissue: f32,
+}
+
+/// Profile samples per frame pixel across the mouth.
+const STEPS_PER_PX: f32 = 1.0;
+
+/// Measure the slit across the mouth at `on` along the unit normal `n`, looking for its
+/// darkest point between offsets `lo` and `hi` (where the lips are predicted) and its
+/// edges within `reach` pixels of `on`; `along` is the unit direction of the corners'
+/// line, along which the profile is averaged over ±`width` pixels (noise). An edge is
+/// where the profile crosses halfway between the darkest point and the brightest tissue
+/// within `tissue` pixels of it on its side (so `tissue` must exceed the widest
+/// opening looked for; a wider one reads as no contrast, and the jets stand). `None` when there is no slit darker than its
+/// surround by `min_contrast` grey levels.
+#[allow(clippy::too_many_arguments)]
+pub fn measure(
+    level: &Level,
+    on: Vec2,
+    n: Vec2,
+    along: Vec2,
+    (lo, hi): (f32, f32),
+    reach: f32,
+    tissue: f32,
+    width: f32,
+    min_contrast: f32,
+) -> Option<Slit> {
+    let count = (2.0 * reach * STEPS_PER_PX).ceil() as usize + 1;
+    if count < 5 || !(reach.is_finite() && lo.is_finite() && hi.is_finite()) {
+        return None;
+    }
+    let s_of = |k: usize| -reach + k as f32 / STEPS_PER_PX;
+    let mut raw = Vec::with_capacity(count);
+    for k in 0..count {
+        let p = on + s_of(k) * n;
+        raw.push(
+            (sample(level, p - width * along) + sample(level, p) + sample(level, p + width * along)) / 3.0,
+        );
+    }
+    // [1 2 1] smoothing against sensor noise.
+    let prof: Vec<f32> = (0..count)
+        .map(|k| {
+            let a = raw[k.saturating_sub(1)];
+            let b = raw[(k + 1).min(count - 1)];
+            0.25 * (a + 2.0 * raw[k] + b)
+        })
+        .collect();
+    let idx = |s: f32| {
+        ((s + reach) * STEPS_PER_PX)
+            .round()
+            .clamp(0.0, count as f32 - 1.0) as usize
+    };
+    let (a, b) = (idx(lo.min(hi)), idx(lo.max(hi)));
+    let kmin = (a..=b).min_by(|&x, &y| prof[x].total_cmp(&prof[y]))?;
+    let dark = prof[kmin];
+    let span = (tissue * STEPS_PER_PX).ceil() as usize;
+    let up_ref = prof[kmin.saturating_sub(span)..=kmin]
+        .iter()
+        .copied()
+        .fold(f32::MIN, f32::max);
+    let down_ref = prof[kmin..=(kmin + span).min(count - 1)]
+        .iter()
+        .copied()
+        .fold(f32::MIN, f32::max);
+    let contrast = (up_ref - dark).min(down_ref - dark);
+    if contrast < min_contrast {
+        return None;
+    }
+    // Walk out of the slit to the halfway crossing, interpolated between samples.
+    let cross = |dir: isize, reference: f32| -> Option<f32> {
+        let thr = dark + 0.5 * (reference - dark);
+        let mut k = kmin as isize;
+        loop {
+            let next = k + dir;
+            if next < 0 || next >= count as isize {
+                return None;
+            }
+            let (v0, v1) = (prof[k as usize], prof[next as usize]);
+            if v1 >= thr {
+                let f = ((thr - v0) / (v1 - v0).max(1e-3)).clamp(0.0, 1.0);
+                return Some(s_of(k as usize) + dir as f32 * f / STEPS_PER_PX);
+            }
+            k = next;
+        }
+    };
+    Some(Slit {
+        top: cross(-1, up_ref)?,
+        bottom: cross(1, down_ref)?,
+        contrast,
+        tissue: up_ref.min(down_ref),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn level(f: impl Fn(f32, f32) -> f32) -> Level {
+        let (w, h) = (80, 60);
+        let mut data = vec![0.0; w * h];
+        for j in 0..h {
+            for i in 0..w {
+                data[j * w + i] = f(1.0 + i as f32, 1.0 + j as f32);
+            }
+        }
+        Level {
+            width: w,
+            height: h,
+            step: 1.0,
+            origin_x: 1.0,
+            origin_y: 1.0,
+            data,
+        }
+    }
+
+    #[test]
+    fn an_open_mouth_gives_its_edges() {
+        // Skin 150, lips 130 from y 20 to 44, the opening (40) from y 28 to 37.
+        let l = level(|_, y| {
+            if (28.0..37.0).contains(&y) {
+                40.0
+            } else if (20.0..44.0).contains(&y) {
+                130.0
+            } else {
+                150.0
+            }
+        });
+        let s = measure(
+            &l,
+            Vec2::new(40.0, 30.0),
+            Vec2::Y,
+            Vec2::X,
+            (-6.0, 8.0),
+            20.0,
+            12.0,
+            2.0,
+            10.0,
+        )
+        .unwrap();
+        // The edges sit within a pixel of the opening's (smoothing blurs by one).
+        assert!((s.top - (27.5 - 30.0)).abs() < 1.0, "{s:?}");
+        assert!((s.bottom - (36.5 - 30.0)).abs() < 1.0, "{s:?}");
+        assert!(s.contrast > 80.0);
+    }
+
+    #[test]
+    fn no_slit_is_none() {
+        let l = level(|_, _| 120.0);
+        assert!(
+            measure(
+                &l,
+                Vec2::new(40.0, 30.0),
+                Vec2::Y,
+                Vec2::X,
+                (-6.0, 8.0),
+                20.0,
+                8.0,
+                2.0,
+                10.0
+            )
+            .is_none()
+        );
+    }
+}
