@@ -436,12 +436,30 @@ const SLIT_STRADDLE: f32 = 0.03;
 /// moves the lower lip by about 0.2. (No bound from its prediction: a lip that lagged
 /// an opening must be able to catch up.)
 const SLIT_REACH_NEUTRAL: f32 = 0.3;
+/// How far from the slit the tissue beside it is looked for when following it to a
+/// corner (and twice and three times that), inter-pupil distances.
+const SLIT_CORNER_TISSUE: f32 = 0.05;
+/// Over how much of the slit (inter-pupil distances) its contrast is remembered when
+/// looking for where it falls to half at a corner.
+const SLIT_CORNER_WINDOW: f32 = 0.08;
+/// A slit's end is taken for a corner only this near (inter-pupil distances) the
+/// corner's prediction and its jet's measurement: further, the slit ran into a fold or
+/// stopped at a narrowing, and the jet's measurement stands.
+const SLIT_CORNER_STEP: f32 = 0.1;
 /// Farthest a mouth point's jet measurement may be from its neutral place before it is
 /// taken for lost (see [`FeatureTracks::measure`]), inter-pupil distances.
 const MOUTH_REACH: f32 = 0.3;
 /// The upper to lower lip distance (inter-pupil distances) within which the slit is
 /// looked for between them: about 0.22 closed, 0.37 at a 0.6 jaw opening.
 const SLIT_SPAN: (f32, f32) = (0.08, 0.5);
+
+/// Whether a slit is an open mouth's (see [`SLIT_OPEN_CONTRAST`] and the following).
+fn is_open(s: &crate::mouth::Slit, ipd: f32) -> bool {
+    s.contrast >= SLIT_OPEN_CONTRAST.max(SLIT_OPEN_RELATIVE * s.tissue)
+        && s.bottom - s.top >= SLIT_OPEN_WIDTH * ipd
+        && s.top <= SLIT_STRADDLE * ipd
+        && s.bottom >= -SLIT_STRADDLE * ipd
+}
 
 /// The lower-lip point across the mouth from each upper-lip point, by [`CONTOUR`] index
 /// (15 ↔ 21, 16 ↔ 20, 17 ↔ 19), and the reverse.
@@ -646,6 +664,40 @@ impl FeatureTracks {
         }
         let predicted = self.positions();
         let ipd = bank.scale * crate::gabor::NORM_IPD;
+        // An open mouth's corners are where its opening ends: a smile moves a corner's
+        // patch along the lips, where its neutral jet stays behind (8–10 px on
+        // `default`). A closed mouth's line ends in a corner dot and a fainter crease
+        // beyond, between which its end wanders, so the jets measure it then.
+        let centre_open = self.lips[3].is_some()
+            && slit_at(pyr, &self.contour, 3, &predicted, &predicted, ipd)
+                .0
+                .is_some_and(|s| is_open(&s, ipd));
+        if centre_open {
+            let (r, l) = (predicted[14], predicted[18]);
+            let u = (l - r).normalize_or_zero();
+            let centre = (predicted[16] + predicted[20]) / 2.0;
+            for (i, dir) in [(14usize, -u), (18, u)] {
+                let half = (predicted[i] - centre).dot(dir).max(0.1 * ipd);
+                let end = crate::mouth::slit_end(
+                    &pyr.levels[0],
+                    centre,
+                    dir,
+                    (0.6 * half, 1.5 * half),
+                    1.0,
+                    SLIT_CORNER_TISSUE * ipd,
+                    SLIT_CORNER_WINDOW * ipd,
+                    SLIT_MIN_CONTRAST,
+                )
+                .filter(|&p| {
+                    p.distance(predicted[i]) <= SLIT_CORNER_STEP * ipd
+                        && p.distance(neutral[i]) <= MOUTH_REACH * ipd
+                        && out[i].is_some_and(|m| m.pos.distance(p) <= SLIT_CORNER_STEP * ipd)
+                });
+                if let (Some(p), Some(m)) = (end, out[i].as_mut()) {
+                    m.pos = p;
+                }
+            }
+        }
         let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
         for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {
             let (start, n) = self.contour.start(k, &ends, self.filters[c].pos);
@@ -654,13 +706,7 @@ impl FeatureTracks {
             // A mid-lip point sits its calibrated lip thickness from the slit's edge.
             if let Some(thick) = self.lips[k] {
                 let (slit, on, n) = slit_at(pyr, &self.contour, k, &ends, &predicted, ipd);
-                let open = |s: &crate::mouth::Slit| {
-                    s.contrast >= SLIT_OPEN_CONTRAST.max(SLIT_OPEN_RELATIVE * s.tissue)
-                        && s.bottom - s.top >= SLIT_OPEN_WIDTH * ipd
-                        && s.top <= SLIT_STRADDLE * ipd
-                        && s.bottom >= -SLIT_STRADDLE * ipd
-                };
-                if let Some(s) = slit.filter(open) {
+                if let Some(s) = slit.filter(|s| is_open(s, ipd)) {
                     let upper = k < 5;
                     let edge = if upper { s.top } else { s.bottom };
                     let p = on + (edge + thick * ipd) * n;

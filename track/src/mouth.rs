@@ -131,6 +131,77 @@ pub fn measure(
     })
 }
 
+/// Where the slit ends along `dir` (a unit vector along the corners' line) from `centre`
+/// (a point on the slit): a mouth corner.
+///
+/// The slit is followed one frame pixel at a time, its darkest point across it looked
+/// for within ±`follow` pixels of the last one (so a smile's curve is followed), and its
+/// contrast taken against the tissue on either side (out to `tissue`, twice and three
+/// times that: an open mouth's slit is wide); the corner is where the contrast falls
+/// under half of the most it had over the last `window` pixels — sharp, unlike an
+/// opening's gradual narrowing into a closed line — beyond `min_len` pixels from the
+/// centre and within `max_len`. `None` when the slit does not end in reach.
+#[allow(clippy::too_many_arguments)]
+pub fn slit_end(
+    level: &Level,
+    centre: Vec2,
+    dir: Vec2,
+    (min_len, max_len): (f32, f32),
+    follow: f32,
+    tissue: f32,
+    window: f32,
+    min_contrast: f32,
+) -> Option<Vec2> {
+    let n = dir.perp();
+    let steps = max_len.ceil() as usize;
+    if steps < 4 || !(min_len.is_finite() && max_len.is_finite()) {
+        return None;
+    }
+    let mut y = 0.0f32;
+    let mut track: Vec<(Vec2, f32)> = Vec::with_capacity(steps + 1);
+    for t in 0..=steps {
+        let base = centre + t as f32 * dir;
+        // The first step looks wider: the centre given may sit off the slit.
+        let reach = if t == 0 { 3.0 * follow } else { follow };
+        let (mut best, mut best_v) = (y, f32::MAX);
+        let mut o = y - reach;
+        while o <= y + reach + 1e-3 {
+            let v = sample(level, base + o * n);
+            if v < best_v {
+                best_v = v;
+                best = o;
+            }
+            o += 0.5;
+        }
+        y = best;
+        let p = base + y * n;
+        let side = |sign: f32| {
+            (1..=3)
+                .map(|k| sample(level, p + sign * k as f32 * tissue * n))
+                .fold(f32::MIN, f32::max)
+        };
+        track.push((p, side(-1.0).min(side(1.0)) - best_v));
+    }
+    // Contrast smoothed along the slit (three steps) against sensor noise.
+    let c: Vec<f32> = (0..track.len())
+        .map(|k| {
+            let a = track[k.saturating_sub(1)].1;
+            let b = track[(k + 1).min(track.len() - 1)].1;
+            (a + track[k].1 + b) / 3.0
+        })
+        .collect();
+    let w = window.max(2.0) as usize;
+    for k in (min_len.max(1.0) as usize).max(1)..c.len() {
+        let local = c[k.saturating_sub(w)..k].iter().copied().fold(f32::MIN, f32::max);
+        let thr = 0.5 * local;
+        if local >= min_contrast && c[k] < thr && c[(k + 1).min(c.len() - 1)] < thr {
+            let f = ((c[k - 1] - thr) / (c[k - 1] - c[k]).max(1e-3)).clamp(0.0, 1.0);
+            return Some(track[k - 1].0.lerp(track[k].0, f));
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,6 +252,32 @@ mod tests {
         assert!((s.top - (27.5 - 30.0)).abs() < 1.0, "{s:?}");
         assert!((s.bottom - (36.5 - 30.0)).abs() < 1.0, "{s:?}");
         assert!(s.contrast > 80.0);
+    }
+
+    #[test]
+    fn the_slit_ends_at_the_corners() {
+        // A dark line at y 30 from x 20 to 61, rising by 3 px over its last 10 (a smile).
+        let l = level(|x, y| {
+            let centre = 30.0 - if x > 51.0 { 0.3 * (x - 51.0) } else { 0.0 };
+            if (20.0..=61.0).contains(&x) && (y - centre).abs() < 1.0 {
+                60.0
+            } else {
+                140.0
+            }
+        });
+        let c = Vec2::new(40.0, 30.0);
+        let right = slit_end(&l, c, Vec2::X, (8.0, 35.0), 1.5, 4.0, 8.0, 10.0).unwrap();
+        assert!(
+            (right.x - 61.5).abs() < 1.5 && (right.y - 27.0).abs() < 1.5,
+            "{right}"
+        );
+        let left = slit_end(&l, c, -Vec2::X, (8.0, 35.0), 1.5, 4.0, 8.0, 10.0).unwrap();
+        assert!(
+            (left.x - 19.5).abs() < 1.5 && (left.y - 30.0).abs() < 1.0,
+            "{left}"
+        );
+        // No end within reach: none.
+        assert!(slit_end(&l, c, Vec2::X, (8.0, 15.0), 1.5, 4.0, 8.0, 10.0).is_none());
     }
 
     #[test]
