@@ -345,17 +345,11 @@ fn neutral() {
 
 #[test]
 fn expressions() {
-    // CURRENT: fixed 1.08, p95 3.27, pitch rms 2.08 (contour 1.47 meets the issue); the
-    // baseline is beaten 5.2-fold (2.38 against 12.39 px); every blink keeps the face.
-    check(
-        "expressions.toml",
-        Bounds {
-            fixed: 1.4,
-            p95: 4.3,
-            pose: 2.7,
-            ..ISSUE
-        },
-    );
+    // Fixed 0.98, contour 1.29 and p95 2.88 meet the issue (the mouth measured on its
+    // opening when open, see docs/tracker.md; before: fixed 1.08, contour 1.47, p95
+    // 3.27); CURRENT: pitch rms 2.12. The baseline is beaten 7.4-fold (1.67 against
+    // 12.39 px; 5.2-fold before); every blink keeps the face.
+    check("expressions.toml", Bounds { pose: 2.7, ..ISSUE });
 }
 
 #[test]
@@ -382,20 +376,21 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.83, contour 4.11, p95 9.8, yaw rms 3.11, eye-open 0.115, gaze
-    // 4.3; on expression frames the tracker (5.23 px) beats the do-nothing baseline
-    // (10.33 px) 2.0-fold, not 3-fold: the lower lip loses part of a jaw opening and the
-    // mouth corners lag a smile with the head turned.
+    // CURRENT: fixed 1.78, contour 3.54, p95 8.3, yaw rms 3.16, eye-open 0.115, gaze
+    // 4.5; on expression frames the tracker (4.19 px) beats the do-nothing baseline
+    // (10.33 px) 2.5-fold, not 3-fold (5.23 px and 2.0-fold before the mouth was
+    // measured on its opening): the mouth corners lag a smile with a closed mouth and
+    // the head turned, and the mouth sits 5–10 px off along the lips at ±20° yaw.
     check(
         "default.toml",
         Bounds {
-            fixed: 2.4,
-            contour: 5.4,
-            p95: 12.8,
-            pose: 4.0,
+            fixed: 2.3,
+            contour: 4.6,
+            p95: 10.8,
+            pose: 4.1,
             eye: 0.15,
-            gaze: 5.6,
-            beat_baseline: 1.5,
+            gaze: 5.8,
+            beat_baseline: 1.9,
             ..ISSUE
         },
     );
@@ -419,14 +414,16 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 3.19, contour 7.73, p95 19.8, eye-open 0.219, gaze 33 (glare covers
-    // a pupil for seconds); pose (≤ 1.9°) meets the issue.
+    // CURRENT: fixed 2.42, contour 3.08, p95 10.3, eye-open 0.217, gaze 33 (glare covers
+    // a pupil for seconds); pose (≤ 1.8°) meets the issue. Before a mouth point far from
+    // its neutral place was looked for from there again: fixed 3.19, contour 7.73, p95
+    // 19.8 (the lower lip held on the chin for 100 frames).
     check(
         "glasses.toml",
         Bounds {
-            fixed: 4.1,
-            contour: 10.0,
-            p95: 25.7,
+            fixed: 3.2,
+            contour: 4.0,
+            p95: 13.4,
             eye: 0.28,
             gaze: 43.0,
             ..ISSUE
