@@ -664,12 +664,22 @@ impl FeatureTracks {
         }
         let predicted = self.positions();
         let ipd = bank.scale * crate::gabor::NORM_IPD;
+        // Where along their end points' line the contour points sit, under the current
+        // pose: the lips' middle stands out of the corners' depth (and a brow's middle
+        // out of its ends'), so a turned head moves it towards the far end in the image
+        // (about 8 px at 20° yaw on `default`). The calibrated model under the pose says
+        // by how much; before calibration the frontal parameters stand.
+        let contour = if self.brow_ends_from_model {
+            ContourParams::of(neutral)
+        } else {
+            self.contour
+        };
         // An open mouth's corners are where its opening ends: a smile moves a corner's
         // patch along the lips, where its neutral jet stays behind (8–10 px on
         // `default`). A closed mouth's line ends in a corner dot and a fainter crease
         // beyond, between which its end wanders, so the jets measure it then.
         let centre_open = self.lips[3].is_some()
-            && slit_at(pyr, &self.contour, 3, &predicted, &predicted, ipd)
+            && slit_at(pyr, &contour, 3, &predicted, &predicted, ipd)
                 .0
                 .is_some_and(|s| is_open(&s, ipd));
         if centre_open {
@@ -700,12 +710,12 @@ impl FeatureTracks {
         }
         let ends: [Vec2; NUM_POINTS] = std::array::from_fn(|i| out[i].map_or(self.filters[i].pos, |m| m.pos));
         for (k, &(c, _, _)) in CONTOUR.iter().enumerate() {
-            let (start, n) = self.contour.start(k, &ends, self.filters[c].pos);
-            let (fallback, _) = self.contour.start(k, &ends, neutral[c]);
+            let (start, n) = contour.start(k, &ends, self.filters[c].pos);
+            let (fallback, _) = contour.start(k, &ends, neutral[c]);
             let mut m = one(c, start, Some(n), fallback);
             // A mid-lip point sits its calibrated lip thickness from the slit's edge.
             if let Some(thick) = self.lips[k] {
-                let (slit, on, n) = slit_at(pyr, &self.contour, k, &ends, &predicted, ipd);
+                let (slit, on, n) = slit_at(pyr, &contour, k, &ends, &predicted, ipd);
                 if let Some(s) = slit.filter(|s| is_open(s, ipd)) {
                     let upper = k < 5;
                     let edge = if upper { s.top } else { s.bottom };
