@@ -345,9 +345,9 @@ fn neutral() {
 
 #[test]
 fn expressions() {
-    // Fixed 0.98, contour 1.29 and p95 2.88 meet the issue (the mouth measured on its
+    // Fixed 0.97, contour 1.29 and p95 2.86 meet the issue (the mouth measured on its
     // opening when open, see docs/tracker.md; before: fixed 1.08, contour 1.47, p95
-    // 3.27); CURRENT: pitch rms 2.12. The baseline is beaten 7.4-fold (1.67 against
+    // 3.27); CURRENT: pitch rms 2.12. The baseline is beaten 7.6-fold (1.62 against
     // 12.39 px; 5.2-fold before); every blink keeps the face.
     check("expressions.toml", Bounds { pose: 2.7, ..ISSUE });
 }
@@ -361,13 +361,12 @@ fn gaze() {
 
 #[test]
 fn noise_low_light() {
-    // CURRENT: contour 1.62, p95 3.19; the baseline is beaten 2.3-fold (1.94 against
-    // 4.42 px). Fixed 0.64 meets the issue.
+    // Fixed 0.64, contour 1.07 and p95 2.01 meet the issue (contour 1.62 and p95 3.19
+    // before the contour points took their place along their line from the posed
+    // model); CURRENT: the baseline is beaten 2.3-fold (1.94 against 4.42 px).
     check(
         "noise_low_light.toml",
         Bounds {
-            contour: 2.1,
-            p95: 4.2,
             beat_baseline: 1.8,
             ..ISSUE
         },
@@ -376,21 +375,21 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.78, contour 3.54, p95 8.3, yaw rms 3.16, eye-open 0.115, gaze
-    // 4.5; on expression frames the tracker (4.19 px) beats the do-nothing baseline
-    // (10.33 px) 2.5-fold, not 3-fold (5.23 px and 2.0-fold before the mouth was
-    // measured on its opening): the mouth corners lag a smile with a closed mouth and
-    // the head turned, and the mouth sits 5–10 px off along the lips at ±20° yaw.
+    // CURRENT: fixed 1.78, contour 2.80, p95 6.8, yaw rms 3.18, eye-open 0.114, gaze
+    // 4.5; on expression frames the tracker (3.69 px) beats the do-nothing baseline
+    // (10.33 px) 2.8-fold, not 3-fold (5.23 px and 2.0-fold before the mouth was
+    // measured on its opening and along the lips under the pose): the mouth corners lag
+    // a smile with the mouth closed and the head turned.
     check(
         "default.toml",
         Bounds {
             fixed: 2.3,
-            contour: 4.6,
-            p95: 10.8,
+            contour: 3.6,
+            p95: 8.9,
             pose: 4.1,
             eye: 0.15,
             gaze: 5.8,
-            beat_baseline: 1.9,
+            beat_baseline: 2.2,
             ..ISSUE
         },
     );
@@ -398,13 +397,15 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.06, contour 3.56, p95 5.96, pitch rms 2.35, gaze 4.08.
+    // CURRENT: fixed 1.06, contour 3.29, p95 5.78, pitch rms 2.43, gaze 4.16 (contour
+    // 3.56, p95 5.96 before the contour points took their place along their line from
+    // the posed model).
     check(
         "fast_motion.toml",
         Bounds {
             fixed: 1.4,
-            contour: 4.6,
-            p95: 7.8,
+            contour: 4.3,
+            p95: 7.5,
             pose: 3.1,
             gaze: 5.3,
             ..ISSUE
@@ -414,16 +415,15 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 2.42, contour 3.08, p95 10.3, eye-open 0.217, gaze 33 (glare covers
-    // a pupil for seconds); pose (≤ 1.8°) meets the issue. Before a mouth point far from
-    // its neutral place was looked for from there again: fixed 3.19, contour 7.73, p95
-    // 19.8 (the lower lip held on the chin for 100 frames).
+    // CURRENT: fixed 2.42, contour 2.61, p95 9.1, eye-open 0.214, gaze 33 (glare covers
+    // a pupil for seconds); pose (≤ 1.8°) meets the issue. Before the mouth work: fixed
+    // 3.19, contour 7.73, p95 19.8 (the lower lip held on the chin for 100 frames).
     check(
         "glasses.toml",
         Bounds {
             fixed: 3.2,
-            contour: 4.0,
-            p95: 13.4,
+            contour: 3.4,
+            p95: 11.8,
             eye: 0.28,
             gaze: 43.0,
             ..ISSUE
@@ -471,13 +471,13 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // CURRENT: contour 1.57, p95 3.22, pitch rms 2.57 (fixed 0.95, gaze 2.26 meet the
-    // issue); the 54 face frames while the hand covers the face are reported faceless.
+    // Fixed 0.95, contour 1.26, p95 2.81 and gaze 2.29 meet the issue (contour 1.57 and
+    // p95 3.22 before the contour points took their place along their line from the
+    // posed model); CURRENT: pitch rms 2.63; the 54 face frames while the hand covers
+    // the face are reported faceless.
     check(
         "occlusion.toml",
         Bounds {
-            contour: 2.1,
-            p95: 4.2,
             pose: 3.4,
             missed: 70,
             ..ISSUE
