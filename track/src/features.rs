@@ -408,10 +408,10 @@ pub struct FeatureTracks {
     /// Whether the brows' outer ends take their place along the brow from the face
     /// model ([`BROW_ENDS`]): only once the model is the subject's own calibration.
     pub brow_ends_from_model: bool,
-    /// Each mid-lip point's offset across the mouth from its lip's inner edge (the
-    /// slit's, [`crate::mouth`]), in inter-pupil distances, by [`CONTOUR`] index
-    /// (entries 0 and 1, the brows, unused): measured on the subject when the tracks
-    /// start and again at calibration. `None` where no slit was seen then.
+    /// Each mid-lip point's thickness: its offset across the mouth from its lip's inner
+    /// edge (the slit's, [`crate::mouth`]; on the neutral face, the corners' line), in
+    /// inter-pupil distances, by [`CONTOUR`] index (`None` for the brows): measured on
+    /// the subject when the tracks start and again at calibration.
     pub lips: [Option<f32>; 8],
 }
 
@@ -547,15 +547,16 @@ impl FeatureTracks {
         .with_lips(points)
     }
 
-    /// [`FeatureTracks::with_lips`] in place (at calibration).
-    pub fn measure_lips(&mut self, points: &[Vec2; NUM_POINTS]) {
-        *self = std::mem::replace(self, self.clone()).with_lips(points);
+    /// [`FeatureTracks::measure_lips`] on tracks being built.
+    pub fn with_lips(mut self, points: &[Vec2; NUM_POINTS]) -> FeatureTracks {
+        self.measure_lips(points);
+        self
     }
 
     /// Measure the mid-lip points' thickness at `points` (the detected or calibrated
     /// neutral face, [`FeatureTracks::lips`]): a closed mouth's inner lip edges are its
     /// line, which runs through the corners.
-    pub fn with_lips(mut self, points: &[Vec2; NUM_POINTS]) -> FeatureTracks {
+    pub fn measure_lips(&mut self, points: &[Vec2; NUM_POINTS]) {
         let ipd = points[10].distance(points[11]).max(1.0);
         for k in 2..CONTOUR.len() {
             let (c, a, b) = CONTOUR[k];
@@ -564,7 +565,6 @@ impl FeatureTracks {
             let on = points[a] + self.contour.0[k] * ab;
             self.lips[k] = Some((points[c] - on).dot(n) / ipd);
         }
-        self
     }
 
     /// Equation 2 for every point: its own (non-rigid) velocity plus the head motion
