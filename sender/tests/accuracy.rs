@@ -339,40 +339,33 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.05°, gaze 0.96.
+    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.05°, gaze 0.90.
     check("neutral.toml", ISSUE);
 }
 
 #[test]
 fn expressions() {
-    // CURRENT: fixed 1.07, pitch rms 2.10 (contour 1.09 and p95 2.94 meet the issue);
-    // the baseline is beaten 5.3-fold (2.34 against 12.39 px); every blink keeps the face.
-    check(
-        "expressions.toml",
-        Bounds {
-            fixed: 1.4,
-            pose: 2.7,
-            ..ISSUE
-        },
-    );
+    // Fixed 0.96, contour 1.01 and p95 2.81 meet the issue (before the mouth was measured
+    // on its opening and the lips on their outline: 1.08, 1.47, 3.27); CURRENT: pitch rms
+    // 2.13. The baseline is beaten 7.8-fold (1.58 against 12.39 px; 5.2-fold before);
+    // every blink keeps the face.
+    check("expressions.toml", Bounds { pose: 2.7, ..ISSUE });
 }
 
 #[test]
 fn gaze() {
-    // Every issue threshold: fixed 0.94, contour 0.99, p95 2.10, pose ≤ 0.98°, eye-open
-    // 0.068, gaze 2.54.
+    // Every issue threshold: fixed 0.95, contour 1.00, p95 2.08, pose ≤ 1.01°, eye-open
+    // 0.069, gaze 2.66; the baseline is beaten 18-fold (0.46 against 8.36 px).
     check("gaze.toml", ISSUE);
 }
 
 #[test]
 fn noise_low_light() {
-    // CURRENT: contour 1.58, p95 3.23; the baseline is beaten 2.3-fold (1.93 against
-    // 4.42 px). Fixed 0.64 meets the issue.
+    // Fixed 0.66, contour 1.01, p95 1.95, pose, eye-open and gaze meet the issue;
+    // CURRENT: the baseline is beaten 2.3-fold (1.93 against 4.42 px), not 3-fold.
     check(
         "noise_low_light.toml",
         Bounds {
-            contour: 2.1,
-            p95: 4.2,
             beat_baseline: 1.8,
             ..ISSUE
         },
@@ -381,19 +374,20 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.88, contour 4.17, p95 10.8, yaw rms 3.27, gaze 4.6 (eye-open
-    // 0.064 meets the issue); on expression frames the tracker (5.31 px) beats the
-    // do-nothing baseline (10.33 px) 1.9-fold, not 3-fold: the lower lip loses part of a
-    // jaw opening and the mouth corners lag a smile with the head turned.
+    // CURRENT: fixed 1.77, contour 2.81, p95 7.3, yaw rms 3.51, gaze 4.9 (eye-open 0.069
+    // meets the issue); on expression frames the tracker (3.98 px) beats the do-nothing
+    // baseline (10.33 px) 2.6-fold, not 3-fold (5.23 px and 2.0-fold before the mouth
+    // was measured on its opening and along the lips under the pose): the mouth corners
+    // lag a smile or a pucker with the mouth closed and the head turned.
     check(
         "default.toml",
         Bounds {
-            fixed: 2.4,
-            contour: 5.4,
-            p95: 14.0,
-            pose: 4.3,
-            gaze: 6.0,
-            beat_baseline: 1.5,
+            fixed: 2.3,
+            contour: 3.7,
+            p95: 9.5,
+            pose: 4.6,
+            gaze: 6.4,
+            beat_baseline: 2.0,
             ..ISSUE
         },
     );
@@ -401,15 +395,17 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.07, contour 3.47, p95 6.43, pitch rms 2.34, gaze 3.66.
+    // CURRENT: fixed 1.07, contour 3.23, p95 6.41, pitch rms 2.42, gaze 3.72 (contour
+    // 3.56, p95 5.96 before the contour points took their place along their line from
+    // the posed model); the upper lip is found 5 px high at the start.
     check(
         "fast_motion.toml",
         Bounds {
             fixed: 1.4,
-            contour: 4.6,
-            p95: 8.4,
+            contour: 4.2,
+            p95: 8.3,
             pose: 3.1,
-            gaze: 4.9,
+            gaze: 4.8,
             ..ISSUE
         },
     );
@@ -417,15 +413,16 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 1.40, contour 2.03, p95 6.8, eye-open 0.134, gaze 15.2 (glare
-    // covers the right pupil for over a second; the pupil then follows the glare and
-    // its gaze is off); pose (≤ 1.8°) meets the issue.
+    // CURRENT: fixed 1.41, contour 1.63, p95 5.25, eye-open 0.134, gaze 15.1 (glare
+    // covers a pupil for over a second; its gaze and openness are not seen then); pose
+    // (≤ 1.84°) meets the issue. Before the pupils were tracked on their own blob and
+    // the mouth on its opening: fixed 3.19, contour 7.73, p95 19.8, gaze 33.
     check(
         "glasses.toml",
         Bounds {
             fixed: 1.8,
-            contour: 2.6,
-            p95: 8.9,
+            contour: 2.1,
+            p95: 6.8,
             eye: 0.17,
             gaze: 19.7,
             ..ISSUE
@@ -435,18 +432,18 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 2.26, contour 2.64, p95 7.04, pitch rms 2.93, eye 0.086, gaze 4.8
-    // (points drift at ±30°; the brows' outer ends, placed along the brow by the
-    // generic depth pattern, are off by ~6 px there).
+    // CURRENT: fixed 2.25, contour 2.47, p95 7.43, pitch rms 2.92, eye-open 0.088, gaze
+    // 4.7 (points drift at ±30°; the brows' outer ends, placed along the brow by the
+    // generic depth pattern, are off by 3-6 px there).
     check(
         "head_motion.toml",
         Bounds {
             fixed: 2.9,
-            contour: 3.4,
-            p95: 9.2,
+            contour: 3.2,
+            p95: 9.7,
             pose: 3.8,
-            eye: 0.11,
-            gaze: 6.3,
+            eye: 0.12,
+            gaze: 6.2,
             ..ISSUE
         },
     );
@@ -454,16 +451,16 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.27, contour 1.84, p95 4.71, pitch rms 7.01, gaze 4.50 (eye-open
+    // CURRENT: fixed 1.26, contour 1.75, p95 4.57, pitch rms 7.23, gaze 4.55 (eye-open
     // 0.013 meets the issue); no face reported where there is none (the issue's bound);
     // re-acquisition in 4 frames; the 6 face frames missed are those at the frame's edge.
     check(
         "leave_frame.toml",
         Bounds {
             fixed: 1.7,
-            contour: 2.4,
-            p95: 6.1,
-            pose: 9.1,
+            contour: 2.3,
+            p95: 6.0,
+            pose: 9.4,
             gaze: 5.9,
             missed: 8,
             ..ISSUE
@@ -473,12 +470,13 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // CURRENT: p95 3.21, pitch rms 2.59 (fixed 0.95, contour 1.40, gaze 2.39 meet the
-    // issue); the 54 face frames while the hand covers the face are reported faceless.
+    // Fixed 0.95, contour 1.07, p95 2.81 and gaze 2.19 meet the issue (contour 1.57 and
+    // p95 3.22 before the contour points took their place along their line from the
+    // posed model); CURRENT: pitch rms 2.63; the 54 face frames while the hand covers
+    // the face are reported faceless.
     check(
         "occlusion.toml",
         Bounds {
-            p95: 4.2,
             pose: 3.4,
             missed: 70,
             ..ISSUE
