@@ -374,20 +374,22 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.77, contour 2.81, p95 7.3, yaw rms 3.51, gaze 4.9 (eye-open 0.069
-    // meets the issue); on expression frames the tracker (3.98 px) beats the do-nothing
-    // baseline (10.33 px) 2.6-fold, not 3-fold (5.23 px and 2.0-fold before the mouth
-    // was measured on its opening and along the lips under the pose): the mouth corners
-    // lag a smile or a pucker with the mouth closed and the head turned.
+    // CURRENT: fixed 1.67, contour 2.37, p95 5.95, yaw rms 3.43, gaze 4.95 (eye-open
+    // 0.069 meets the issue); on expression frames the tracker (3.35 px) beats the
+    // do-nothing baseline (10.33 px) 3.1-fold, just past the issue's 3 (3.98 px, 2.6-fold
+    // before a mouth point that slid along the lips was taken back to where its
+    // calibrated jet matches from the neutral model; 5.23 px, 2.0-fold before the mouth
+    // was measured on its opening): the mouth corners still lag a smile with the mouth
+    // closed and the head turned.
     check(
         "default.toml",
         Bounds {
-            fixed: 2.3,
-            contour: 3.7,
-            p95: 9.5,
-            pose: 4.6,
+            fixed: 2.2,
+            contour: 3.1,
+            p95: 7.7,
+            pose: 4.5,
             gaze: 6.4,
-            beat_baseline: 2.0,
+            beat_baseline: 2.4,
             ..ISSUE
         },
     );
@@ -395,7 +397,7 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.07, contour 3.23, p95 6.41, pitch rms 2.42, gaze 3.72 (contour
+    // CURRENT: fixed 1.04, contour 3.19, p95 6.39, pitch rms 2.42, gaze 3.57 (contour
     // 3.56, p95 5.96 before the contour points took their place along their line from
     // the posed model); the upper lip is found 5 px high at the start.
     check(
@@ -413,16 +415,18 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 1.41, contour 1.63, p95 5.25, eye-open 0.134, gaze 15.1 (glare
+    // CURRENT: fixed 1.32, contour 1.24, p95 3.33, eye-open 0.134, gaze 15.2 (glare
     // covers a pupil for over a second; its gaze and openness are not seen then); pose
-    // (≤ 1.84°) meets the issue. Before the pupils were tracked on their own blob and
-    // the mouth on its opening: fixed 3.19, contour 7.73, p95 19.8, gaze 33.
+    // (≤ 1.79°) meets the issue. 1.41, 1.63, 5.25 before a mouth point that slid along
+    // the lips was taken back (see `FeatureConfig::mouth_recover_margin`); before the
+    // pupils were tracked on their own blob and the mouth on its opening: fixed 3.19,
+    // contour 7.73, p95 19.8, gaze 33.
     check(
         "glasses.toml",
         Bounds {
-            fixed: 1.8,
-            contour: 2.1,
-            p95: 6.8,
+            fixed: 1.7,
+            contour: 1.6,
+            p95: 4.3,
             eye: 0.17,
             gaze: 19.7,
             ..ISSUE
@@ -432,7 +436,7 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 2.25, contour 2.47, p95 7.43, pitch rms 2.92, eye-open 0.088, gaze
+    // CURRENT: fixed 2.22, contour 2.45, p95 7.30, pitch rms 2.92, eye-open 0.087, gaze
     // 4.7 (points drift at ±30°; the brows' outer ends, placed along the brow by the
     // generic depth pattern, are off by 3-6 px there).
     check(

@@ -430,7 +430,7 @@ pub struct FeatureConfig {
     pub recover_below: f32,
     /// The same for the mouth points, which slide most: at 1.0 they are always looked
     /// for from the neutral model as well, and the better match to the calibrated jet
-    /// (by [`FeatureConfig::recover_margin`]) wins, so that a mouth that slid along the
+    /// (by [`FeatureConfig::mouth_recover_margin`]) wins, so that a mouth that slid along the
     /// lips comes back when the face does.
     pub mouth_recover_below: f32,
     /// The mouth points' own acceleration noise, px/s²: lower than the others', because
@@ -442,6 +442,22 @@ pub struct FeatureConfig {
     /// How much more similar to its calibrated jet a point found from the neutral
     /// model's position must be than the tracked one to replace it.
     pub recover_margin: f32,
+    /// The same for the mouth points, negative: the tracked one stands only when it
+    /// matches the calibrated jet clearly better than the one found from the neutral
+    /// model. A mouth point's frame-to-frame match slides along the lips (the aperture
+    /// problem) and its filter reads the slide as velocity, which carries it on: at ±20°
+    /// yaw on `default` a corner crept 2–3 px a frame towards the mouth's middle, up to
+    /// 25 px, while the calibrated jet, looked for from the neutral model, matched near
+    /// the true corner about as well as at the slid point (within 0.03), so with the
+    /// margin of the other points the slide stood until the verification dropped it.
+    /// Only for a point further than [`FeatureConfig::mouth_slide`] from its neutral
+    /// place; nearer, [`FeatureConfig::recover_margin`] holds.
+    pub mouth_recover_margin: f32,
+    /// How far (inter-pupil distances) a mouth point may sit from where the neutral model
+    /// puts it before a tie with the neutral model's match counts against it: about the
+    /// model's own error there (the generic depth pattern's, ~5 px at ±27° yaw on
+    /// `head_motion`), within which the neutral model is no better a guess.
+    pub mouth_slide: f32,
 }
 
 impl Default for FeatureConfig {
@@ -457,6 +473,8 @@ impl Default for FeatureConfig {
             mouth_recover_below: 1.0,
             mouth_accel_std: 1000.0,
             recover_margin: 0.03,
+            mouth_recover_margin: -0.02,
+            mouth_slide: 0.05,
         }
     }
 }
@@ -688,14 +706,25 @@ impl FeatureTracks {
                 };
             }
             let s_ref = self.reference[i].similarity(&jet::compute(pyr, bank, q));
-            let recover_below = if i >= 14 {
-                cfg.mouth_recover_below
+            // Within the neutral model's own error of its place (the depth pattern's, at a
+            // turned head) a mouth point is trusted as any other; beyond it, a point the
+            // calibrated jet matches no better than near its neutral place has slid.
+            let slid = q.distance(fallback) > cfg.mouth_slide * crate::gabor::NORM_IPD * bank.scale;
+            let (recover_below, margin) = if i >= 14 {
+                (
+                    cfg.mouth_recover_below,
+                    if slid {
+                        cfg.mouth_recover_margin
+                    } else {
+                        cfg.recover_margin
+                    },
+                )
             } else {
-                cfg.recover_below
+                (cfg.recover_below, cfg.recover_margin)
             };
             if s_ref < recover_below {
                 let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
-                if sr > s_ref + cfg.recover_margin && sr >= cfg.min_ref_similarity {
+                if sr > s_ref + margin && sr >= cfg.min_ref_similarity {
                     return Measured {
                         pos: r,
                         similarity: sr,
