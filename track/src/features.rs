@@ -953,6 +953,34 @@ mod tests {
     }
 
     #[test]
+    fn a_mouth_corner_that_slid_along_the_lips_comes_back() {
+        // The right corner's track slid 0.12 IPD towards the mouth's middle, its filter
+        // carrying the slide as velocity and its last jet taken there (what a slide
+        // along a closed mouth leaves): the neutral model's match takes it back. (On the
+        // drawn pattern the slid point's patch differs enough for the old margin too;
+        // the tie that kept a slide on the simulated face is `glasses`' accuracy bound.)
+        let a = Pattern::frontal(320.0, 220.0, 110.0);
+        let cfg = FeatureConfig::default();
+        let bank = Bank::for_ipd(110.0);
+        let pyr = pyramid(&a, 0);
+        let mut tracks = FeatureTracks::start(&pyr, &bank, &a.points, ContourParams::of(&a.points), &cfg);
+        let inward = (a.points[18] - a.points[14]).normalize();
+        let slid = a.points[14] + 0.12 * 110.0 * inward;
+        tracks.filters[14].pos = slid;
+        tracks.filters[14].vel = 60.0 * inward;
+        tracks.last[14] = jet::compute(&pyr, &bank, slid);
+        for k in 1..4 {
+            let pyr = pyramid(&a, k);
+            tracks.predict(1.0 / 30.0, &Similarity::IDENTITY);
+            let m = tracks.measure(&pyr, &bank, &a.points, &cfg);
+            let inferred = tracks.positions();
+            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
+        }
+        let p = tracks.positions()[14];
+        assert!(p.distance(a.points[14]) < 1.5, "{p} vs {}", a.points[14]);
+    }
+
+    #[test]
     fn tracks_follow_a_moving_face() {
         let a = Pattern::frontal(320.0, 220.0, 110.0);
         let cfg = FeatureConfig::default();
