@@ -436,15 +436,16 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 2.22, contour 2.45, p95 7.30, pitch rms 2.92, eye-open 0.087, gaze
-    // 4.7 (points drift at ±30°; the brows' outer ends, placed along the brow by the
-    // generic depth pattern, are off by 3-6 px there).
+    // CURRENT: fixed 1.94, contour 2.39, p95 6.34, pitch rms 2.87, eye-open 0.085, gaze
+    // 4.7 (fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the
+    // brow fades; points drift at ±30°, and the brows' outer ends are still 3.6/4.6 px
+    // off: their jets' across-brow slide under pitch, the weak-perspective pose's yaw).
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 2.9,
-            contour: 3.2,
-            p95: 9.7,
+            fixed: 2.5,
+            contour: 3.1,
+            p95: 8.2,
             pose: 3.8,
             eye: 0.12,
             gaze: 6.2,
@@ -455,15 +456,17 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.26, contour 1.75, p95 4.57, pitch rms 7.23, gaze 4.55 (eye-open
-    // 0.013 meets the issue); no face reported where there is none (the issue's bound);
-    // re-acquisition in 4 frames; the 6 face frames missed are those at the frame's edge.
+    // CURRENT: fixed 1.10, contour 1.75, p95 4.42, pitch rms 7.23, gaze 4.55 (eye-open
+    // 0.013 meets the issue; fixed 1.26, p95 4.57 before the brows' outer ends were
+    // calibrated where the brow fades); no face reported where there is none (the
+    // issue's bound); re-acquisition in 4 frames; the 6 face frames missed are those at
+    // the frame's edge.
     check(
         "leave_frame.toml",
         Bounds {
-            fixed: 1.7,
+            fixed: 1.45,
             contour: 2.3,
-            p95: 6.0,
+            p95: 5.8,
             pose: 9.4,
             gaze: 5.9,
             missed: 8,
@@ -574,14 +577,14 @@ fn first_frame_detection() {
 }
 
 #[test]
-#[ignore = "diagnostics: writes per-frame, per-point errors of every script to $ACCURACY_CSV (default /tmp/accuracy.csv)"]
+#[ignore = "diagnostics: writes per-frame, per-point errors of every script to $ACCURACY_CSV (default /tmp/accuracy.csv); ACCURACY_ONLY=NAME limits the scripts, ACCURACY_PINHOLE=1 gives the tracker the simulated camera"]
 fn dump_errors() {
     use std::io::Write;
     let out = std::env::var("ACCURACY_CSV").unwrap_or_else(|_| "/tmp/accuracy.csv".into());
     let mut w = std::io::BufWriter::new(std::fs::File::create(&out).unwrap());
     writeln!(
         w,
-        "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd"
+        "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd,fit_yaw,true_z"
     )
     .unwrap();
     let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
@@ -598,7 +601,15 @@ fn dump_errors() {
         let path = format!("{}/../sim/scripts/{n}", env!("CARGO_MANIFEST_DIR"));
         let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
         let mut sim = Simulator::new(script).unwrap();
-        let mut tracker = Tracker::new(TrackerConfig::default());
+        let mut cfg = TrackerConfig::default();
+        if std::env::var("ACCURACY_PINHOLE").is_ok() {
+            let c = *sim.camera();
+            cfg.camera = Some(facecast_protocol::Pinhole {
+                focal_px: c.focal_px,
+                principal: [c.centre.x, c.centre.y],
+            });
+        }
+        let mut tracker = Tracker::new(cfg);
         let mut k = 0;
         while let Some(f) = sim.next_frame() {
             k += 1;
@@ -636,7 +647,7 @@ fn dump_errors() {
                     (glam::Vec3::from(front[i]) - glam::Vec3::from(neutral.points[i])).length() / neutral.ipd;
                 writeln!(
                     w,
-                    "{n},{k},{i},{e:.3},{},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.1},{moved:.4},{status},{:.2},{:.2},{:.2},{:.2},{:.1}",
+                    "{n},{k},{i},{e:.3},{},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.1},{moved:.4},{status},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.3}",
                     p.valid[i] as u8,
                     tp[i][0],
                     tp[i][1],
@@ -649,7 +660,9 @@ fn dump_errors() {
                     te[1],
                     p.eye_open[0],
                     p.eye_open[1],
-                    neutral.ipd * scale
+                    neutral.ipd * scale,
+                    p.pose.yaw_deg,
+                    (neutral.points[i][2] - (6..10).map(|j| neutral.points[j][2]).sum::<f32>() / 4.0) / neutral.ipd
                 )
                 .unwrap();
             }

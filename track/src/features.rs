@@ -76,6 +76,62 @@ impl ContourParams {
 /// place along it taken from the face model (see [`FeatureTracks::measure`]).
 pub const BROW_ENDS: [(usize, usize); 2] = [(0, 2), (5, 3)];
 
+/// How far beyond a brow's outer end its dark band fades ([`brow_fade_end`]), right and
+/// left brow, inter-pupil distances: the mean over the training subjects
+/// (`cargo test --release -p facecast-sender --test brow_fade -- --ignored --nocapture`:
+/// 1.4 and 3.1 px at a 112 px inter-pupil distance, spread 0.009 ipd (1 px); the two sides
+/// differ on every training subject).
+pub const BROW_FADE_BEYOND: [f32; 2] = [0.012, 0.028];
+/// The weight of the fade against the jet's own place along the brow: two estimates of
+/// which neither is known to be the better: equal weights.
+const BROW_FADE_WEIGHT: f32 = 0.5;
+/// The least disagreement (inter-pupil distances) between the fade and the jet along the
+/// brow for the fade to count: three times the fade's own spread on the training
+/// subjects (about 1 px at a 112 px inter-pupil distance). Below, the jet stands — on
+/// the shipped scripts but `head_motion` and `leave_frame` the two agree this well,
+/// and the fade's own scatter would only add noise.
+const BROW_FADE_GATE: f32 = 0.03;
+/// Farthest along the brow (inter-pupil distances) the fade may move a brow's outer
+/// end from where its jet put it: further, the band followed was not the brow's.
+const BROW_FADE_REACH: f32 = 0.1;
+
+/// A brow's outer end placed along the brow by where its dark band fades: the band is
+/// followed from the brow's middle `mid` outward (along `inner` → `outer`) until its
+/// contrast against the skin above and below falls to half ([`crate::mouth::slit_end`]),
+/// less [`BROW_FADE_BEYOND`], averaged with `outer`'s own place along the brow
+/// ([`BROW_FADE_WEIGHT`]) when they disagree by more than [`BROW_FADE_GATE`]; across
+/// the brow `outer` stands. The bunch's jets place a
+/// brow's fading end up to 4 px inward on some subjects (`head_motion`), and the
+/// calibrated layout keeps what they said. `side` is 0 for the right brow, 1 the left;
+/// `None` when the band does not fade within reach of `outer`.
+pub fn brow_fade_end(
+    pyr: &Pyramid,
+    inner: Vec2,
+    mid: Vec2,
+    outer: Vec2,
+    ipd: f32,
+    side: usize,
+) -> Option<Vec2> {
+    let dir = (outer - inner).normalize_or_zero();
+    let half = (outer - mid).dot(dir);
+    if dir == Vec2::ZERO || half <= 0.0 || !ipd.is_finite() || ipd <= 0.0 {
+        return None;
+    }
+    let end = crate::mouth::slit_end(
+        &pyr.levels[0],
+        mid,
+        dir,
+        (0.5 * half, 2.0 * half),
+        1.0,
+        0.08 * ipd,
+        0.1 * ipd,
+        5.0,
+    )?;
+    let along = (end - outer).dot(dir) - BROW_FADE_BEYOND.get(side)? * ipd;
+    (along.abs() <= BROW_FADE_REACH * ipd && along.abs() >= BROW_FADE_GATE * ipd)
+        .then(|| outer + BROW_FADE_WEIGHT * along * dir)
+}
+
 /// The index in [`CONTOUR`] of contour point `i`, if it is one.
 pub fn contour_index(i: usize) -> Option<usize> {
     CONTOUR.iter().position(|&(c, _, _)| c == i)
@@ -872,6 +928,64 @@ impl FeatureTracks {
 mod tests {
     use super::*;
     use crate::pattern::{Pattern, render};
+
+    /// A dark band (a brow) on grey skin from x = 100 to 200 at y 96–104 (frame pixels).
+    fn brow_band() -> Pyramid {
+        let (w, h) = (320usize, 240usize);
+        let data = (0..w * h)
+            .map(|k| {
+                let (x, y) = (k % w, k / w);
+                if (100..200).contains(&x) && (96..104).contains(&y) {
+                    60
+                } else {
+                    160
+                }
+            })
+            .collect();
+        let frame = GrayFrame {
+            width: w,
+            height: h,
+            data,
+            capture_time_us: 0,
+        };
+        let mut fields = Fields::default();
+        fields.split(&frame).unwrap();
+        let mut pyr = Pyramid::default();
+        pyr.build(&fields);
+        pyr
+    }
+
+    #[test]
+    fn a_brow_end_placed_inward_moves_halfway_to_the_fade_and_an_agreeing_one_stays() {
+        let pyr = brow_band();
+        let ipd = 110.0;
+        let (inner, mid) = (Vec2::new(104.0, 100.0), Vec2::new(150.0, 100.0));
+        // The jet 10 px inward of the band's end (0.09 ipd): past the gate, within reach.
+        let outer = Vec2::new(190.0, 100.0);
+        let p = brow_fade_end(&pyr, inner, mid, outer, ipd, 0).expect("the band fades in reach");
+        let fade = outer.x + 2.0 * (p.x - outer.x) + BROW_FADE_BEYOND[0] * ipd;
+        assert!(
+            (fade - 200.0).abs() <= 3.0,
+            "fade at x {fade}, the band ends at 200"
+        );
+        assert!((p.y - 100.0).abs() < 1e-3, "across the brow the jet stands: {p}");
+        // A jet already where the fade says: no correction.
+        let at = Vec2::new(fade - BROW_FADE_BEYOND[0] * ipd, 100.0);
+        assert_eq!(brow_fade_end(&pyr, inner, mid, at, ipd, 0), None);
+        // No band at all (the end given on bare skin, far from any): no correction.
+        let bare = Vec2::new(40.0, 200.0);
+        assert_eq!(
+            brow_fade_end(
+                &pyr,
+                bare - Vec2::new(60.0, 0.0),
+                bare - Vec2::new(30.0, 0.0),
+                bare,
+                ipd,
+                0
+            ),
+            None
+        );
+    }
 
     fn pyramid(p: &Pattern, seed: u64) -> Pyramid {
         let mut fields = Fields::default();

@@ -831,6 +831,18 @@ impl Tracker {
             // level, still face looking at the camera is taken as frontal in pitch.
             let frontal = [fit.pose.yaw_deg, 0.0];
             if measured.iter().all(|m| m.is_some()) && cal.accepts(&points, frontal, &self.cfg.calib) {
+                // The brows' outer ends the calibrated layout keeps: moved halfway to
+                // where the brow fades when the jets put them well off it (the jets
+                // see a fading end poorly; see `features::brow_fade_end`).
+                let ipd = points[10].distance(points[11]);
+                for (side, &(o, inner)) in features::BROW_ENDS.iter().enumerate() {
+                    let mid = if o == 0 { 1 } else { 4 };
+                    if let Some(p) =
+                        features::brow_fade_end(&self.pyr, points[inner], points[mid], points[o], ipd, side)
+                    {
+                        points[o] = p;
+                    }
+                }
                 let m = [measured[0].expect("both"), measured[1].expect("both")];
                 cal.push(points, [m[0].height, m[1].height], [m[0].peak, m[1].peak]);
             } else {
