@@ -27,6 +27,7 @@ use std::path::{Path, PathBuf};
 use facecast_protocol::points::{FEATURE_POINTS, PointKind};
 use facecast_protocol::{FrameParams, GrayFrame, NUM_POINTS};
 use facecast_sender::overlay::{RgbImage, overlay};
+use facecast_session::relay::SplitMix64;
 use facecast_track::features::layout_guess;
 use facecast_track::fields::{Fields, Pyramid};
 use facecast_track::gabor::Bank;
@@ -208,20 +209,13 @@ fn motion(scene: &Scene, s: f32) -> Sim2 {
     }
 }
 
-/// Seeded Gaussian noise (splitmix64 and Box–Muller), so the frames are the same on
-/// every run.
-struct Noise(u64);
+/// Seeded Gaussian noise (the session's splitmix64 and Box–Muller), so the frames are
+/// the same on every run.
+struct Noise(SplitMix64);
 
 impl Noise {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
     fn uniform(&mut self) -> f32 {
-        ((self.next_u64() >> 40) as f32 + 0.5) / (1u64 << 24) as f32
+        ((self.0.next_u64() >> 40) as f32 + 0.5) / (1u64 << 24) as f32
     }
     fn gauss(&mut self) -> f32 {
         let (a, b) = (self.uniform(), self.uniform());
@@ -284,7 +278,7 @@ struct Run {
 
 fn track_sequence(cfg: TrackerConfig, scene: Scene) -> Run {
     let photo = Photo::load();
-    let mut noise = Noise(0x5EED_FACE);
+    let mut noise = Noise(SplitMix64(0x5EED_FACE));
     let mut tracker = Tracker::new(cfg);
     let mut run = Run {
         scene,
