@@ -584,7 +584,7 @@ fn dump_errors() {
     let mut w = std::io::BufWriter::new(std::fs::File::create(&out).unwrap());
     writeln!(
         w,
-        "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd,fit_yaw,true_z"
+        "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd,fit_yaw,true_z,fit_roll,fit_pitch"
     )
     .unwrap();
     let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
@@ -624,7 +624,7 @@ fn dump_errors() {
             if !t.face || !p.face {
                 writeln!(
                     w,
-                    "{n},{k},-1,,,,,,,,,,,{status}{},,,,,",
+                    "{n},{k},-1,,,,,,,,,,,{status}{},,,,,,,",
                     if t.face { "" } else { "_noface" }
                 )
                 .unwrap();
@@ -647,7 +647,7 @@ fn dump_errors() {
                     (glam::Vec3::from(front[i]) - glam::Vec3::from(neutral.points[i])).length() / neutral.ipd;
                 writeln!(
                     w,
-                    "{n},{k},{i},{e:.3},{},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.1},{moved:.4},{status},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.3}",
+                    "{n},{k},{i},{e:.3},{},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.1},{moved:.4},{status},{:.2},{:.2},{:.2},{:.2},{:.1},{:.2},{:.3},{:.2},{:.2}",
                     p.valid[i] as u8,
                     tp[i][0],
                     tp[i][1],
@@ -662,7 +662,9 @@ fn dump_errors() {
                     p.eye_open[1],
                     neutral.ipd * scale,
                     p.pose.yaw_deg,
-                    (neutral.points[i][2] - (6..10).map(|j| neutral.points[j][2]).sum::<f32>() / 4.0) / neutral.ipd
+                    (neutral.points[i][2] - (6..10).map(|j| neutral.points[j][2]).sum::<f32>() / 4.0) / neutral.ipd,
+                    p.pose.roll_deg,
+                    p.pose.pitch_deg
                 )
                 .unwrap();
             }

@@ -73,6 +73,24 @@ impl PoseFit {
     }
 }
 
+/// `calib` as it looks nodded by `pitch_deg`: every point turned about the eye-corner
+/// centre by the pitch rotation of [`rotation`]. Before a subject is calibrated the
+/// generic layout's pitch is not the face's: faces differ in how far the nostrils sit
+/// below the eye corners for their depth, and the generic layout read the shipped
+/// subjects' frontal faces at −0.3 to +16° (20° through the pinhole). The calibration
+/// then takes its frames as level in pitch, so the tracker does the same from the
+/// acquisition on: it fits this layout, nodded by the acquisition frame's pitch, until
+/// the subject's own is known.
+pub fn nodded(calib: &Calibration, pitch_deg: f32) -> Calibration {
+    let r = rotation(Pose {
+        pitch_deg,
+        ..Pose::FRONTAL
+    });
+    let c = calib.corner_centroid();
+    let points = calib.points.map(|p| (c + r * (Vec3::from(p) - c)).to_array());
+    Calibration::new(calib.epoch, points)
+}
+
 /// Where a point at `d` from the eye-corner centre (camera axes, calibration units)
 /// lands through `cam`, with the centre imaged at `th[4..6]` and `th[3]` pixels per
 /// unit there: the centre's camera position is `((t − pp) / s, f / s)`, the same

@@ -245,6 +245,9 @@ pub struct Tracker {
     last_time_us: Option<u64>,
     last_epoch: Epoch,
     calibrated: Option<Calibrated>,
+    /// Before calibration: the generic layout nodded so that the acquisition frame is
+    /// level in pitch ([`pose::nodded`]), the rule the calibration then applies.
+    provisional: Option<Calibration>,
     reference: Option<[Jet; NUM_POINTS]>,
     state: State,
     frames_without_pupils: u32,
@@ -264,6 +267,7 @@ impl Tracker {
             last_time_us: None,
             last_epoch: 0,
             calibrated: None,
+            provisional: None,
             reference: None,
             state: State::Searching,
             frames_without_pupils: 0,
@@ -324,9 +328,11 @@ impl Tracker {
     }
 
     fn layout(&self) -> Calibration {
-        self.calibrated
-            .as_ref()
-            .map_or_else(Calibration::generic, |c| c.calibration.clone())
+        match (&self.calibrated, &self.provisional) {
+            (Some(c), _) => c.calibration.clone(),
+            (None, Some(p)) => p.clone(),
+            (None, None) => Calibration::generic(),
+        }
     }
 
     fn no_face(&self, seq: u64, t: u64, status: Status) -> TrackOutput {
@@ -378,6 +384,8 @@ impl Tracker {
         } else {
             None
         };
+        // A new face is looked for with the generic layout, not the last face's.
+        self.provisional = None;
         let mut found = None;
         for pair in pupil::ranked_pairs(&cands, &self.cfg.pupil, None)
             .into_iter()
@@ -403,7 +411,20 @@ impl Tracker {
         }
         tracks.brow_ends_from_model = self.calibrated.is_some();
         let init = PoseFit::from_corners(&points, &layout).through(self.cfg.camera);
-        let fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
+        let mut fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
+        if self.calibrated.is_none() {
+            let nodded = pose::nodded(&layout, fit.pose.pitch_deg);
+            let level = PoseFit {
+                pose: facecast_protocol::Pose {
+                    pitch_deg: 0.0,
+                    ..fit.pose
+                },
+                ..fit
+            };
+            fit = pose::fit(&points, &POSE_WEIGHTS, &nodded, level);
+            self.provisional = Some(nodded);
+        }
+        let layout = self.layout();
         let model = fit.project(&layout);
         let face = Face {
             pupils: std::array::from_fn(|e| Kalman::new(centers[e], self.cfg.pupil_kalman)),
@@ -879,6 +900,7 @@ impl Tracker {
                 face.calibrator = None;
                 issued = Some(new_layout);
                 self.calibrated = Some(Calibrated { light, ..c });
+                self.provisional = None;
                 eye_open = [1.0; 2];
                 status = Status::Tracking;
             }
