@@ -1,6 +1,6 @@
 //! Head pose from the tracked points and the calibrated 3D layout (section 2.4): a
 //! weak-perspective fit of [`Calibration::project`] — roll, pitch, yaw, scale and the
-//! eye-corner centre — by Gauss-Newton with robust (Huber) weights, started from the
+//! eye-corner centre — by Gauss-Newton with robust (Cauchy) weights, started from the
 //! previous frame's pose; and its filtering over time. With the camera known the fit
 //! is through its pinhole instead, the model the receiver then inverts (see
 //! [`facecast_protocol::camera`]).
@@ -150,15 +150,19 @@ pub fn fit(
     let mut w = *weights;
     let mut res = [Vec2::ZERO; NUM_POINTS];
     let mut res2 = [Vec2::ZERO; NUM_POINTS];
-    let huber = 0.03 * calib.ipd * init.scale.max(1e-3);
+    // The robust scale: 3 % of the inter-pupil distance (3.4 px at 115 px).
+    let c = 0.03 * calib.ipd * init.scale.max(1e-3);
     for iter in 0..10 {
         residuals(&th, &x, points, &w, init.camera.as_ref(), &mut res);
         if iter > 0 {
-            // Huber weights: points far off the rigid model (an expression) count less.
+            // Cauchy weights, 1 / (1 + (e / c)²): points far off the rigid model (an
+            // expression) count little. Huber's c / e kept a raised brow (0.1 IPD, 11 px
+            // off) at 0.3 of its weight, and the four brow ends then nodded the head by
+            // 4° on `expressions` (a smile's mouth corners by 1.7°); Cauchy keeps 0.09.
             for i in 0..NUM_POINTS {
                 if weights[i] > 0.0 {
                     let e = res[i].length();
-                    w[i] = weights[i] * if e > huber { huber / e } else { 1.0 };
+                    w[i] = weights[i] / (1.0 + (e / c).powi(2));
                 }
             }
         }
