@@ -7,6 +7,11 @@
 //! The bounds are the issue's where the tracker meets them; where it does not yet, the
 //! bound is the measured level, named `CURRENT_*`, so that a regression fails, and the
 //! gap is stated in `docs/tracker.md`.
+//!
+//! Each script is tracked twice: with the default configuration (weak perspective,
+//! every bound), and with the simulated camera known (`TrackerConfig::camera`, as the
+//! sender announces it for the simulated source), where the pose is asserted against
+//! the issue's 2° on every script (`Bounds::pose_pinhole`).
 
 use facecast_protocol::points::{FEATURE_POINTS, PointKind};
 use facecast_protocol::{Calibration, NUM_POINTS, Pose};
@@ -85,11 +90,26 @@ impl Score {
     }
 }
 
-fn score(script_file: &str) -> Score {
+/// The tracker's configuration for `sim`: the default (weak perspective), or with the
+/// simulated camera's pinhole known, as `facecast-sender send` announces it for the
+/// simulated source and `facecast eval` runs it.
+fn config(sim: &Simulator, pinhole: bool) -> TrackerConfig {
+    let mut cfg = TrackerConfig::default();
+    if pinhole {
+        let c = *sim.camera();
+        cfg.camera = Some(facecast_protocol::Pinhole {
+            focal_px: c.focal_px,
+            principal: [c.centre.x, c.centre.y],
+        });
+    }
+    cfg
+}
+
+fn score(script_file: &str, pinhole: bool) -> Score {
     let path = format!("{}/../sim/scripts/{script_file}", env!("CARGO_MANIFEST_DIR"));
     let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let mut sim = Simulator::new(script).unwrap();
-    let mut tracker = Tracker::new(TrackerConfig::default());
+    let mut tracker = Tracker::new(config(&sim, pinhole));
     let mut s = Score::default();
     let mut absent_since_face: Option<usize> = None;
     let mut closing: [Option<bool>; 2] = [None, None];
@@ -241,7 +261,10 @@ struct Bounds {
     fixed: f32,
     contour: f32,
     p95: f32,
+    /// Pose RMS per angle, weak perspective (the default configuration).
     pose: f32,
+    /// Pose RMS per angle with the simulated camera known (a second run, pose only).
+    pose_pinhole: f32,
     eye: f32,
     gaze: f32,
     /// How many times the tracker must beat the do-nothing baseline on expression
@@ -259,6 +282,7 @@ const ISSUE: Bounds = Bounds {
     contour: 1.5,
     p95: 3.0,
     pose: 2.0,
+    pose_pinhole: 2.0,
     eye: 0.08,
     gaze: 3.0,
     beat_baseline: 3.0,
@@ -267,7 +291,18 @@ const ISSUE: Bounds = Bounds {
 };
 
 fn check(name: &str, b: Bounds) {
-    let s = score(name);
+    // Through the pinhole first: the pose the receiver inverts when the sender
+    // announces its camera (issue 4: pose RMS ≤ 2° per angle within ±30°).
+    let pin = score(name, true);
+    pin.report(&format!("{name} (pinhole)"));
+    for (k, r) in pin.pose_rms().into_iter().enumerate() {
+        assert!(
+            r <= b.pose_pinhole,
+            "{name}, camera known: pose angle {k} (roll, pitch, yaw) rms {r:.2} > {}",
+            b.pose_pinhole
+        );
+    }
+    let s = score(name, false);
     s.report(name);
     assert!(s.face_frames > 0, "{name}: no face frames");
     assert!(
@@ -339,17 +374,19 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.05°, gaze 0.90.
+    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.03°, gaze 0.67.
     check("neutral.toml", ISSUE);
 }
 
 #[test]
 fn expressions() {
     // Fixed 0.96, contour 1.01 and p95 2.81 meet the issue (before the mouth was measured
-    // on its opening and the lips on their outline: 1.08, 1.47, 3.27); CURRENT: pitch rms
-    // 2.13. The baseline is beaten 7.8-fold (1.58 against 12.39 px; 5.2-fold before);
+    // on its opening and the lips on their outline: 1.08, 1.47, 3.27); so does the pose,
+    // pitch rms 1.06 (1.06 through the pinhole; 2.13 before the layout was levelled at
+    // acquisition and the fit's weights made Cauchy, docs/tracker.md "The head's
+    // pitch"). The baseline is beaten 7.8-fold (1.58 against 12.39 px; 5.2-fold before);
     // every blink keeps the face.
-    check("expressions.toml", Bounds { pose: 2.7, ..ISSUE });
+    check("expressions.toml", ISSUE);
 }
 
 #[test]
@@ -374,7 +411,9 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.67, contour 2.37, p95 5.95, yaw rms 3.43, gaze 4.95 (eye-open
+    // CURRENT: fixed 1.67, contour 2.37, p95 5.95, gaze 4.95; yaw rms 3.04 by weak
+    // perspective, the face 80 px off the camera's axis seen 4° turned (1.14 through the
+    // pinhole, which meets the issue; 3.43 before the pose fit's Cauchy weights) (eye-open
     // 0.069 meets the issue); on expression frames the tracker (3.35 px) beats the
     // do-nothing baseline (10.33 px) 3.1-fold, just past the issue's 3 (3.98 px, 2.6-fold
     // before a mouth point that slid along the lips was taken back to where its
@@ -387,7 +426,7 @@ fn default_performance() {
             fixed: 2.2,
             contour: 3.1,
             p95: 7.7,
-            pose: 4.5,
+            pose: 4.0,
             gaze: 6.4,
             beat_baseline: 2.4,
             ..ISSUE
@@ -397,16 +436,16 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.04, contour 3.19, p95 6.39, pitch rms 2.42, gaze 3.57 (contour
-    // 3.56, p95 5.96 before the contour points took their place along their line from
-    // the posed model); the upper lip is found 5 px high at the start.
+    // CURRENT: fixed 1.04, contour 3.19, p95 6.39, gaze 3.76 (contour 3.56, p95 5.96
+    // before the contour points took their place along their line from the posed
+    // model); the upper lip is found 5 px high at the start. The pose meets the issue:
+    // pitch rms 0.42 (2.42 before the layout was levelled at acquisition).
     check(
         "fast_motion.toml",
         Bounds {
             fixed: 1.4,
             contour: 4.2,
             p95: 8.3,
-            pose: 3.1,
             gaze: 4.8,
             ..ISSUE
         },
@@ -417,8 +456,9 @@ fn fast_motion() {
 fn glasses() {
     // CURRENT: fixed 1.32, contour 1.24, p95 3.33, eye-open 0.134, gaze 15.2 (glare
     // covers a pupil for over a second; its gaze and openness are not seen then); pose
-    // (≤ 1.79°) meets the issue. 1.41, 1.63, 5.25 before a mouth point that slid along
-    // the lips was taken back (see `FeatureConfig::mouth_recover_margin`); before the
+    // (≤ 1.73°; through the pinhole ≤ 1.30°) meets the issue. 1.41, 1.63, 5.25 before a
+    // mouth point that slid along the lips was taken back (see
+    // `FeatureConfig::mouth_recover_margin`); before the
     // pupils were tracked on their own blob and the mouth on its opening: fixed 3.19,
     // contour 7.73, p95 19.8, gaze 33.
     check(
@@ -436,7 +476,8 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 1.94, contour 2.39, p95 6.34, pitch rms 2.87, eye-open 0.085, gaze
+    // CURRENT: fixed 1.91, contour 2.46, p95 6.41, eye-open 0.092, pitch / yaw rms 2.58 /
+    // 2.40 by weak perspective (0.84 / 1.11 through the pinhole; 2.87 / 2.31 before), gaze
     // 4.7 (fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the
     // brow fades; points drift at ±30°, and the brows' outer ends are still 3.6/4.6 px
     // off: their jets' across-brow slide under pitch, the weak-perspective pose's yaw).
@@ -446,7 +487,7 @@ fn head_motion() {
             fixed: 2.5,
             contour: 3.1,
             p95: 8.2,
-            pose: 3.8,
+            pose: 3.4,
             eye: 0.12,
             gaze: 6.2,
             ..ISSUE
@@ -456,9 +497,12 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.10, contour 1.75, p95 4.42, pitch rms 7.23, gaze 4.55 (eye-open
-    // 0.013 meets the issue; fixed 1.26, p95 4.57 before the brows' outer ends were
-    // calibrated where the brow fades); no face reported where there is none (the
+    // CURRENT: fixed 1.15, contour 1.84, p95 4.49, gaze 4.28 (eye-open 0.011 meets the
+    // issue; fixed 1.26, p95 4.57 before the brows' outer ends were calibrated where the
+    // brow fades); yaw rms 3.32 by weak perspective, the face seen turned as it nears
+    // the frame's edge (0.83 through the pinhole); pitch rms 0.28 (7.23 while the 21
+    // frames of the second calibration read the generic layout's 20°, before the
+    // layout was levelled at acquisition); no face reported where there is none (the
     // issue's bound); re-acquisition in 4 frames; the 6 face frames missed are those at
     // the frame's edge.
     check(
@@ -467,7 +511,7 @@ fn leave_frame() {
             fixed: 1.45,
             contour: 2.3,
             p95: 5.8,
-            pose: 9.4,
+            pose: 4.3,
             gaze: 5.9,
             missed: 8,
             ..ISSUE
@@ -477,22 +521,16 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // Fixed 0.95, contour 1.07, p95 2.81 and gaze 2.19 meet the issue (contour 1.57 and
+    // Fixed 0.94, contour 1.07, p95 2.78, gaze 2.05 and pose (pitch rms 0.72; 2.63
+    // before the layout was levelled at acquisition) meet the issue (contour 1.57 and
     // p95 3.22 before the contour points took their place along their line from the
-    // posed model); CURRENT: pitch rms 2.63; the 54 face frames while the hand covers
-    // the face are reported faceless.
-    check(
-        "occlusion.toml",
-        Bounds {
-            pose: 3.4,
-            missed: 70,
-            ..ISSUE
-        },
-    );
+    // posed model); the 54 face frames while the hand covers the face are reported
+    // faceless.
+    check("occlusion.toml", Bounds { missed: 70, ..ISSUE });
 }
 
 #[test]
-#[ignore = "prints the figures of every script; run with --ignored --nocapture"]
+#[ignore = "prints the figures of every script; run with --ignored --nocapture (ACCURACY_PINHOLE=1: the tracker knows the simulated camera)"]
 fn survey() {
     let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
     let mut names: Vec<String> = std::fs::read_dir(dir)
@@ -505,7 +543,7 @@ fn survey() {
         .into_iter()
         .filter(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())))
     {
-        let s = score(&n);
+        let s = score(&n, std::env::var("ACCURACY_PINHOLE").is_ok());
         s.report(&n);
         if !s.expr_tracker.is_empty() {
             eprintln!(
@@ -601,15 +639,7 @@ fn dump_errors() {
         let path = format!("{}/../sim/scripts/{n}", env!("CARGO_MANIFEST_DIR"));
         let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
         let mut sim = Simulator::new(script).unwrap();
-        let mut cfg = TrackerConfig::default();
-        if std::env::var("ACCURACY_PINHOLE").is_ok() {
-            let c = *sim.camera();
-            cfg.camera = Some(facecast_protocol::Pinhole {
-                focal_px: c.focal_px,
-                principal: [c.centre.x, c.centre.y],
-            });
-        }
-        let mut tracker = Tracker::new(cfg);
+        let mut tracker = Tracker::new(config(&sim, std::env::var("ACCURACY_PINHOLE").is_ok()));
         let mut k = 0;
         while let Some(f) = sim.next_frame() {
             k += 1;

@@ -385,6 +385,72 @@ mod tests {
         }
     }
 
+    /// The tracker's weights (`tracker::POSE_WEIGHTS`, mid-lips left out).
+    const WEIGHTS: [f32; NUM_POINTS] = [
+        0.5, 0.1, 0.5, 0.5, 0.1, 0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.3, 0.0, 0.0, 0.0, 0.3, 0.0,
+        0.0, 0.0,
+    ];
+
+    #[test]
+    fn raised_brows_do_not_nod_the_head() {
+        // `expressions`: the brows raised by a tenth of the IPD nodded the fit by 4°
+        // under Huber weights.
+        let calib = Calibration::generic();
+        let truth = Pose {
+            roll_deg: 0.0,
+            pitch_deg: 5.0,
+            yaw_deg: 10.0,
+        };
+        let s = 1.8;
+        let mut pts = calib.project(truth, [320.0, 240.0], s).map(Vec2::from);
+        for p in &mut pts[0..6] {
+            p.y -= 0.1 * calib.ipd * s;
+        }
+        let got = fit(&pts, &WEIGHTS, &calib, PoseFit::from_corners(&pts, &calib));
+        assert!((got.pose.pitch_deg - truth.pitch_deg).abs() < 0.5, "{got:?}");
+        for (a, b) in truth.to_array().into_iter().zip(got.pose.to_array()) {
+            assert!((a - b).abs() < 1.0, "{truth:?} -> {got:?}");
+        }
+    }
+
+    #[test]
+    fn a_nodded_layout_reads_its_nod_as_level() {
+        // A face whose nostrils sit 6 mm lower than the generic layout's: frontal, the
+        // generic layout reads it nodded; nodded by that reading, it reads level, and a
+        // later 12° nod reads as a nod of that order (8°: the nodded layout's depths are
+        // not the face's, which only its calibration tells).
+        let generic = Calibration::generic();
+        let mut points = generic.points;
+        for i in [12, 13] {
+            points[i][1] += 6.0;
+        }
+        let face = Calibration::new(0, points);
+        let s = 1.8;
+        let frontal = face.project(Pose::FRONTAL, [320.0, 240.0], s).map(Vec2::from);
+        let g = fit(
+            &frontal,
+            &WEIGHTS,
+            &generic,
+            PoseFit::from_corners(&frontal, &generic),
+        );
+        assert!(g.pose.pitch_deg.abs() > 5.0, "{g:?}");
+        let nodded = nodded(&generic, g.pose.pitch_deg);
+        let level = fit(
+            &frontal,
+            &WEIGHTS,
+            &nodded,
+            PoseFit::from_corners(&frontal, &nodded),
+        );
+        assert!(level.pose.pitch_deg.abs() < 0.3, "{level:?}");
+        let down = Pose {
+            pitch_deg: 12.0,
+            ..Pose::FRONTAL
+        };
+        let pts = face.project(down, [320.0, 240.0], s).map(Vec2::from);
+        let got = fit(&pts, &WEIGHTS, &nodded, level);
+        assert!((got.pose.pitch_deg - 12.0).abs() < 4.5, "{got:?}");
+    }
+
     #[test]
     fn the_filter_follows_a_steady_turn() {
         let mut f = PoseFilter::new(Pose::FRONTAL);
