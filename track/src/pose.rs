@@ -1,6 +1,6 @@
 //! Head pose from the tracked points and the calibrated 3D layout (section 2.4): a
 //! weak-perspective fit of [`Calibration::project`] — roll, pitch, yaw, scale and the
-//! eye-corner centre — by Gauss-Newton with robust (Huber) weights, started from the
+//! eye-corner centre — by Gauss-Newton with robust (Cauchy) weights, started from the
 //! previous frame's pose; and its filtering over time. With the camera known the fit
 //! is through its pinhole instead, the model the receiver then inverts (see
 //! [`facecast_protocol::camera`]).
@@ -73,6 +73,24 @@ impl PoseFit {
     }
 }
 
+/// `calib` as it looks nodded by `pitch_deg`: every point turned about the eye-corner
+/// centre by the pitch rotation of [`rotation`]. Before a subject is calibrated the
+/// generic layout's pitch is not the face's: faces differ in how far the nostrils sit
+/// below the eye corners for their depth, and the generic layout read the shipped
+/// subjects' frontal faces at −0.3 to +16° (20° through the pinhole). The calibration
+/// then takes its frames as level in pitch, so the tracker does the same from the
+/// acquisition on: it fits this layout, nodded by the acquisition frame's pitch, until
+/// the subject's own is known.
+pub fn nodded(calib: &Calibration, pitch_deg: f32) -> Calibration {
+    let r = rotation(Pose {
+        pitch_deg,
+        ..Pose::FRONTAL
+    });
+    let c = calib.corner_centroid();
+    let points = calib.points.map(|p| (c + r * (Vec3::from(p) - c)).to_array());
+    Calibration::new(calib.epoch, points)
+}
+
 /// Where a point at `d` from the eye-corner centre (camera axes, calibration units)
 /// lands through `cam`, with the centre imaged at `th[4..6]` and `th[3]` pixels per
 /// unit there: the centre's camera position is `((t − pp) / s, f / s)`, the same
@@ -132,15 +150,19 @@ pub fn fit(
     let mut w = *weights;
     let mut res = [Vec2::ZERO; NUM_POINTS];
     let mut res2 = [Vec2::ZERO; NUM_POINTS];
-    let huber = 0.03 * calib.ipd * init.scale.max(1e-3);
+    // The robust scale: 3 % of the inter-pupil distance (3.4 px at 115 px).
+    let c = 0.03 * calib.ipd * init.scale.max(1e-3);
     for iter in 0..10 {
         residuals(&th, &x, points, &w, init.camera.as_ref(), &mut res);
         if iter > 0 {
-            // Huber weights: points far off the rigid model (an expression) count less.
+            // Cauchy weights, 1 / (1 + (e / c)²): points far off the rigid model (an
+            // expression) count little. Huber's c / e kept a raised brow (0.1 IPD, 11 px
+            // off) at 0.3 of its weight, and the four brow ends then nodded the head by
+            // 4° on `expressions` (a smile's mouth corners by 1.7°); Cauchy keeps 0.09.
             for i in 0..NUM_POINTS {
                 if weights[i] > 0.0 {
                     let e = res[i].length();
-                    w[i] = weights[i] * if e > huber { huber / e } else { 1.0 };
+                    w[i] = weights[i] / (1.0 + (e / c).powi(2));
                 }
             }
         }
@@ -361,6 +383,72 @@ mod tests {
         for (a, b) in truth.to_array().into_iter().zip(got.pose.to_array()) {
             assert!((a - b).abs() < 2.0, "{truth:?} -> {got:?}");
         }
+    }
+
+    /// The tracker's weights (`tracker::POSE_WEIGHTS`, mid-lips left out).
+    const WEIGHTS: [f32; NUM_POINTS] = [
+        0.5, 0.1, 0.5, 0.5, 0.1, 0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.3, 0.0, 0.0, 0.0, 0.3, 0.0,
+        0.0, 0.0,
+    ];
+
+    #[test]
+    fn raised_brows_do_not_nod_the_head() {
+        // `expressions`: the brows raised by a tenth of the IPD nodded the fit by 4°
+        // under Huber weights.
+        let calib = Calibration::generic();
+        let truth = Pose {
+            roll_deg: 0.0,
+            pitch_deg: 5.0,
+            yaw_deg: 10.0,
+        };
+        let s = 1.8;
+        let mut pts = calib.project(truth, [320.0, 240.0], s).map(Vec2::from);
+        for p in &mut pts[0..6] {
+            p.y -= 0.1 * calib.ipd * s;
+        }
+        let got = fit(&pts, &WEIGHTS, &calib, PoseFit::from_corners(&pts, &calib));
+        assert!((got.pose.pitch_deg - truth.pitch_deg).abs() < 0.5, "{got:?}");
+        for (a, b) in truth.to_array().into_iter().zip(got.pose.to_array()) {
+            assert!((a - b).abs() < 1.0, "{truth:?} -> {got:?}");
+        }
+    }
+
+    #[test]
+    fn a_nodded_layout_reads_its_nod_as_level() {
+        // A face whose nostrils sit 6 mm lower than the generic layout's: frontal, the
+        // generic layout reads it nodded; nodded by that reading, it reads level, and a
+        // later 12° nod reads as a nod of that order (8°: the nodded layout's depths are
+        // not the face's, which only its calibration tells).
+        let generic = Calibration::generic();
+        let mut points = generic.points;
+        for i in [12, 13] {
+            points[i][1] += 6.0;
+        }
+        let face = Calibration::new(0, points);
+        let s = 1.8;
+        let frontal = face.project(Pose::FRONTAL, [320.0, 240.0], s).map(Vec2::from);
+        let g = fit(
+            &frontal,
+            &WEIGHTS,
+            &generic,
+            PoseFit::from_corners(&frontal, &generic),
+        );
+        assert!(g.pose.pitch_deg.abs() > 5.0, "{g:?}");
+        let nodded = nodded(&generic, g.pose.pitch_deg);
+        let level = fit(
+            &frontal,
+            &WEIGHTS,
+            &nodded,
+            PoseFit::from_corners(&frontal, &nodded),
+        );
+        assert!(level.pose.pitch_deg.abs() < 0.3, "{level:?}");
+        let down = Pose {
+            pitch_deg: 12.0,
+            ..Pose::FRONTAL
+        };
+        let pts = face.project(down, [320.0, 240.0], s).map(Vec2::from);
+        let got = fit(&pts, &WEIGHTS, &nodded, level);
+        assert!((got.pose.pitch_deg - 12.0).abs() < 4.5, "{got:?}");
     }
 
     #[test]
