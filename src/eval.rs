@@ -27,7 +27,11 @@ use facecast_protocol::record::FrameRecord;
 use facecast_protocol::{
     Calibration, Epoch, FrameParams, NUM_POINTS, Pinhole, PointId, Pose, decode, encode,
 };
-use facecast_receiver::eval::{ApErrorReport, EvalConfig, EvalError, ap_error, ap_error_true_points};
+use facecast_receiver::conceal::ConcealConfig;
+use facecast_receiver::eval::{
+    ApErrorReport, EvalConfig, EvalError, ap_error, ap_error_shown, ap_error_true_points,
+    ap_error_true_points_shown,
+};
 use facecast_sim::script::Script;
 use facecast_sim::simulator::Simulator;
 use facecast_track::{TrackOutput, Tracker, TrackerConfig};
@@ -282,10 +286,15 @@ pub struct ScriptReport {
     pub closures: u64,
     /// Closures during which no packet read that eye below [`CLOSED_READ`].
     pub closures_missed: u64,
-    /// AP error with the tracked, decoded points.
+    /// AP error of what the receiver shows with the tracked, decoded points (through
+    /// its concealment: dead zone, outlier check, rate limits).
     pub ap_tracked: ApSummary,
-    /// AP error with the simulator's true 2D points through the codec.
+    /// AP error with the simulator's true 2D points through the codec, as shown.
     pub ap_true_points: ApSummary,
+    /// `ap_tracked` on each frame's own APs, before the concealment.
+    pub ap_tracked_raw: ApSummary,
+    /// `ap_true_points` before the concealment.
+    pub ap_true_points_raw: ApSummary,
     /// `ap_tracked.ap_error_iod_mean`, the brief's key.
     pub ap_error_iod_mean: f64,
 }
@@ -306,6 +315,9 @@ pub struct EvalReport {
     /// points, and the neutral avatar (on the true points' frames), inter-pupil
     /// distances. Issue 5 asks both to beat the neutral avatar threefold.
     pub ap_expressive: ApExpressive,
+    /// The same figures on each frame's own APs, before the receiver's concealment
+    /// (no dead zone, outlier check or rate limit).
+    pub ap_before_concealment: ApBeforeConcealment,
     /// The avatar named on the command line.
     pub avatar: String,
     /// Per region over every script: `tracked`, `true_points`, `baseline`.
@@ -325,6 +337,26 @@ pub struct ApExpressive {
     pub true_points_iod_mean: f64,
     /// The neutral avatar on the true points' frames.
     pub true_points_baseline_iod_mean: f64,
+}
+
+/// [`EvalReport`]'s AP figures on each frame's own APs, before the concealment.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ApBeforeConcealment {
+    /// Mean AP error with the tracked points, inter-pupil distances.
+    pub ap_error_iod_mean: f64,
+    /// The same with the true 2D points.
+    pub ap_error_true_points_iod_mean: f64,
+    /// On expressive frames.
+    pub ap_expressive: ApExpressive,
+}
+
+fn expressive_of(tracked: &ApSummary, truep: &ApSummary) -> ApExpressive {
+    ApExpressive {
+        tracked_iod_mean: tracked.expressive_iod_mean,
+        tracked_baseline_iod_mean: tracked.expressive_baseline_iod_mean,
+        true_points_iod_mean: truep.expressive_iod_mean,
+        true_points_baseline_iod_mean: truep.expressive_baseline_iod_mean,
+    }
 }
 
 /// Running sums of point scores.
@@ -472,7 +504,25 @@ pub fn evaluate(
     max_frames: Option<u64>,
     progress: impl FnMut(u64),
 ) -> anyhow::Result<ScriptReport> {
-    evaluate_with(named, max_frames, Geometry::Pinhole, progress)
+    evaluate_with(named, max_frames, Setup::default(), progress)
+}
+
+/// How the pipeline under evaluation is set up.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setup {
+    /// The camera model both ends use.
+    pub geometry: Geometry,
+    /// The receiver's dead zone ([`ConcealConfig::dead_zone_iod`]).
+    pub dead_zone_iod: f32,
+}
+
+impl Default for Setup {
+    fn default() -> Self {
+        Setup {
+            geometry: Geometry::default(),
+            dead_zone_iod: ConcealConfig::default().dead_zone_iod,
+        }
+    }
 }
 
 /// Which camera model the sender and the receiver share.
@@ -487,16 +537,17 @@ pub enum Geometry {
     WeakPerspective,
 }
 
-/// [`evaluate`] with the camera model chosen.
+/// [`evaluate`] with the camera model and the receiver's dead zone chosen.
 ///
 /// # Errors
 /// As [`evaluate`].
 pub fn evaluate_with(
     named: &NamedScript,
     max_frames: Option<u64>,
-    geometry: Geometry,
+    setup: Setup,
     mut progress: impl FnMut(u64),
 ) -> anyhow::Result<ScriptReport> {
+    let geometry = setup.geometry;
     let mut sim = Simulator::new(named.script.clone())
         .with_context(|| format!("simulating the script `{}`", named.name))?;
     let frames = max_frames.map_or(sim.frame_count(), |n| n.min(sim.frame_count()));
@@ -507,7 +558,9 @@ pub fn evaluate_with(
         camera,
         ..TrackerConfig::default()
     });
-    let mut scorer = Scorer::new(&named.name).with_camera(camera);
+    let mut scorer = Scorer::new(&named.name)
+        .with_camera(camera)
+        .with_dead_zone(setup.dead_zone_iod);
     for n in 0..frames {
         let sf = sim.render(n);
         let out = tracker
@@ -539,6 +592,7 @@ pub struct Scorer {
     raw_sum: f64,
     raw_n: u64,
     camera: Option<Pinhole>,
+    conceal: ConcealConfig,
 }
 
 impl Scorer {
@@ -561,7 +615,14 @@ impl Scorer {
             raw_sum: 0.0,
             raw_n: 0,
             camera: None,
+            conceal: ConcealConfig::default(),
         }
+    }
+
+    /// Score with the receiver's dead zone at `iod` inter-pupil distances (0: off).
+    pub fn with_dead_zone(mut self, iod: f32) -> Scorer {
+        self.conceal.dead_zone_iod = iod;
+        self
     }
 
     /// Score as a receiver that knows the sender's `camera` (its Hello said), which
@@ -593,6 +654,7 @@ impl Scorer {
             raw_sum,
             raw_n,
             camera: _,
+            conceal: _,
         } = self;
         let named_name = rep.script.clone();
         if let Some(c) = &out.calibration {
@@ -699,26 +761,35 @@ impl Scorer {
             camera,
             ..EvalConfig::default()
         };
-        let mut tracked = Vec::new();
+        let conceal = self.conceal;
+        let (mut tracked, mut tracked_raw) = (Vec::new(), Vec::new());
         for (epoch, calib) in &calibs {
-            let of_epoch: Vec<FrameParams> = decoded
-                .iter()
-                .filter(|p| p.face && p.epoch == *epoch)
-                .cloned()
-                .collect();
-            match ap_error(&of_epoch, calib, &truth, &cfg) {
-                Ok(r) => tracked.push(r),
-                Err(EvalError::NoFace) => {}
-                Err(e) => return Err(e).with_context(|| format!("AP error of `{}`", named_name)),
+            let of_epoch: Vec<FrameParams> = decoded.iter().filter(|p| p.epoch == *epoch).cloned().collect();
+            let faces: Vec<FrameParams> = of_epoch.iter().filter(|p| p.face).cloned().collect();
+            for (out, r) in [
+                (
+                    &mut tracked,
+                    ap_error_shown(&of_epoch, calib, &truth, &cfg, conceal),
+                ),
+                (&mut tracked_raw, ap_error(&faces, calib, &truth, &cfg)),
+            ] {
+                match r {
+                    Ok(r) => out.push(r),
+                    Err(EvalError::NoFace) => {}
+                    Err(e) => return Err(e).with_context(|| format!("AP error of `{}`", named_name)),
+                }
             }
         }
         rep.ap_tracked = ApSummary::pool(&tracked);
+        rep.ap_tracked_raw = ApSummary::pool(&tracked_raw);
         rep.ap_error_iod_mean = rep.ap_tracked.ap_error_iod_mean;
-        rep.ap_true_points = match ap_error_true_points(&truth, &cfg) {
-            Ok(r) => ApSummary::pool([&r]),
-            Err(EvalError::NoFace) => ApSummary::default(),
-            Err(e) => return Err(e).with_context(|| format!("AP error of `{}`'s true points", named_name)),
+        let true_points = |r: Result<ApErrorReport, EvalError>| match r {
+            Ok(r) => Ok(ApSummary::pool([&r])),
+            Err(EvalError::NoFace) => Ok(ApSummary::default()),
+            Err(e) => Err(e).with_context(|| format!("AP error of `{}`'s true points", named_name)),
         };
+        rep.ap_true_points = true_points(ap_error_true_points_shown(&truth, &cfg, conceal))?;
+        rep.ap_true_points_raw = true_points(ap_error_true_points(&truth, &cfg))?;
         Ok(rep)
     }
 }
@@ -733,6 +804,8 @@ pub fn summarize(scripts: Vec<ScriptReport>, avatar: &str) -> EvalReport {
         .sum();
     let tracked = pool_summaries(scripts.iter().map(|s| &s.ap_tracked));
     let truep = pool_summaries(scripts.iter().map(|s| &s.ap_true_points));
+    let tracked_raw = pool_summaries(scripts.iter().map(|s| &s.ap_tracked_raw));
+    let truep_raw = pool_summaries(scripts.iter().map(|s| &s.ap_true_points_raw));
     let mut per_region: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
     for (name, e) in &tracked.per_region {
         let r = per_region.entry(name.clone()).or_default();
@@ -753,11 +826,11 @@ pub fn summarize(scripts: Vec<ScriptReport>, avatar: &str) -> EvalReport {
         ap_error_iod_mean: tracked.ap_error_iod_mean,
         ap_error_true_points_iod_mean: truep.ap_error_iod_mean,
         ap_baseline_iod_mean: tracked.baseline_iod_mean,
-        ap_expressive: ApExpressive {
-            tracked_iod_mean: tracked.expressive_iod_mean,
-            tracked_baseline_iod_mean: tracked.expressive_baseline_iod_mean,
-            true_points_iod_mean: truep.expressive_iod_mean,
-            true_points_baseline_iod_mean: truep.expressive_baseline_iod_mean,
+        ap_expressive: expressive_of(&tracked, &truep),
+        ap_before_concealment: ApBeforeConcealment {
+            ap_error_iod_mean: tracked_raw.ap_error_iod_mean,
+            ap_error_true_points_iod_mean: truep_raw.ap_error_iod_mean,
+            ap_expressive: expressive_of(&tracked_raw, &truep_raw),
         },
         avatar: avatar.to_string(),
         per_region,
@@ -877,6 +950,18 @@ impl std::fmt::Display for EvalReport {
             e.true_points_iod_mean,
             e.true_points_baseline_iod_mean,
             ratio(e.true_points_baseline_iod_mean, e.true_points_iod_mean)
+        )?;
+        let b = &self.ap_before_concealment;
+        let be = &b.ap_expressive;
+        writeln!(
+            f,
+            "before the receiver's concealment: ap_error_iod_mean {:.4} (true points {:.4}); expressive: tracked {:.4} ({:.2}x), true points {:.4} ({:.2}x)",
+            b.ap_error_iod_mean,
+            b.ap_error_true_points_iod_mean,
+            be.tracked_iod_mean,
+            ratio(be.tracked_baseline_iod_mean, be.tracked_iod_mean),
+            be.true_points_iod_mean,
+            ratio(be.true_points_baseline_iod_mean, be.true_points_iod_mean)
         )
     }
 }

@@ -68,6 +68,11 @@ enum Command {
         /// know its camera (by default the sender announces the simulated camera).
         #[arg(long)]
         weak_perspective: bool,
+        /// The receiver's dead zone, inter-pupil distances: every AP is shortened by
+        /// this much and a shorter one is zero (0 turns it off).
+        #[arg(long, value_name = "IOD", default_value_t = facecast_receiver::conceal::ConcealConfig::default().dead_zone_iod,
+              value_parser = parse_dead_zone)]
+        dead_zone: f32,
     },
     /// Measure the redundancy mode (each datagram also carries the previous frame's
     /// packet) against concealment alone, in-process, under seeded Bernoulli and
@@ -362,13 +367,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             report,
             frames,
             weak_perspective,
+            dead_zone,
         } => {
             let geometry = if weak_perspective {
                 facecast::eval::Geometry::WeakPerspective
             } else {
                 facecast::eval::Geometry::Pinhole
             };
-            eval(&scripts, &avatar, report.as_deref(), frames, geometry)?
+            let setup = facecast::eval::Setup {
+                geometry,
+                dead_zone_iod: dead_zone,
+            };
+            eval(&scripts, &avatar, report.as_deref(), frames, setup)?
         }
         Command::Soak {
             minutes,
@@ -419,12 +429,27 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `--dead-zone`: a fraction of the inter-pupil distance, 0 to 0.1 (beyond, the
+/// avatar would hold still through real expressions).
+fn parse_dead_zone(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number (a fraction of the inter-pupil distance, e.g. 0.01)"))?;
+    if (0.0..=0.1).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} is outside 0 to 0.1 inter-pupil distances (0 turns the dead zone off)"
+        ))
+    }
+}
+
 fn eval(
     scripts: &[std::path::PathBuf],
     avatar: &str,
     report: Option<&std::path::Path>,
     frames: Option<u64>,
-    geometry: facecast::eval::Geometry,
+    setup: facecast::eval::Setup,
 ) -> anyhow::Result<()> {
     // The AP error is scored in the source subject's front view and needs no avatar;
     // the name is still checked so that a typo is an error, not a silent default.
@@ -446,7 +471,7 @@ fn eval(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         bar.set_message(format!("[{}/{}] {}", k + 1, named.len(), s.name));
-        let r = facecast::eval::evaluate_with(s, frames, geometry, |n| bar.set_position(n));
+        let r = facecast::eval::evaluate_with(s, frames, setup, |n| bar.set_position(n));
         bar.finish_and_clear();
         reports.push(r?);
     }

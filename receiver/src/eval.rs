@@ -19,6 +19,7 @@ use facecast_protocol::{Calibration, Epoch, FrameParams, NUM_POINTS, decode, enc
 use glam::Vec3;
 
 use crate::animate::mp_to_ap::{Pinhole, frame_aps_with};
+use crate::conceal::{ConcealConfig, Concealer};
 
 /// Why a truth file cannot be scored against.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -213,6 +214,32 @@ pub fn params_from_truth(truth: &[FrameRecord], calib: &Calibration) -> Result<V
 /// [`EvalError::NoFace`] when no record has a face, [`EvalError::MissingTruth`] when a
 /// record lacks a field the scoring needs.
 pub fn ap_error_true_points(truth: &[FrameRecord], cfg: &EvalConfig) -> Result<ApErrorReport, EvalError> {
+    let (frames, calib) = true_points_frames(truth, cfg)?;
+    ap_error(&frames, &calib, truth, cfg)
+}
+
+/// [`ap_error_true_points`] on what the receiver shows ([`ap_error_shown`]).
+///
+/// # Errors
+/// As [`ap_error_true_points`].
+pub fn ap_error_true_points_shown(
+    truth: &[FrameRecord],
+    cfg: &EvalConfig,
+    conceal: ConcealConfig,
+) -> Result<ApErrorReport, EvalError> {
+    let (frames, calib) = true_points_frames(truth, cfg)?;
+    ap_error_shown(&frames, &calib, truth, cfg, conceal)
+}
+
+/// The decoded packets and calibration of a perfect sender of `truth`: the true 2D
+/// points through the 64-byte codec, under [`true_points_calibration`].
+///
+/// # Errors
+/// As [`ap_error_true_points`].
+pub fn true_points_frames(
+    truth: &[FrameRecord],
+    cfg: &EvalConfig,
+) -> Result<(Vec<FrameParams>, Calibration), EvalError> {
     let calib = true_points_calibration(truth, cfg)?;
     let mut reference = Reference::default();
     let frames: Vec<FrameParams> = params_from_truth(truth, &calib)?
@@ -225,7 +252,7 @@ pub fn ap_error_true_points(truth: &[FrameRecord], cfg: &EvalConfig) -> Result<A
             Some(q)
         })
         .collect();
-    ap_error(&frames, &calib, truth, cfg)
+    Ok((frames, calib))
 }
 
 /// The calibration (epoch 1) a perfect sender of `truth` would use, as
@@ -308,6 +335,53 @@ pub struct ShownAps {
     /// The calibration's inter-pupil distance in the same units, which converts the
     /// APs to the truth's millimetres.
     pub calib_ipd: f32,
+}
+
+/// The APs a receiver shows for `frames` of one calibration epoch, in sequence order
+/// and without loss: each frame through the receiver's concealment ([`Concealer`]:
+/// the dead zone, the outlier check, the rate limits) as the live receiver runs it,
+/// frames arriving at their capture times. One [`ShownAps`] per frame with a face,
+/// every point scored (a held point is what the avatar shows).
+pub fn shown_aps(frames: &[FrameParams], calib: &Calibration, conceal: ConcealConfig) -> Vec<ShownAps> {
+    let mut concealer = Concealer::new(conceal);
+    let t0 = std::time::Instant::now();
+    let first_us = frames.first().map_or(0, |p| p.capture_time_us);
+    let mut shown = Vec::with_capacity(frames.len());
+    for p in frames {
+        let at = t0 + std::time::Duration::from_micros(p.capture_time_us.saturating_sub(first_us));
+        concealer.push(p, calib, at);
+        if p.face {
+            shown.push(ShownAps {
+                sequence: p.sequence,
+                deltas: concealer.state_at(at).deltas,
+                valid: [true; NUM_POINTS],
+                calib_ipd: calib.ipd,
+            });
+        }
+    }
+    shown
+}
+
+/// [`ap_error`] on what the receiver shows ([`shown_aps`]) rather than on each frame's
+/// own APs: the figure `facecast eval` reports.
+///
+/// # Errors
+/// As [`ap_error`].
+pub fn ap_error_shown(
+    frames: &[FrameParams],
+    calib: &Calibration,
+    truth: &[FrameRecord],
+    cfg: &EvalConfig,
+    conceal: ConcealConfig,
+) -> Result<ApErrorReport, EvalError> {
+    if !frames.iter().any(|p| p.face) {
+        return Err(EvalError::NoFace);
+    }
+    let conceal = ConcealConfig {
+        camera: cfg.camera,
+        ..conceal
+    };
+    ap_error_of_aps(&shown_aps(frames, calib, conceal), truth, cfg)
 }
 
 /// [`ap_error`] on APs given directly: the same scoring, points, baseline, regions and

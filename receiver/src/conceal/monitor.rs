@@ -18,6 +18,18 @@
 //! frames are held. After a long loss ([`ConcealConfig::reset_after`], default 1 s,
 //! of no frame with a face) the avatar eases back to neutral and waits (the paper's
 //! "automatically reset to the initial condition").
+//!
+//! What the check accepts goes through a dead zone ([`ConcealConfig::dead_zone_iod`])
+//! before the rate limit: its length is shrunk by a fixed amount, and an AP shorter
+//! than that is zero. A
+//! tracker's points carry a pixel or so of error, which after MP → AP is an AP of
+//! about 1 % of the inter-pupil distance on every point of a face that does not move,
+//! and a face at rest is the common case: most of the 22 points are at neutral in
+//! most frames, and an expression moves a few of them far. Shrinking every AP by the
+//! noise level (soft thresholding, the estimate of a sparse signal in noise that a
+//! Laplacian prior on the APs gives) holds the resting points still and costs the
+//! moving ones that amount. The noise level is the tracker's, measured by `facecast
+//! eval` (`docs/eval.md`, "The dead zone").
 
 use std::time::{Duration, Instant};
 
@@ -65,6 +77,10 @@ pub struct ConcealConfig {
     pub max_dt: f32,
     /// The sender's camera, when known (MP → AP then inverts the pinhole).
     pub camera: Option<Pinhole>,
+    /// Every AP's length is shrunk by this many inter-pupil distances, and a shorter
+    /// one is zero (default 0.01, 0.6 mm of a 63 mm IPD: the tracker's noise; 0 turns
+    /// the dead zone off).
+    pub dead_zone_iod: f32,
 }
 
 impl Default for ConcealConfig {
@@ -85,6 +101,7 @@ impl Default for ConcealConfig {
             accept_after: 2,
             max_dt: 1.0 / 15.0,
             camera: None,
+            dead_zone_iod: 0.01,
         }
     }
 }
@@ -234,6 +251,16 @@ pub struct Concealer {
     /// Whether any face frame has been used since construction.
     started: bool,
     stats: MonitorStats,
+}
+
+/// Soft thresholding: `d` shortened by `by`, zero when it is not longer than that.
+fn shrink(d: Vec3, by: f32) -> Vec3 {
+    let len = d.length();
+    if len <= by {
+        Vec3::ZERO
+    } else {
+        d * ((len - by) / len)
+    }
 }
 
 fn clamp_step(from: Vec3, to: Vec3, max: f32) -> Vec3 {
@@ -398,6 +425,9 @@ impl Concealer {
             }
             match self.points[i].check(shown, aps.deltas[i], floor, &cfg) {
                 Some(target) => {
+                    // The dead zone shapes what is shown; the outlier check above
+                    // judges the data as it came.
+                    let target = shrink(target, cfg.dead_zone_iod * ipd);
                     next.deltas[i] = clamp_step(shown, target, max_step);
                     self.confident[i] = true;
                 }
@@ -485,6 +515,15 @@ mod tests {
         p.valid = [true; NUM_POINTS];
         p.eye_open = [1.0; 2];
         p
+    }
+
+    /// The defaults without the dead zone, for tests of exact values carried through
+    /// holds, eases and epochs (the dead zone has its own test).
+    fn exact() -> ConcealConfig {
+        ConcealConfig {
+            dead_zone_iod: 0.0,
+            ..ConcealConfig::default()
+        }
     }
 
     fn at(t0: Instant, p: &FrameParams) -> Instant {
@@ -615,7 +654,7 @@ mod tests {
     #[test]
     fn lost_packets_are_held_then_eased() {
         let calib = Calibration::generic();
-        let cfg = ConcealConfig::default();
+        let cfg = exact();
         let mut c = Concealer::new(cfg);
         let t0 = Instant::now();
         let mut prev: Option<FaceState> = None;
@@ -660,6 +699,8 @@ mod tests {
         let mut c = Concealer::new(ConcealConfig::default());
         let t0 = Instant::now();
         let amplitude = 0.4 * calib.ipd;
+        // The dead zone shortens every AP by its width.
+        let width = ConcealConfig::default().dead_zone_iod * calib.ipd;
         let jaw = |n: u64| {
             // Opens over 100 ms (3 frames) from frame 30, smoothstep in time.
             let f = ((n as f32 - 30.0) / 3.0).clamp(0.0, 1.0);
@@ -690,7 +731,7 @@ mod tests {
             // Within two frames: the shown value is at least where the truth was two
             // frames ago, give or take 2 % of the opening.
             let two_ago = jaw(n.saturating_sub(2));
-            if shown < two_ago - 0.02 * amplitude {
+            if shown < two_ago - width - 0.02 * amplitude {
                 lag_ok = false;
             }
             if !c.confident()[PointId::LowerLipCenter.index()] {
@@ -700,13 +741,71 @@ mod tests {
         assert!(lag_ok);
         assert!(held <= 1, "the opening waited {held} frames for confirmation");
         let s = c.state_at(t0 + Duration::from_millis(2000 - 1000));
-        assert!((s.deltas[PointId::LowerLipCenter.index()].y - amplitude).abs() < 0.01 * amplitude);
+        assert!((s.deltas[PointId::LowerLipCenter.index()].y - (amplitude - width)).abs() < 0.01 * amplitude);
+    }
+
+    #[test]
+    fn the_dead_zone_holds_a_resting_face_still_and_shortens_an_expression_by_its_width() {
+        let calib = Calibration::generic();
+        let cfg = ConcealConfig::default();
+        let width = cfg.dead_zone_iod * calib.ipd;
+        let smile = 0.08 * calib.ipd;
+        let corner = PointId::MouthLeftCorner.index();
+        let t0 = Instant::now();
+        let mut rng = Lcg(11);
+        let (mut with, mut without) = (
+            Concealer::new(cfg),
+            Concealer::new(ConcealConfig {
+                dead_zone_iod: 0.0,
+                ..cfg
+            }),
+        );
+        let (mut rest_with, mut rest_without) = (0.0f32, 0.0f32);
+        for n in 0..120u64 {
+            // A tracker's noise on every point, well inside the dead zone; from frame
+            // 60 the left mouth corner smiles out by 8 % of the IPD.
+            let mut d: [Vec3; NUM_POINTS] = std::array::from_fn(|_| {
+                Vec3::new(rng.signed(), rng.signed(), 0.0) * (0.6 * width / std::f32::consts::SQRT_2)
+            });
+            if n >= 60 {
+                d[corner].x += smile;
+            }
+            let p = frame(n, Pose::FRONTAL, &d);
+            for (c, rest) in [(&mut with, &mut rest_with), (&mut without, &mut rest_without)] {
+                c.push(&p, &calib, at(t0, &p));
+                let s = c.state_at(at(t0, &p));
+                if (20..60).contains(&n) {
+                    *rest = rest.max((0..NUM_POINTS).map(|i| s.deltas[i].length()).fold(0.0, f32::max));
+                }
+            }
+        }
+        assert_eq!(rest_with, 0.0, "the resting face moved");
+        assert!(
+            rest_without > 0.3 * width,
+            "the noise did not reach the avatar without the dead zone: {rest_without}"
+        );
+        let end = |c: &mut Concealer| c.state_at(t0 + Duration::from_secs(4)).deltas[corner].x;
+        let (a, b) = (end(&mut with), end(&mut without));
+        assert!(
+            ((b - a) - width).abs() < 0.7 * width,
+            "shortened by {} for a width of {width}",
+            b - a
+        );
+        assert!(a > smile - 1.8 * width, "the smile shown is {a} of {smile}");
+    }
+
+    #[test]
+    fn shrink_is_soft_thresholding() {
+        assert_eq!(shrink(Vec3::new(0.3, 0.4, 0.0), 0.5), Vec3::ZERO);
+        assert_eq!(shrink(Vec3::new(3.0, 4.0, 0.0), 0.0), Vec3::new(3.0, 4.0, 0.0));
+        let s = shrink(Vec3::new(3.0, 4.0, 0.0), 1.0);
+        assert!((s - Vec3::new(2.4, 3.2, 0.0)).length() < 1e-6);
     }
 
     #[test]
     fn a_long_loss_eases_to_neutral_within_1_5_s() {
         let calib = Calibration::generic();
-        let mut c = Concealer::new(ConcealConfig::default());
+        let mut c = Concealer::new(exact());
         let t0 = Instant::now();
         let mut d = [Vec3::ZERO; NUM_POINTS];
         d[PointId::LowerLipCenter.index()].y = 15.0;
@@ -743,7 +842,7 @@ mod tests {
         assert_eq!(s.gaze_deg, [[0.0; 2]; 2]);
         assert_eq!(c.stats().resets_to_neutral, 1);
         // The ease itself has no jump: sampled at 60 Hz it moves a little each time.
-        let mut c2 = Concealer::new(ConcealConfig::default());
+        let mut c2 = Concealer::new(exact());
         for n in 0..30u64 {
             let p = frame(n, pose, &d);
             c2.push(&p, &calib, at(t0, &p));
@@ -768,7 +867,7 @@ mod tests {
         }
         px.ipd *= 1.75;
         let t0 = Instant::now();
-        let mut c = Concealer::new(ConcealConfig::default());
+        let mut c = Concealer::new(exact());
         let mut d = [Vec3::ZERO; NUM_POINTS];
         d[PointId::LowerLipCenter.index()].y = 10.0;
         for n in 0..20u64 {
