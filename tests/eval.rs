@@ -58,6 +58,10 @@ fn eval_of_the_expressions_script_reports_the_brief_keys_and_beats_the_baseline(
     assert!(point > 0.0 && point < 3.0, "point error {point} px");
     assert!(ap > 0.0 && ap < 0.05, "AP error {ap} iod");
     assert!(num(&v, "ap_error_true_points_iod_mean") < ap, "{v}");
+    // What the receiver shows (its dead zone holds the resting points still) is
+    // closer to the truth than each frame's own APs.
+    let raw = num(&v["ap_before_concealment"], "ap_error_iod_mean");
+    assert!(ap < 0.9 * raw, "shown {ap} vs before concealment {raw}");
     assert_eq!(v["avatar"], "male");
     for region in [
         "right_brow",
@@ -129,6 +133,15 @@ fn a_malformed_script_is_a_clear_error() {
         err.contains("bad.toml") && err.contains("not a performance script"),
         "{err}"
     );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn a_dead_zone_out_of_range_is_a_clear_error() {
+    let out = facecast(&["eval", "--dead-zone", "0.5", "--frames", "2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("0.5") && err.contains("0 to 0.1"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
 
