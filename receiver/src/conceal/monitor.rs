@@ -20,16 +20,15 @@
 //! "automatically reset to the initial condition").
 //!
 //! What the check accepts goes through a dead zone ([`ConcealConfig::dead_zone_iod`])
-//! before the rate limit: its length is shrunk by a fixed amount, and an AP shorter
-//! than that is zero. A
-//! tracker's points carry a pixel or so of error, which after MP → AP is an AP of
-//! about 1 % of the inter-pupil distance on every point of a face that does not move,
-//! and a face at rest is the common case: most of the 22 points are at neutral in
-//! most frames, and an expression moves a few of them far. Shrinking every AP by the
-//! noise level (soft thresholding, the estimate of a sparse signal in noise that a
-//! Laplacian prior on the APs gives) holds the resting points still and costs the
-//! moving ones that amount. The noise level is the tracker's, measured by `facecast
-//! eval` (`docs/eval.md`, "The dead zone").
+//! before the rate limit: an AP shorter than the zone's width is zero, a longer one is
+//! shortened by the non-negative garrote. A tracker's points carry a pixel or so of
+//! error, which after MP → AP is an AP of about 1 % of the inter-pupil distance on
+//! every point of a face that does not move, and a face at rest is the common case:
+//! most of the 22 points are at neutral in most frames, and an expression moves a few
+//! of them far. Thresholding (the estimate of a sparse signal in noise) holds the
+//! resting points still; the garrote, unlike soft thresholding, takes little off the
+//! points that move far. The width is 1.5 times the tracker's noise, measured by
+//! `facecast eval` (`docs/eval.md`, "The dead zone").
 
 use std::time::{Duration, Instant};
 
@@ -77,9 +76,9 @@ pub struct ConcealConfig {
     pub max_dt: f32,
     /// The sender's camera, when known (MP → AP then inverts the pinhole).
     pub camera: Option<Pinhole>,
-    /// Every AP's length is shrunk by this many inter-pupil distances, and a shorter
-    /// one is zero (default 0.01, 0.6 mm of a 63 mm IPD: the tracker's noise; 0 turns
-    /// the dead zone off).
+    /// APs shorter than this many inter-pupil distances are zero, longer ones are
+    /// shortened by the non-negative garrote (default 0.015, 0.9 mm of a 63 mm IPD:
+    /// 1.5 times the tracker's noise; 0 turns the dead zone off).
     pub dead_zone_iod: f32,
 }
 
@@ -101,7 +100,7 @@ impl Default for ConcealConfig {
             accept_after: 2,
             max_dt: 1.0 / 15.0,
             camera: None,
-            dead_zone_iod: 0.01,
+            dead_zone_iod: 0.015,
         }
     }
 }
@@ -253,13 +252,17 @@ pub struct Concealer {
     stats: MonitorStats,
 }
 
-/// Soft thresholding: `d` shortened by `by`, zero when it is not longer than that.
-fn shrink(d: Vec3, by: f32) -> Vec3 {
-    let len = d.length();
-    if len <= by {
+/// The non-negative garrote (Breiman 1995) on an AP's length: `d` scaled by
+/// `1 − (t / |d|)²`, zero when it is not longer than `t`. Continuous like soft
+/// thresholding, but what it takes off a long AP fades (`t² / |d|`): at `t` = 1.5 % of
+/// the IPD a 5 % smile keeps 95.5 % of its length, where soft thresholding would
+/// take the full 1.5 % off every moving point.
+fn shrink(d: Vec3, t: f32) -> Vec3 {
+    let len2 = d.length_squared();
+    if len2 <= t * t {
         Vec3::ZERO
     } else {
-        d * ((len - by) / len)
+        d * (1.0 - t * t / len2)
     }
 }
 
@@ -699,7 +702,7 @@ mod tests {
         let mut c = Concealer::new(ConcealConfig::default());
         let t0 = Instant::now();
         let amplitude = 0.4 * calib.ipd;
-        // The dead zone shortens every AP by its width.
+        // The dead zone takes `width² / length` off a long AP.
         let width = ConcealConfig::default().dead_zone_iod * calib.ipd;
         let jaw = |n: u64| {
             // Opens over 100 ms (3 frames) from frame 30, smoothstep in time.
@@ -731,7 +734,7 @@ mod tests {
             // Within two frames: the shown value is at least where the truth was two
             // frames ago, give or take 2 % of the opening.
             let two_ago = jaw(n.saturating_sub(2));
-            if shown < two_ago - width - 0.02 * amplitude {
+            if shown < two_ago - 0.02 * amplitude {
                 lag_ok = false;
             }
             if !c.confident()[PointId::LowerLipCenter.index()] {
@@ -741,11 +744,12 @@ mod tests {
         assert!(lag_ok);
         assert!(held <= 1, "the opening waited {held} frames for confirmation");
         let s = c.state_at(t0 + Duration::from_millis(2000 - 1000));
-        assert!((s.deltas[PointId::LowerLipCenter.index()].y - (amplitude - width)).abs() < 0.01 * amplitude);
+        let expect = amplitude * (1.0 - (width / amplitude).powi(2));
+        assert!((s.deltas[PointId::LowerLipCenter.index()].y - expect).abs() < 0.01 * amplitude);
     }
 
     #[test]
-    fn the_dead_zone_holds_a_resting_face_still_and_shortens_an_expression_by_its_width() {
+    fn the_dead_zone_holds_a_resting_face_still_and_keeps_an_expression() {
         let calib = Calibration::generic();
         let cfg = ConcealConfig::default();
         let width = cfg.dead_zone_iod * calib.ipd;
@@ -786,20 +790,24 @@ mod tests {
         );
         let end = |c: &mut Concealer| c.state_at(t0 + Duration::from_secs(4)).deltas[corner].x;
         let (a, b) = (end(&mut with), end(&mut without));
+        // The garrote takes about width² / smile off (0.19 % of the IPD here), give or
+        // take the noise on that frame.
+        let taken = b - a;
         assert!(
-            ((b - a) - width).abs() < 0.7 * width,
-            "shortened by {} for a width of {width}",
-            b - a
+            taken > 0.0 && taken < 2.0 * width * width / smile,
+            "shortened by {taken} (width {width}, smile {smile})"
         );
-        assert!(a > smile - 1.8 * width, "the smile shown is {a} of {smile}");
     }
 
     #[test]
-    fn shrink_is_soft_thresholding() {
+    fn shrink_is_the_garrote() {
         assert_eq!(shrink(Vec3::new(0.3, 0.4, 0.0), 0.5), Vec3::ZERO);
         assert_eq!(shrink(Vec3::new(3.0, 4.0, 0.0), 0.0), Vec3::new(3.0, 4.0, 0.0));
+        // |d| = 5, t = 1: scaled by 1 − 1/25.
         let s = shrink(Vec3::new(3.0, 4.0, 0.0), 1.0);
-        assert!((s - Vec3::new(2.4, 3.2, 0.0)).length() < 1e-6);
+        assert!((s - Vec3::new(2.88, 3.84, 0.0)).length() < 1e-6);
+        // Continuous at the threshold.
+        assert!(shrink(Vec3::new(0.0, 1.001, 0.0), 1.0).length() < 0.003);
     }
 
     #[test]
