@@ -20,8 +20,10 @@ pub fn project_pupil(eye: usize, gaze: [f32; 2], head: &PoseFit, calib: &Calibra
         yaw_deg: gaze[0],
     });
     let pupil = centre + g * Vec3::new(0.0, 0.0, -radius);
-    let v = rotation(head.pose) * (pupil - calib.corner_centroid());
-    head.center + head.scale * v.truncate()
+    // Through the camera when the fit knows it: by weak perspective, a pupil that looks
+    // straight ahead from 31 mm beside the optical axis at 600 mm reads as turned 2°
+    // towards the nose (the calibration is metric then, so nothing absorbs it).
+    head.project_point(calib, pupil)
 }
 
 /// The gaze `[yaw, pitch]` of eye `eye` whose pupil is measured at `pupil`; `radius` is
@@ -92,5 +94,44 @@ mod tests {
         let up = project_pupil(0, [0.0, 10.0], &frontal, &calib, 12.0);
         assert!(right.x > ahead.x, "gaze yaw > 0 looks toward image right");
         assert!(up.y < ahead.y, "gaze pitch > 0 looks up");
+    }
+
+    #[test]
+    fn through_a_known_camera_a_pupil_on_its_calibrated_place_looks_straight_ahead() {
+        // A metric face 600 mm from the simulated camera, turned and off the axis: its
+        // pupils where the pinhole puts the calibrated ones read as gaze 0. By weak
+        // perspective they read about 2° towards the nose.
+        let calib = Calibration::generic();
+        let head = PoseFit {
+            pose: Pose {
+                roll_deg: 3.0,
+                pitch_deg: -8.0,
+                yaw_deg: 15.0,
+            },
+            scale: 1.0,
+            center: Vec2::new(380.0, 220.0),
+            rms: 0.0,
+            camera: Some(facecast_protocol::Pinhole {
+                focal_px: 600.0,
+                principal: [320.0, 240.0],
+            }),
+        };
+        let pupils = head.project(&calib);
+        for eye in 0..2 {
+            let got = estimate(eye, pupils[10 + eye], &head, &calib, 12.0);
+            assert!(got[0].abs() < 0.05 && got[1].abs() < 0.05, "eye {eye}: {got:?}");
+            let g = [12.0, -6.0];
+            let back = estimate(
+                eye,
+                project_pupil(eye, g, &head, &calib, 12.0),
+                &head,
+                &calib,
+                12.0,
+            );
+            assert!(
+                (back[0] - g[0]).abs() < 0.05 && (back[1] - g[1]).abs() < 0.05,
+                "{back:?}"
+            );
+        }
     }
 }

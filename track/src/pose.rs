@@ -50,6 +50,17 @@ impl PoseFit {
         }
     }
 
+    /// Where the model point `x` (calibration units, model frame) projects under this
+    /// fit: turned about the layout's eye-corner centre, then through the camera when
+    /// known (as [`PoseFit::project`] does the 22 points).
+    pub fn project_point(&self, calib: &Calibration, x: Vec3) -> Vec2 {
+        let d = rotation(self.pose) * (x - calib.corner_centroid());
+        match self.camera {
+            None => self.center + self.scale * d.truncate(),
+            Some(cam) => cam.project(self.center, self.scale.max(1e-6), d),
+        }
+    }
+
     /// The same fit seen through `camera` (or weak perspective without one).
     pub fn through(self, camera: Option<Pinhole>) -> PoseFit {
         PoseFit { camera, ..self }
