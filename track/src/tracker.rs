@@ -746,7 +746,8 @@ impl Tracker {
             }
         }
         let inferred: [Vec2; NUM_POINTS] = std::array::from_fn(|i| model[i] + face.offsets[i]);
-        face.features.update(&self.pyr, bank, &meas, &ok, &inferred);
+        face.features
+            .update(&self.pyr, bank, &meas, &ok, &inferred, &self.cfg.features);
         let tracked = face.features.positions();
         let mut points: [Vec2; NUM_POINTS] =
             std::array::from_fn(|i| if ok[i] { tracked[i] } else { inferred[i] });
