@@ -395,9 +395,6 @@ pub fn detect(
     (out, sims)
 }
 
-/// The mouth corners (right, left).
-const MOUTH_CORNERS: [usize; 2] = [14, 18];
-
 /// The mid-lip points, whose place across the lip is taken from the lip's own edge
 /// after the bunch match ([`lip_edge`]).
 const LIP_POINTS: [usize; 6] = [15, 16, 17, 19, 20, 21];
@@ -517,18 +514,6 @@ pub struct FeatureConfig {
     /// model's own error there (the generic depth pattern's, ~5 px at ±27° yaw on
     /// `head_motion`), within which the neutral model is no better a guess.
     pub mouth_slide: f32,
-    /// A mouth corner whose accepted measurement lies further than this (inter-pupil
-    /// distances) from its prediction is set there with no velocity
-    /// ([`Kalman::snap_to`]) instead of being folded in as motion. Such a jump is the
-    /// calibrated jet taking back a corner that slid along the lips (the anchor or the
-    /// neutral model's match, see [`FeatureConfig::mouth_slide`]), not the corner's
-    /// speed; folded in, a 10 px take-back gave the filter an outward velocity that the
-    /// next prediction carried past the corner, whose frame-to-frame match then slid
-    /// back inward 2–3 px a frame: a sawtooth of 0–15 px with a 4–6 frame period on
-    /// `default` frames 270–330 (pucker, yaw −5…−20°), measured with `dump_errors`.
-    /// 0.05 measured best of 0.03 / 0.05 / 0.08 (the mid-lip points, snapped too, lost
-    /// on `head_motion`: their take-backs are the lip's outline, not a slide).
-    pub corner_snap: f32,
 }
 
 impl Default for FeatureConfig {
@@ -546,7 +531,6 @@ impl Default for FeatureConfig {
             recover_margin: 0.03,
             mouth_recover_margin: -0.02,
             mouth_slide: 0.05,
-            corner_snap: 0.05,
         }
     }
 }
@@ -918,20 +902,9 @@ impl FeatureTracks {
         measured: &[Option<Measured>; NUM_POINTS],
         accepted: &[bool; NUM_POINTS],
         inferred: &[Vec2; NUM_POINTS],
-        cfg: &FeatureConfig,
     ) {
-        let snap = cfg.corner_snap * bank.scale * crate::gabor::NORM_IPD;
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i)) {
             match measured[i] {
-                // A mouth corner taken back from a slide: a re-detection, not a motion
-                // ([`FeatureConfig::corner_snap`]).
-                Some(m)
-                    if accepted[i]
-                        && MOUTH_CORNERS.contains(&i)
-                        && m.pos.distance(self.filters[i].pos) > snap =>
-                {
-                    self.filters[i].snap_to(m.pos, 1.0)
-                }
                 Some(m) if accepted[i] => self.filters[i].update(m.pos, 1.0),
                 _ => self.filters[i].reset_to(inferred[i]),
             }
@@ -1115,52 +1088,10 @@ mod tests {
             tracks.predict(1.0 / 30.0, &Similarity::IDENTITY);
             let m = tracks.measure(&pyr, &bank, &a.points, &cfg);
             let inferred = tracks.positions();
-            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred, &cfg);
+            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
         }
         let p = tracks.positions()[14];
         assert!(p.distance(a.points[14]) < 1.5, "{p} vs {}", a.points[14]);
-    }
-
-    #[test]
-    fn a_corner_taken_back_from_a_slide_does_not_overshoot() {
-        // The right corner's track sits 0.1 IPD inward of the corner, where it crept;
-        // the measurement takes it back (as the calibrated jet's match does). Folded
-        // in as motion, the jump became an outward velocity that carried the next
-        // prediction past the corner, and the creep began again from there.
-        let a = Pattern::frontal(320.0, 220.0, 110.0);
-        let cfg = FeatureConfig::default();
-        let bank = Bank::for_ipd(110.0);
-        let pyr = pyramid(&a, 0);
-        let mut tracks = FeatureTracks::start(&pyr, &bank, &a.points, ContourParams::of(&a.points), &cfg);
-        let dt = 1.0 / 30.0;
-        for _ in 0..5 {
-            tracks.predict(dt, &Similarity::IDENTITY);
-            let m: [Option<Measured>; NUM_POINTS] = std::array::from_fn(|i| {
-                Some(Measured {
-                    pos: a.points[i],
-                    similarity: 1.0,
-                })
-            });
-            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &a.points, &cfg);
-        }
-        let inward = (a.points[18] - a.points[14]).normalize();
-        tracks.filters[14].pos = a.points[14] + 0.1 * 110.0 * inward;
-        tracks.predict(dt, &Similarity::IDENTITY);
-        let m: [Option<Measured>; NUM_POINTS] = std::array::from_fn(|i| {
-            Some(Measured {
-                pos: a.points[i],
-                similarity: 1.0,
-            })
-        });
-        tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &a.points, &cfg);
-        tracks.predict(dt, &Similarity::IDENTITY);
-        let p = tracks.positions()[14];
-        assert!(
-            p.distance(a.points[14]) < 0.5,
-            "predicted {p}, the corner is at {} ({:.1} px past it)",
-            a.points[14],
-            (a.points[14] - p).dot(inward)
-        );
     }
 
     #[test]
@@ -1184,7 +1115,7 @@ mod tests {
             let neutral = tracks.positions();
             let m = tracks.measure(&pyr, &bank, &neutral, &cfg);
             let inferred = tracks.positions();
-            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred, &cfg);
+            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
         }
         let pos = tracks.positions();
         for i in [0usize, 6, 7, 8, 9, 12, 13, 14, 18] {

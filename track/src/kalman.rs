@@ -70,16 +70,6 @@ impl Kalman {
         self.cov = [(1.0 - k0) * pp, (1.0 - k0) * pv, vv - k1 * pv];
     }
 
-    /// Fold in a measurement that is a re-detection, not a motion: the state is set at
-    /// `z` with no velocity, keeping the uncertainty an update leaves. A jump folded in
-    /// by [`Kalman::update`] turns a good part of itself into velocity, which the next
-    /// prediction carries on past the point (it overshoots, then rings back).
-    pub fn snap_to(&mut self, z: Vec2, noise_scale: f32) {
-        self.update(z, noise_scale);
-        self.pos = z;
-        self.vel = Vec2::ZERO;
-    }
-
     /// Forget the velocity (after a jump or a re-detection).
     pub fn reset_to(&mut self, pos: Vec2) {
         *self = Kalman::new(pos, self.cfg);
@@ -94,32 +84,6 @@ mod tests {
         accel_std: 500.0,
         meas_std: 0.5,
     };
-
-    #[test]
-    fn a_snap_lands_on_the_measurement_without_velocity() {
-        let mut k = Kalman::new(Vec2::ZERO, CFG);
-        let dt = 1.0 / 30.0;
-        for _ in 0..10 {
-            k.predict(dt, Vec2::ZERO);
-            k.update(Vec2::ZERO, 1.0);
-        }
-        k.predict(dt, Vec2::ZERO);
-        k.snap_to(Vec2::new(12.0, 0.0), 1.0);
-        assert_eq!((k.pos, k.vel), (Vec2::new(12.0, 0.0), Vec2::ZERO));
-        k.predict(dt, Vec2::ZERO);
-        assert_eq!(k.pos, Vec2::new(12.0, 0.0), "no overshoot");
-        // An update of the same jump would carry on past it.
-        let mut u = Kalman::new(Vec2::ZERO, CFG);
-        for _ in 0..10 {
-            u.predict(dt, Vec2::ZERO);
-            u.update(Vec2::ZERO, 1.0);
-        }
-        u.predict(dt, Vec2::ZERO);
-        u.update(Vec2::new(12.0, 0.0), 1.0);
-        let after = u.pos;
-        u.predict(dt, Vec2::ZERO);
-        assert!(u.pos.x > after.x + 1.0, "{after} then {}", u.pos);
-    }
 
     #[test]
     fn learns_a_constant_velocity_and_predicts_it() {

@@ -746,8 +746,7 @@ impl Tracker {
             }
         }
         let inferred: [Vec2; NUM_POINTS] = std::array::from_fn(|i| model[i] + face.offsets[i]);
-        face.features
-            .update(&self.pyr, bank, &meas, &ok, &inferred, &self.cfg.features);
+        face.features.update(&self.pyr, bank, &meas, &ok, &inferred);
         let tracked = face.features.positions();
         let mut points: [Vec2; NUM_POINTS] =
             std::array::from_fn(|i| if ok[i] { tracked[i] } else { inferred[i] });
