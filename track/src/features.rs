@@ -132,6 +132,119 @@ pub fn brow_fade_end(
         .then(|| outer + BROW_FADE_WEIGHT * along * dir)
 }
 
+/// Where the dark line between the lips runs across the mouth near a corner: its
+/// offset (frame pixels, positive down the face) from `corner`, measured at
+/// [`LIP_LINE_AT`] of the way from the corner towards `other` (the other corner), each
+/// the darkest point of the dark field's profile across the line within
+/// [`LIP_LINE_REACH`] (sub-pixel, by a parabola), averaged over 3 px along; the median
+/// of those. `None` where fewer than four profiles show a line darker than the lips on
+/// both sides by [`LIP_LINE_MIN_CONTRAST`] grey levels.
+pub fn lip_line_offset(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Option<f32> {
+    let level = &pyr.levels[0];
+    let u = (other - corner).normalize_or_zero();
+    if u == Vec2::ZERO || !ipd.is_finite() || ipd <= 0.0 {
+        return None;
+    }
+    let n = {
+        let p = u.perp();
+        if p.y >= 0.0 { p } else { -p }
+    };
+    const STEP: f32 = 0.25;
+    let reach = LIP_LINE_REACH * ipd;
+    let steps = (reach / STEP).ceil() as i32;
+    // The line is 1–2 px wide: within this many samples either side it must rise.
+    let side = (LIP_LINE_SIDE * ipd / STEP).ceil() as usize;
+    let mut found: Vec<f32> = Vec::new();
+    for &f in &LIP_LINE_AT {
+        let base = corner + f * ipd * u;
+        let prof: Vec<f32> = (-steps..=steps)
+            .map(|k| {
+                let q = base + k as f32 * STEP * n;
+                (-1..=1)
+                    .map(|a| crate::mouth::sample(level, q + a as f32 * 1.5 * u))
+                    .sum::<f32>()
+                    / 3.0
+            })
+            .collect();
+        // The local minimum nearest the corner that is a line (the lower lip's shading
+        // beyond it can be darker still).
+        let Some(kmin) = (1..prof.len() - 1)
+            .filter(|&k| prof[k] <= prof[k - 1] && prof[k] <= prof[k + 1])
+            .filter(|&k| {
+                let above = prof[k.saturating_sub(side)..k]
+                    .iter()
+                    .copied()
+                    .fold(f32::MIN, f32::max);
+                let below = prof[k + 1..(k + 1 + side).min(prof.len())]
+                    .iter()
+                    .copied()
+                    .fold(f32::MIN, f32::max);
+                above.min(below) - prof[k] >= LIP_LINE_MIN_CONTRAST
+            })
+            .min_by_key(|&k| (k as i32 - steps).abs())
+        else {
+            continue;
+        };
+        let dark = prof[kmin];
+        let (a, b, c) = (prof[kmin - 1], dark, prof[kmin + 1]);
+        let den = a - 2.0 * b + c;
+        let frac = if den > 1e-6 {
+            (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        found.push(((kmin as i32 - steps) as f32 + frac) * STEP);
+    }
+    if found.len() < 4 {
+        return None;
+    }
+    found.sort_by(f32::total_cmp);
+    let m = found.len() / 2;
+    Some(if found.len() % 2 == 0 {
+        0.5 * (found[m - 1] + found[m])
+    } else {
+        found[m]
+    })
+}
+
+/// A mouth corner moved across the mouth onto the dark line between the lips
+/// ([`lip_line_offset`]) when the jets put it off the line by more than
+/// [`LIP_LINE_GATE`] (and less than [`LIP_LINE_REACH`]); along the mouth it stays. `None`
+/// when it is on the line already or no line is seen.
+///
+/// Why: the bunch's jets put a corner where the training faces' corners fit, and on the
+/// shipped `female` subject that is 2.3–2.8 px below the true corner (`expressions`,
+/// `occlusion`; 1.8 px on `gaze`), which the calibration then keeps for good. On the
+/// training subjects the line, followed to 0.03–0.08 ipd from the true corner, runs
+/// through it: 0.3 px above it on average, spread 0.5 px (`cargo test --release -p
+/// facecast-sender --test lip_line -- --ignored --nocapture`).
+pub fn lip_line_corner(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Option<Vec2> {
+    let d = lip_line_offset(pyr, corner, other, ipd)?;
+    let u = (other - corner).normalize_or_zero();
+    let n = {
+        let p = u.perp();
+        if p.y >= 0.0 { p } else { -p }
+    };
+    (d.abs() >= LIP_LINE_GATE * ipd && d.abs() < LIP_LINE_REACH * ipd).then(|| corner + d * n)
+}
+
+/// The least offset (inter-pupil distances) of a corner from the lip line for
+/// [`lip_line_corner`] to move it: three times the line's spread about the true corners
+/// on the training subjects (0.004 ipd). Nearer, the jets' corner stands.
+pub const LIP_LINE_GATE: f32 = 0.013;
+
+/// Where along the mouth (fractions of the inter-pupil distance inward from a corner)
+/// [`lip_line_offset`] measures the line: past the dark dot at its end, before the lips'
+/// middle, where the line curves.
+pub const LIP_LINE_AT: [f32; 6] = [0.03, 0.04, 0.05, 0.06, 0.07, 0.08];
+/// How far across the corners' line the dark line is looked for, inter-pupil distances.
+const LIP_LINE_REACH: f32 = 0.05;
+/// How far either side of the line (inter-pupil distances) the lips' tissue is looked
+/// for: the line is 1–2 px wide at a 110 px inter-pupil distance.
+const LIP_LINE_SIDE: f32 = 0.025;
+/// How much darker than the lips on both sides the line must be, grey levels.
+const LIP_LINE_MIN_CONTRAST: f32 = 4.0;
+
 /// The index in [`CONTOUR`] of contour point `i`, if it is one.
 pub fn contour_index(i: usize) -> Option<usize> {
     CONTOUR.iter().position(|&(c, _, _)| c == i)
@@ -953,6 +1066,64 @@ mod tests {
         let mut pyr = Pyramid::default();
         pyr.build(&fields);
         pyr
+    }
+
+    /// Lips (grey 130) on skin (160) with a dark line (60) between them at frame rows
+    /// 200–201, from x = 100 to 220: a closed mouth.
+    fn closed_mouth() -> Pyramid {
+        let (w, h) = (320usize, 300usize);
+        let data = (0..w * h)
+            .map(|k| {
+                let (x, y) = (k % w, k / w);
+                if (100..220).contains(&x) && (200..202).contains(&y) {
+                    60
+                } else if (100..220).contains(&x) && (190..212).contains(&y) {
+                    130
+                } else {
+                    160
+                }
+            })
+            .collect();
+        let frame = GrayFrame {
+            width: w,
+            height: h,
+            data,
+            capture_time_us: 0,
+        };
+        let mut fields = Fields::default();
+        fields.split(&frame).unwrap();
+        let mut pyr = Pyramid::default();
+        pyr.build(&fields);
+        pyr
+    }
+
+    #[test]
+    fn a_mouth_corner_placed_off_the_lip_line_moves_onto_it_and_one_on_it_stays() {
+        let pyr = closed_mouth();
+        let ipd = 110.0;
+        let (right, left) = (Vec2::new(100.0, 201.0), Vec2::new(220.0, 201.0));
+        // The line's middle, as the dark (odd) field and its 2-px pyramid level see it.
+        let line = lip_line_offset(&pyr, right, left, ipd).expect("a line in reach");
+        assert!(line.abs() <= 1.0, "the line runs through the corner: {line}");
+        // A corner put 3 px below the line (0.027 ipd: past the gate) goes onto it,
+        // across the mouth only.
+        let low = right + Vec2::new(0.0, 3.0);
+        let p = lip_line_corner(&pyr, low, left, ipd).expect("moved");
+        assert!((p.y - (201.0 + line)).abs() < 0.3, "{p}");
+        assert!((p.x - low.x).abs() < 0.1, "along the mouth it stays: {p}");
+        // The same on the left.
+        let p = lip_line_corner(&pyr, left - Vec2::new(0.0, 3.0), right, ipd).expect("moved");
+        assert!((p.y - (201.0 + line)).abs() < 0.3, "{p}");
+        // On the line (within the gate): no correction.
+        assert_eq!(
+            lip_line_corner(&pyr, right + Vec2::new(0.0, 0.5), left, ipd),
+            None
+        );
+        // No line at all (bare skin): no correction.
+        assert_eq!(
+            lip_line_corner(&pyr, Vec2::new(40.0, 60.0), Vec2::new(160.0, 60.0), ipd),
+            None
+        );
     }
 
     #[test]

@@ -16,7 +16,7 @@ use glam::Vec2;
 use crate::fields::Level;
 
 /// Bilinear sample of a pyramid level at frame point `p` (clamped to the level).
-fn sample(level: &Level, p: Vec2) -> f32 {
+pub(crate) fn sample(level: &Level, p: Vec2) -> f32 {
     let x = ((p.x - level.origin_x) / level.step).clamp(0.0, level.width as f32 - 1.001);
     let y = ((p.y - level.origin_y) / level.step).clamp(0.0, level.height as f32 - 1.001);
     let (i, j) = (x.floor() as usize, y.floor() as usize);

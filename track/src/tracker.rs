@@ -825,6 +825,7 @@ impl Tracker {
         // Calibration from the first frontal frames.
         let mut issued = None;
         let mut status = Status::Tracking;
+        let mut lips_from = points;
         if let Some(cal) = face.calibrator.as_mut() {
             // Yaw by the generic layout is reliable enough to refuse a turned face; its
             // pitch is not (faces differ in how far the nose sits below the eyes), so a
@@ -841,6 +842,18 @@ impl Tracker {
                         features::brow_fade_end(&self.pyr, points[inner], points[mid], points[o], ipd, side)
                     {
                         points[o] = p;
+                    }
+                }
+                // The mouth corners, put across the mouth onto the dark line between the
+                // lips when the jets put them well off it (`features::lip_line_corner`).
+                // The lips' thickness stays measured from the jets' corners' line: on the
+                // shipped subjects that is where a closed mouth's line runs at the lips'
+                // middle (the line curves; measured from the slit's middle instead,
+                // `default`'s contour points went 2.37 → 2.61 px in the survey).
+                lips_from = points;
+                for (c, other) in [(14, 18), (18, 14)] {
+                    if let Some(p) = features::lip_line_corner(&self.pyr, points[c], points[other], ipd) {
+                        points[c] = p;
                     }
                 }
                 let m = [measured[0].expect("both"), measured[1].expect("both")];
@@ -867,7 +880,7 @@ impl Tracker {
                     face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);
                 }
                 self.reference = Some(face.features.reference);
-                face.features.measure_lips(&points);
+                face.features.measure_lips(&lips_from);
                 face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
                 let init = PoseFit::from_corners(&points, &new_layout).through(self.cfg.camera);
