@@ -345,10 +345,11 @@ fn neutral() {
 
 #[test]
 fn expressions() {
-    // Fixed 0.96, contour 1.01 and p95 2.81 meet the issue (before the mouth was measured
-    // on its opening and the lips on their outline: 1.08, 1.47, 3.27); CURRENT: pitch rms
-    // 2.13. The baseline is beaten 7.8-fold (1.58 against 12.39 px; 5.2-fold before);
-    // every blink keeps the face.
+    // Fixed 0.81, contour 1.02 and p95 2.11 meet the issue (0.96, 1.01, 2.81 before the
+    // mouth corners were calibrated onto the lip line, `features::lip_line_corner`; before
+    // the mouth was measured on its opening and the lips on their outline: 1.08, 1.47,
+    // 3.27); CURRENT: pitch rms 2.13. The baseline is beaten 8.0-fold (1.55 against 12.39
+    // px; 5.2-fold before the mouth's opening); every blink keeps the face.
     check("expressions.toml", Bounds { pose: 2.7, ..ISSUE });
 }
 
@@ -456,15 +457,16 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.10, contour 1.75, p95 4.42, pitch rms 7.23, gaze 4.55 (eye-open
-    // 0.013 meets the issue; fixed 1.26, p95 4.57 before the brows' outer ends were
+    // CURRENT: fixed 1.05, contour 1.78, p95 4.42, pitch rms 7.23, gaze 4.56 (eye-open
+    // 0.013 meets the issue; fixed 1.10, contour 1.75 before the mouth corners were
+    // calibrated onto the lip line; fixed 1.26, p95 4.57 before the brows' outer ends were
     // calibrated where the brow fades); no face reported where there is none (the
     // issue's bound); re-acquisition in 4 frames; the 6 face frames missed are those at
     // the frame's edge.
     check(
         "leave_frame.toml",
         Bounds {
-            fixed: 1.45,
+            fixed: 1.4,
             contour: 2.3,
             p95: 5.8,
             pose: 9.4,
@@ -477,7 +479,8 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // Fixed 0.95, contour 1.07, p95 2.81 and gaze 2.19 meet the issue (contour 1.57 and
+    // Fixed 0.76, contour 1.06, p95 1.84 and gaze 2.20 meet the issue (fixed 0.95, p95
+    // 2.81 before the mouth corners were calibrated onto the lip line; contour 1.57 and
     // p95 3.22 before the contour points took their place along their line from the
     // posed model); CURRENT: pitch rms 2.63; the 54 face frames while the hand covers
     // the face are reported faceless.
