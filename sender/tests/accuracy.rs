@@ -380,12 +380,13 @@ fn neutral() {
 
 #[test]
 fn expressions() {
-    // Fixed 0.96, contour 1.01 and p95 2.81 meet the issue (before the mouth was measured
-    // on its opening and the lips on their outline: 1.08, 1.47, 3.27); so does the pose,
-    // pitch rms 1.06 (1.06 through the pinhole; 2.13 before the layout was levelled at
-    // acquisition and the fit's weights made Cauchy, docs/tracker.md "The head's
-    // pitch"). The baseline is beaten 7.8-fold (1.58 against 12.39 px; 5.2-fold before);
-    // every blink keeps the face.
+    // Fixed 0.81, contour 1.02 and p95 2.11 meet the issue (0.96, 1.01, 2.81 before the
+    // mouth corners were calibrated onto the lip line, `features::lip_line_corner`; before
+    // the mouth was measured on its opening and the lips on their outline: 1.08, 1.47,
+    // 3.27); so does the pose, pitch rms 1.06 (1.06 through the pinhole; 2.13 before the
+    // layout was levelled at acquisition and the fit's weights made Cauchy,
+    // docs/tracker.md "The head's pitch"). The baseline is beaten 8.0-fold (1.55 against
+    // 12.39 px; 5.2-fold before the mouth's opening); every blink keeps the face.
     check("expressions.toml", ISSUE);
 }
 
@@ -497,9 +498,10 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.15, contour 1.84, p95 4.49, gaze 4.28 (eye-open 0.011 meets the
-    // issue; fixed 1.26, p95 4.57 before the brows' outer ends were calibrated where the
-    // brow fades); yaw rms 3.32 by weak perspective, the face seen turned as it nears
+    // CURRENT: fixed 1.05, contour 1.78, p95 4.42, gaze 4.28 (eye-open 0.011 meets the
+    // issue; fixed 1.10, contour 1.75 before the mouth corners were calibrated onto the
+    // lip line; fixed 1.26, p95 4.57 before the brows' outer ends were calibrated where
+    // the brow fades); yaw rms 3.32 by weak perspective, the face seen turned as it nears
     // the frame's edge (0.83 through the pinhole); pitch rms 0.28 (7.23 while the 21
     // frames of the second calibration read the generic layout's 20°, before the
     // layout was levelled at acquisition); no face reported where there is none (the
@@ -508,7 +510,7 @@ fn leave_frame() {
     check(
         "leave_frame.toml",
         Bounds {
-            fixed: 1.45,
+            fixed: 1.4,
             contour: 2.3,
             p95: 5.8,
             pose: 4.3,
@@ -521,8 +523,9 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // Fixed 0.94, contour 1.07, p95 2.78, gaze 2.05 and pose (pitch rms 0.72; 2.63
-    // before the layout was levelled at acquisition) meet the issue (contour 1.57 and
+    // Fixed 0.76, contour 1.06, p95 1.84, gaze 2.05 and pose (pitch rms 0.72; 2.63
+    // before the layout was levelled at acquisition) meet the issue (fixed 0.95, p95 2.81
+    // before the mouth corners were calibrated onto the lip line; contour 1.57 and
     // p95 3.22 before the contour points took their place along their line from the
     // posed model); the 54 face frames while the hand covers the face are reported
     // faceless.
