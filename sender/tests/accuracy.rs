@@ -454,8 +454,9 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 1.32, contour 1.24, p95 3.33, eye-open 0.134, gaze 15.2 (glare
-    // covers a pupil for over a second; its gaze and openness are not seen then); pose
+    // CURRENT: fixed 1.29, contour 1.26, p95 3.32, eye-open 0.130, gaze 10.9 (glare
+    // covers a pupil for over a second; its openness is not seen then, and its gaze is
+    // the other eye's: 14.9 while it held its last); pose
     // (≤ 1.73°; through the pinhole ≤ 1.30°) meets the issue. 1.41, 1.63, 5.25 before a
     // mouth point that slid along the lips was taken back (see
     // `FeatureConfig::mouth_recover_margin`); before the
@@ -468,7 +469,7 @@ fn glasses() {
             contour: 1.6,
             p95: 4.3,
             eye: 0.17,
-            gaze: 19.7,
+            gaze: 14.0,
             ..ISSUE
         },
     );

@@ -774,12 +774,24 @@ impl Tracker {
         // Pupils: measured, or inferred from the eye model with the last gaze.
         let radius = self.cfg.eyeball_radius_mm * layout.ipd / Calibration::generic().ipd;
         let mut eye_open = face.eye_open;
+        // The two eyes turn together (conjugate gaze): an eye whose pupil is not seen
+        // (glare on a lens, a wink) while the other's is looks where the other does,
+        // rather than where it last looked (the vergence left out: 3° per eye at 60 cm);
+        // with neither seen, the gaze is held.
+        let gazes: [Option<[f32; 2]>; 2] = std::array::from_fn(|e| {
+            measured[e].map(|_| gaze::estimate(e, pts[10 + e], &fit, &layout, radius))
+        });
+        for e in 0..2 {
+            if let (None, Some(g)) = (gazes[e], gazes[1 - e]) {
+                face.gaze[e] = g;
+            }
+        }
         for e in 0..2 {
             match measured[e] {
                 Some(m) => {
                     points[10 + e] = pts[10 + e];
                     ok[10 + e] = true;
-                    face.gaze[e] = gaze::estimate(e, points[10 + e], &fit, &layout, radius);
+                    face.gaze[e] = gazes[e].expect("measured");
                     eye_open[e] = match &self.calibrated {
                         Some(c) => (m.height / (c.pupil_height[e] * fit.scale).max(1e-3)).clamp(0.0, 1.5),
                         None => 1.0,
