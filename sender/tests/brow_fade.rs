@@ -1,26 +1,16 @@
 //! Where a brow's dark band fades against its true outer end, on the training subjects
 //! (never the test scripts): the figures behind `facecast_track::features::BROW_FADE_BEYOND`.
 
-use facecast_sim::simulator::Simulator;
 use facecast_track::features::brow_fade_end;
-use facecast_track::fields::{Fields, Pyramid};
-use glam::Vec2;
+
+mod training_common;
 
 #[test]
 #[ignore = "diagnostics: prints the brows' fade against truth on the training subjects; run with --ignored --nocapture"]
 fn fade_beyond_the_outer_end_on_training_subjects() {
     let mut along: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
-    for seed in facecast_sender::learn::TRAINING_SEEDS {
-        let script = facecast_sender::learn::training_script(seed).unwrap();
-        let mut sim = Simulator::new(script).unwrap();
-        let f = sim.render(10);
-        let tp = f.truth.points.expect("training frames carry points");
-        let mut fields = Fields::default();
-        fields.split(&f.frame).unwrap();
-        let mut pyr = Pyramid::default();
-        pyr.build(&fields);
-        let p = |i: usize| Vec2::from(tp[i]);
-        let ipd = p(11).distance(p(10));
+    for (seed, pyr, tp, ipd) in training_common::frames() {
+        let p = |i: usize| tp[i];
         for (side, (o, mid, inner)) in [(0usize, 1usize, 2usize), (5, 4, 3)].into_iter().enumerate() {
             let dir = (p(o) - p(inner)).normalize();
             // The raw fade: no offset subtracted, no gate. A start off the true outer end

@@ -2,26 +2,16 @@
 //! training subjects (never the test scripts): the figures behind
 //! `facecast_track::features::LIP_LINE_GATE` (three times the spread printed here).
 
-use facecast_sim::simulator::Simulator;
 use facecast_track::features::lip_line_offset;
-use facecast_track::fields::{Fields, Pyramid};
-use glam::Vec2;
+
+mod training_common;
 
 #[test]
 #[ignore = "diagnostics: prints the lip line's offset from the true corners on the training subjects; run with --ignored --nocapture"]
 fn lip_line_against_the_true_corners_on_training_subjects() {
     let mut off: [Vec<f32>; 2] = [Vec::new(), Vec::new()];
-    for seed in facecast_sender::learn::TRAINING_SEEDS {
-        let script = facecast_sender::learn::training_script(seed).unwrap();
-        let mut sim = Simulator::new(script).unwrap();
-        let f = sim.render(10);
-        let tp = f.truth.points.expect("training frames carry points");
-        let mut fields = Fields::default();
-        fields.split(&f.frame).unwrap();
-        let mut pyr = Pyramid::default();
-        pyr.build(&fields);
-        let p = |i: usize| Vec2::from(tp[i]);
-        let ipd = p(11).distance(p(10));
+    for (seed, pyr, tp, ipd) in training_common::frames() {
+        let p = |i: usize| tp[i];
         for (side, (c, o)) in [(14usize, 18usize), (18, 14)].into_iter().enumerate() {
             let Some(d) = lip_line_offset(&pyr, p(c), p(o), ipd) else {
                 println!("seed {seed} side {side}: no line");
