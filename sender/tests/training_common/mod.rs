@@ -10,7 +10,7 @@ use glam::Vec2;
 /// seed, the dark-field pyramid the tracker would build, the true 2D points and the
 /// true inter-pupil distance in pixels.
 pub fn frames() -> impl Iterator<Item = (u64, Pyramid, [Vec2; NUM_POINTS], f32)> {
-    facecast_sender::learn::TRAINING_SEEDS.into_iter().map(|seed| {
+    facecast_sender::learn::TRAINING_SEEDS.map(|seed| {
         let script = facecast_sender::learn::training_script(seed).unwrap();
         let mut sim = Simulator::new(script).unwrap();
         let f = sim.render(10);
