@@ -428,7 +428,8 @@ impl ModelJets {
 /// starts around the guess, every model jet is located by phase displacement, and the
 /// best-matching result wins (Wiskott's bunch graph search, one node at a time). Points
 /// are limited to `reach` pixels from their guess. The mid-lip points then take their
-/// place across the lip from its outline in this image ([`lip_edge`]).
+/// place across the lip from its outline in this image ([`lip_edge`]), and an upper one
+/// far off the lips' proportions goes onto them ([`upper_lip_by_proportion`]).
 pub fn detect(
     pyr: &Pyramid,
     bank: &Bank,
@@ -505,8 +506,90 @@ pub fn detect(
             sims[i] = 0.0;
         }
     }
+    // The lips' proportions are taken from the corners' line where the dark line between
+    // the lips runs (the jets' corners can sit 2–3 px off it, `lip_line_corner`).
+    let ipd = guess[10].distance(guess[11]);
+    let mut ends = out;
+    for (c, other) in [(14, 18), (18, 14)] {
+        if let Some(p) = lip_line_corner(pyr, out[c], out[other], ipd) {
+            ends[c] = p;
+        }
+    }
+    for (k_up, k_low) in [(2usize, 7usize), (3, 6), (4, 5)] {
+        if let Some(p) = upper_lip_by_proportion(&ends, &model.contour, &model.layout, k_up, k_low, ipd) {
+            out[CONTOUR[k_up].0] = p;
+        }
+    }
     (out, sims)
 }
+
+/// Offset (along the unit normal `n`, positive down the face) of contour point `k` from
+/// its foot on the mouth corners' line in `points`, with that normal.
+fn lip_offset(points: &[Vec2; NUM_POINTS], contour: &ContourParams, k: usize) -> (f32, Vec2, Vec2) {
+    let (c, a, b) = CONTOUR[k];
+    let ab = points[b] - points[a];
+    let n = (ab / ab.length().max(1e-6)).perp();
+    let on = points[a] + contour.0[k] * ab;
+    ((points[c] - on).dot(n), on, n)
+}
+
+/// An upper mid-lip point (`k_up`, a [`CONTOUR`] index) placed across the mouth by the
+/// lips' proportions when the bunch put it far from them: the lower lip across from it
+/// (`k_low`), measured from the corners' line, divided by the ratio of the two lips'
+/// thicknesses in the bunch's mean layout (`layout`, the training faces'). Only when
+/// the lower lip's own thickness is one a face has ([`LIP_LOWER_RANGE`] of the mean
+/// layout's) and the upper point is off the proportion by more than
+/// [`LIP_PROPORTION_GATE`]; `None` otherwise (the bunch's point stands).
+///
+/// Why: on a subject whose lips are nearly as bright as the skin (the shipped
+/// `fast_motion` subject: lip albedo 0.48 against skin 0.54) and thin, the upper lip's
+/// outline barely shows, and the bunch match and [`lip_edge`] stay on the knee where the
+/// shading under the nose flattens, 5.5–6.4 px above the outline, which the calibration
+/// keeps for good; the lower lip, against the chin's shading, is found within 1–2 px.
+/// On the training subjects the true lower lip and corners put the true upper lip by the
+/// mean layout's ratio to within 0.003 inter-pupil distances (sd; 0.3 px), where the
+/// bunch's detection scatters 0.011 and strays up to 0.035 (`cargo test --release -p
+/// facecast-sender --test lip_proportion -- --ignored --nocapture`).
+pub fn upper_lip_by_proportion(
+    points: &[Vec2; NUM_POINTS],
+    contour: &ContourParams,
+    layout: &[[f32; 2]; NUM_POINTS],
+    k_up: usize,
+    k_low: usize,
+    ipd: f32,
+) -> Option<Vec2> {
+    let lay: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(layout[i]));
+    let (lay_up, _, _) = lip_offset(&lay, contour, k_up);
+    let (lay_low, _, _) = lip_offset(&lay, contour, k_low);
+    // A layout without lips (the subject's own jets at re-acquisition carry none).
+    if !(lay_up < -0.01 && lay_low > 0.01) || !ipd.is_finite() || ipd <= 0.0 {
+        return None;
+    }
+    let (up, on, n) = lip_offset(points, contour, k_up);
+    let (low, _, _) = lip_offset(points, contour, k_low);
+    let rel = low / ipd / lay_low;
+    if !(LIP_LOWER_RANGE.0..=LIP_LOWER_RANGE.1).contains(&rel) {
+        return None;
+    }
+    let want = low * lay_up / lay_low;
+    ((up - want).abs() > LIP_PROPORTION_GATE * ipd).then(|| on + want * n)
+}
+
+/// The range of a lower lip's thickness (its offset from the corners' line) relative to
+/// the bunch's mean layout's within which [`upper_lip_by_proportion`] trusts it: the
+/// training subjects span 0.66–1.25 of the mean (the `lip_proportion` diagnostic); a
+/// lower lip found outside (on the slit, or on the chin's shading) says nothing about
+/// the upper one.
+pub const LIP_LOWER_RANGE: (f32, f32) = (0.6, 1.4);
+
+/// How far (inter-pupil distances) an upper mid-lip point may be from where the lips'
+/// proportions put it before [`upper_lip_by_proportion`] moves it there. The proportion
+/// is tight, but it inherits the detected corners' and lower lip's errors (the corners
+/// sit up to 0.022 off the lips' line on the shipped subjects): beyond the bunch's worst
+/// on the training subjects (0.035), so that only a match on another structure moves. At
+/// 0.03 `gaze`'s right upper lip, right where the bunch put it, went 3.5 px down after
+/// its corners, found 1.8 px low (contour 1.01 → 1.31 px in the survey).
+pub const LIP_PROPORTION_GATE: f32 = 0.05;
 
 /// The mid-lip points, whose place across the lip is taken from the lip's own edge
 /// after the bunch match ([`lip_edge`]).
@@ -1333,6 +1416,48 @@ mod contour_tests {
         // A flat patch has none.
         level.data.iter_mut().for_each(|v| *v = 120.0);
         assert!(lip_edge(&level, Vec2::new(100.0, 200.0), Vec2::Y, 3.5).is_none());
+    }
+
+    #[test]
+    fn an_upper_lip_far_off_the_lips_proportion_goes_onto_it_and_a_near_one_stays() {
+        // A face drawn to the bunch's own mean layout, 110 px between the pupils: its
+        // lips have the training faces' proportion.
+        let m = ModelJets::builtin().unwrap();
+        let ipd = 110.0;
+        let face: [Vec2; NUM_POINTS] =
+            std::array::from_fn(|i| Vec2::new(320.0, 240.0) + ipd * Vec2::from(m.layout[i]));
+        let (up, low) = (3, 6); // points 16 and 20, the lips' middles
+        assert_eq!(
+            upper_lip_by_proportion(&face, &m.contour, &m.layout, up, low, ipd),
+            None
+        );
+        // The upper lip found on the shading under the nose, 8 px above its outline (what
+        // the bunch did on `fast_motion`'s faint, thin lips): it goes back, across the
+        // mouth only.
+        let mut high = face;
+        high[16].y -= 8.0;
+        let p = upper_lip_by_proportion(&high, &m.contour, &m.layout, up, low, ipd).expect("moved");
+        assert!(p.distance(face[16]) < 0.01, "{p} vs {}", face[16]);
+        // 3 px off (within the gate, about what the corners' own error does): it stays.
+        let mut near = face;
+        near[16].y -= 3.0;
+        assert_eq!(
+            upper_lip_by_proportion(&near, &m.contour, &m.layout, up, low, ipd),
+            None
+        );
+        // A lower lip found on the line between the lips says nothing: it stays.
+        let mut no_lower = high;
+        no_lower[20].y = (face[14].y + face[18].y) / 2.0 + 2.0;
+        assert_eq!(
+            upper_lip_by_proportion(&no_lower, &m.contour, &m.layout, up, low, ipd),
+            None
+        );
+        // A bunch of the subject's own jets (re-acquisition) has no layout: it stays.
+        let none = [[0.0; 2]; NUM_POINTS];
+        assert_eq!(
+            upper_lip_by_proportion(&high, &m.contour, &none, up, low, ipd),
+            None
+        );
     }
 
     #[test]

@@ -1,0 +1,88 @@
+//! The lips' proportions on the training subjects (never the test scripts): how well the
+//! bunch's mean layout's ratio of upper to lower lip thickness puts the true upper lip
+//! from the true lower lip and mouth corners, against how far the bunch's own detection
+//! puts it; and the lower lips' thickness relative to the mean layout's. The figures
+//! behind `facecast_track::features::LIP_PROPORTION_GATE` and `LIP_LOWER_RANGE`.
+
+use facecast_protocol::NUM_POINTS;
+use facecast_sim::simulator::Simulator;
+use facecast_track::ModelJets;
+use facecast_track::features::{CONTOUR, contour_index, detect, layout_guess};
+use facecast_track::fields::{Fields, Pyramid};
+use facecast_track::gabor::Bank;
+use glam::Vec2;
+
+/// Offset of mid-lip point `i` from its foot on the corners' line, along the line's
+/// normal (down the face), written here apart from the tracker's own.
+fn offset(points: &[Vec2; NUM_POINTS], params: &[f32; 8], i: usize) -> f32 {
+    let k = contour_index(i).expect("a mid-lip point");
+    let (_, a, b) = CONTOUR[k];
+    let ab = points[b] - points[a];
+    let n = ab.normalize().perp();
+    (points[i] - (points[a] + params[k] * ab)).dot(n)
+}
+
+fn sd(v: &[f32]) -> (f32, f32) {
+    let m = v.iter().sum::<f32>() / v.len() as f32;
+    (
+        m,
+        (v.iter().map(|a| (a - m).powi(2)).sum::<f32>() / v.len() as f32).sqrt(),
+    )
+}
+
+#[test]
+#[ignore = "diagnostics: prints the lips' proportions on the training subjects; run with --ignored --nocapture"]
+fn lip_proportions_on_training_subjects() {
+    let model = ModelJets::builtin().unwrap();
+    let lay: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(model.layout[i]));
+    let params = model.contour.0;
+    let (mut by_ratio, mut by_bunch, mut lower) = (Vec::new(), Vec::new(), Vec::new());
+    for seed in facecast_sender::learn::TRAINING_SEEDS {
+        let mut sim = Simulator::new(facecast_sender::learn::training_script(seed).unwrap()).unwrap();
+        let f = sim.render(10);
+        let tp = f.truth.points.expect("training frames carry points");
+        let truth: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(tp[i]));
+        let ipd = truth[10].distance(truth[11]);
+        let mut fields = Fields::default();
+        fields.split(&f.frame).unwrap();
+        let mut pyr = Pyramid::default();
+        pyr.build(&fields);
+        let guess = layout_guess([truth[10], truth[11]], &model.mean_layout());
+        let (found, _) = detect(&pyr, &Bank::for_ipd(ipd), &guess, &model, 0.15 * ipd);
+        let mut line = format!("seed {seed}:");
+        for (up, low) in [(15usize, 21usize), (16, 20), (17, 19)] {
+            let ratio = offset(&lay, &params, up) / offset(&lay, &params, low);
+            let want = offset(&truth, &params, low) * ratio;
+            let e_ratio = (want - offset(&truth, &params, up)) / ipd;
+            by_ratio.push(e_ratio);
+            lower.push(offset(&truth, &params, low) / ipd / offset(&lay, &params, low));
+            // The detection here already applies the proportion where the bunch strayed
+            // past the gate; its error is the tracker's at the start.
+            let e_found = (offset(&found, &params, up) - offset(&truth, &params, up)) / ipd;
+            by_bunch.push(e_found);
+            line += &format!("  {up}: proportion {e_ratio:+.4} detected {e_found:+.4} ipd");
+        }
+        println!("{line}");
+    }
+    let (m, s) = sd(&by_ratio);
+    println!(
+        "upper lip by the proportion: mean {m:+.4} ipd, sd {s:.4} over {} points",
+        by_ratio.len()
+    );
+    let (mb, sb) = sd(&by_bunch);
+    println!("upper lip as detected: mean {mb:+.4} ipd, sd {sb:.4}");
+    let (lo, hi) = lower
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    println!("lower lip thickness / mean layout's: {lo:.3} .. {hi:.3}");
+    // The proportion is the tighter of the two, or the gate's reasoning does not hold.
+    assert!(
+        s < sb,
+        "the proportion ({s:.4}) is no tighter than the detection ({sb:.4})"
+    );
+    assert!(
+        facecast_track::features::LIP_LOWER_RANGE.0 <= lo
+            && hi <= facecast_track::features::LIP_LOWER_RANGE.1,
+        "a training lower lip outside LIP_LOWER_RANGE"
+    );
+}
