@@ -437,16 +437,19 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.04, contour 3.19, p95 6.39, gaze 3.76 (contour 3.56, p95 5.96
-    // before the contour points took their place along their line from the posed
-    // model); the upper lip is found 5 px high at the start. The pose meets the issue:
-    // pitch rms 0.42 (2.42 before the layout was levelled at acquisition).
+    // CURRENT: fixed 1.04, contour 1.99, p95 4.09, gaze 3.86 (contour 3.19, p95 6.39
+    // before an upper lip found far off the lips' proportion was put onto it,
+    // `features::upper_lip_by_proportion`: the bunch found this subject's faint, thin
+    // upper lip 5.5-6.4 px high; it is now 1-2 px low, after the corners and lower lip;
+    // contour 3.56, p95 5.96 before the contour points took their place along their
+    // line from the posed model). The pose meets the issue: pitch rms 0.42 (2.42 before
+    // the layout was levelled at acquisition).
     check(
         "fast_motion.toml",
         Bounds {
             fixed: 1.4,
-            contour: 4.2,
-            p95: 8.3,
+            contour: 2.6,
+            p95: 5.3,
             gaze: 4.8,
             ..ISSUE
         },

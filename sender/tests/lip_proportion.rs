@@ -86,3 +86,59 @@ fn lip_proportions_on_training_subjects() {
         "a training lower lip outside LIP_LOWER_RANGE"
     );
 }
+
+#[test]
+#[ignore = "diagnostics: the dark field's profile across the lips' middle on a script's first frame, with the true and detected points; LIP_SCRIPT=NAME (default fast_motion); run with --ignored --nocapture"]
+fn lip_profile_of_a_script() {
+    use facecast_sim::script::Script;
+    let name = std::env::var("LIP_SCRIPT").unwrap_or_else(|_| "fast_motion".into());
+    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let shape = facecast_sim::subject::shape_params(&script.subject).unwrap();
+    println!(
+        "{name}: lip albedo {:.3}, skin {:.3}, lip fullness {:.2}",
+        shape.reflectance.lip, shape.reflectance.skin, shape.lip_fullness
+    );
+    let mut sim = Simulator::new(script).unwrap();
+    let f = sim.render(0);
+    let tp = f.truth.points.unwrap();
+    let truth: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(tp[i]));
+    let ipd = truth[10].distance(truth[11]);
+    let mut fields = Fields::default();
+    fields.split(&f.frame).unwrap();
+    let mut pyr = Pyramid::default();
+    pyr.build(&fields);
+    let model = ModelJets::builtin().unwrap();
+    let guess = layout_guess([truth[10], truth[11]], &model.mean_layout());
+    let (found, _) = detect(&pyr, &Bank::for_ipd(ipd), &guess, &model, 0.15 * ipd);
+    println!(
+        "upper lip (16) true y {:.1}, guessed {:.1}, detected {:.1}; corners' mean y {:.1}; lower lip (20) true {:.1}, detected {:.1}; subnasale-to-upper-lip {:.3} ipd",
+        truth[16].y,
+        guess[16].y,
+        found[16].y,
+        (truth[14].y + truth[18].y) / 2.0,
+        truth[20].y,
+        found[20].y,
+        (truth[16].y - (truth[12].y + truth[13].y) / 2.0) / ipd
+    );
+    // Level 1 of the pyramid (the dark field, 2 px a pixel), bilinear, over ±4 px along.
+    let l = &pyr.levels[0];
+    let sample = |p: Vec2| {
+        let x = ((p.x - l.origin_x) / l.step).clamp(0.0, l.width as f32 - 1.001);
+        let y = ((p.y - l.origin_y) / l.step).clamp(0.0, l.height as f32 - 1.001);
+        let (i, j) = (x.floor() as usize, y.floor() as usize);
+        let (fx, fy) = (x - i as f32, y - j as f32);
+        let d = |a: usize, b: usize| l.data[b * l.width + a];
+        (d(i, j) * (1.0 - fx) + d(i + 1, j) * fx) * (1.0 - fy)
+            + (d(i, j + 1) * (1.0 - fx) + d(i + 1, j + 1) * fx) * fy
+    };
+    let mut y = truth[12].y.round();
+    while y <= truth[20].y + 4.0 {
+        let v = (-4..=4)
+            .map(|a| sample(Vec2::new(truth[16].x + a as f32, y)))
+            .sum::<f32>()
+            / 9.0;
+        println!("y {y:.0}: {v:.0}");
+        y += 1.0;
+    }
+}

@@ -543,9 +543,9 @@ fn lip_offset(points: &[Vec2; NUM_POINTS], contour: &ContourParams, k: usize) ->
 ///
 /// Why: on a subject whose lips are nearly as bright as the skin (the shipped
 /// `fast_motion` subject: lip albedo 0.48 against skin 0.54) and thin, the upper lip's
-/// outline barely shows, and the bunch match and [`lip_edge`] stay on the knee where the
-/// shading under the nose flattens, 5.5–6.4 px above the outline, which the calibration
-/// keeps for good; the lower lip, against the chin's shading, is found within 1–2 px.
+/// outline barely shows, and the bunch match and [`lip_edge`] stay where the shading
+/// under the nose flattens, 5.5–6.4 px above the outline, which the calibration keeps
+/// for good (docs/tracker.md, "The upper lip by the lips' proportion"); the lower lip, against the chin's shading, is found within 1–2 px.
 /// On the training subjects the true lower lip and corners put the true upper lip by the
 /// mean layout's ratio to within 0.003 inter-pupil distances (sd; 0.3 px), where the
 /// bunch's detection scatters 0.011 and strays up to 0.035 (`cargo test --release -p
