@@ -8,9 +8,10 @@ use facecast_protocol::NUM_POINTS;
 use facecast_sim::simulator::Simulator;
 use facecast_track::ModelJets;
 use facecast_track::features::{CONTOUR, contour_index, detect, layout_guess};
-use facecast_track::fields::{Fields, Pyramid};
 use facecast_track::gabor::Bank;
 use glam::Vec2;
+
+mod training_common;
 
 /// Offset of mid-lip point `i` from its foot on the corners' line, along the line's
 /// normal (down the face), written here apart from the tracker's own.
@@ -37,16 +38,7 @@ fn lip_proportions_on_training_subjects() {
     let lay: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(model.layout[i]));
     let params = model.contour.0;
     let (mut by_ratio, mut by_bunch, mut lower) = (Vec::new(), Vec::new(), Vec::new());
-    for seed in facecast_sender::learn::TRAINING_SEEDS {
-        let mut sim = Simulator::new(facecast_sender::learn::training_script(seed).unwrap()).unwrap();
-        let f = sim.render(10);
-        let tp = f.truth.points.expect("training frames carry points");
-        let truth: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(tp[i]));
-        let ipd = truth[10].distance(truth[11]);
-        let mut fields = Fields::default();
-        fields.split(&f.frame).unwrap();
-        let mut pyr = Pyramid::default();
-        pyr.build(&fields);
+    for (seed, pyr, truth, ipd) in training_common::frames() {
         let guess = layout_guess([truth[10], truth[11]], &model.mean_layout());
         let (found, _) = detect(&pyr, &Bank::for_ipd(ipd), &guess, &model, 0.15 * ipd);
         let mut line = format!("seed {seed}:");
@@ -100,14 +92,7 @@ fn lip_profile_of_a_script() {
         shape.reflectance.lip, shape.reflectance.skin, shape.lip_fullness
     );
     let mut sim = Simulator::new(script).unwrap();
-    let f = sim.render(0);
-    let tp = f.truth.points.unwrap();
-    let truth: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(tp[i]));
-    let ipd = truth[10].distance(truth[11]);
-    let mut fields = Fields::default();
-    fields.split(&f.frame).unwrap();
-    let mut pyr = Pyramid::default();
-    pyr.build(&fields);
+    let (pyr, truth, ipd) = training_common::frame(&mut sim, 0);
     let model = ModelJets::builtin().unwrap();
     let guess = layout_guess([truth[10], truth[11]], &model.mean_layout());
     let (found, _) = detect(&pyr, &Bank::for_ipd(ipd), &guess, &model, 0.15 * ipd);

@@ -1125,23 +1125,13 @@ mod tests {
     use super::*;
     use crate::pattern::{Pattern, render};
 
-    /// A dark band (a brow) on grey skin from x = 100 to 200 at y 96–104 (frame pixels).
-    fn brow_band() -> Pyramid {
-        let (w, h) = (320usize, 240usize);
-        let data = (0..w * h)
-            .map(|k| {
-                let (x, y) = (k % w, k / w);
-                if (100..200).contains(&x) && (96..104).contains(&y) {
-                    60
-                } else {
-                    160
-                }
-            })
-            .collect();
+    /// The dark-field pyramid of a `w × h` frame whose grey level at `(x, y)` is
+    /// `grey(x, y)` in both fields.
+    fn pyramid_of(w: usize, h: usize, grey: impl Fn(usize, usize) -> u8) -> Pyramid {
         let frame = GrayFrame {
             width: w,
             height: h,
-            data,
+            data: (0..w * h).map(|k| grey(k % w, k / w)).collect(),
             capture_time_us: 0,
         };
         let mut fields = Fields::default();
@@ -1151,33 +1141,29 @@ mod tests {
         pyr
     }
 
+    /// A dark band (a brow) on grey skin from x = 100 to 200 at y 96–104 (frame pixels).
+    fn brow_band() -> Pyramid {
+        pyramid_of(320, 240, |x, y| {
+            if (100..200).contains(&x) && (96..104).contains(&y) {
+                60
+            } else {
+                160
+            }
+        })
+    }
+
     /// Lips (grey 130) on skin (160) with a dark line (60) between them at frame rows
     /// 200–201, from x = 100 to 220: a closed mouth.
     fn closed_mouth() -> Pyramid {
-        let (w, h) = (320usize, 300usize);
-        let data = (0..w * h)
-            .map(|k| {
-                let (x, y) = (k % w, k / w);
-                if (100..220).contains(&x) && (200..202).contains(&y) {
-                    60
-                } else if (100..220).contains(&x) && (190..212).contains(&y) {
-                    130
-                } else {
-                    160
-                }
-            })
-            .collect();
-        let frame = GrayFrame {
-            width: w,
-            height: h,
-            data,
-            capture_time_us: 0,
-        };
-        let mut fields = Fields::default();
-        fields.split(&frame).unwrap();
-        let mut pyr = Pyramid::default();
-        pyr.build(&fields);
-        pyr
+        pyramid_of(320, 300, |x, y| {
+            if (100..220).contains(&x) && (200..202).contains(&y) {
+                60
+            } else if (100..220).contains(&x) && (190..212).contains(&y) {
+                130
+            } else {
+                160
+            }
+        })
     }
 
     #[test]
