@@ -374,7 +374,7 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.03°, gaze 0.67.
+    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.03°, gaze 0.53.
     check("neutral.toml", ISSUE);
 }
 
@@ -393,7 +393,8 @@ fn expressions() {
 #[test]
 fn gaze() {
     // Every issue threshold: fixed 0.95, contour 1.00, p95 2.08, pose ≤ 1.01°, eye-open
-    // 0.069, gaze 2.66; the baseline is beaten 18-fold (0.46 against 8.36 px).
+    // 0.069, gaze 2.78 (2.47 with the 12 mm eyeball, whose overshoot offset the pose's
+    // following the eyes); the baseline is beaten 18-fold (0.46 against 8.36 px).
     check("gaze.toml", ISSUE);
 }
 
@@ -412,7 +413,8 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.67, contour 2.37, p95 5.95, gaze 4.95; yaw rms 3.04 by weak
+    // CURRENT: fixed 1.67, contour 2.37, p95 5.95, gaze 3.11 (3.75 with the 12 mm
+    // eyeball, `TrackerConfig::eyeball_radius_mm`); yaw rms 3.04 by weak
     // perspective, the face 80 px off the camera's axis seen 4° turned (1.14 through the
     // pinhole, which meets the issue; 3.43 before the pose fit's Cauchy weights) (eye-open
     // 0.069 meets the issue); on expression frames the tracker (3.35 px) beats the
@@ -428,7 +430,7 @@ fn default_performance() {
             contour: 3.1,
             p95: 7.7,
             pose: 4.0,
-            gaze: 6.4,
+            gaze: 4.0,
             beat_baseline: 2.4,
             ..ISSUE
         },
@@ -437,7 +439,8 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.04, contour 3.19, p95 6.39, gaze 3.76 (contour 3.56, p95 5.96
+    // CURRENT: fixed 1.04, contour 3.19, p95 6.39, gaze 3.07 (3.86 with the 12 mm
+    // eyeball; contour 3.56, p95 5.96
     // before the contour points took their place along their line from the posed
     // model); the upper lip is found 5 px high at the start. The pose meets the issue:
     // pitch rms 0.42 (2.42 before the layout was levelled at acquisition).
@@ -447,7 +450,7 @@ fn fast_motion() {
             fixed: 1.4,
             contour: 4.2,
             p95: 8.3,
-            gaze: 4.8,
+            gaze: 4.0,
             ..ISSUE
         },
     );
@@ -455,9 +458,9 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 1.29, contour 1.26, p95 3.32, eye-open 0.130, gaze 10.9 (glare
+    // CURRENT: fixed 1.29, contour 1.26, p95 3.32, eye-open 0.130, gaze 7.87 (glare
     // covers a pupil for over a second; its openness is not seen then, and its gaze is
-    // the other eye's: 14.9 while it held its last); pose
+    // the other eye's: 14.9 while it held its last, 10.9 with the 12 mm eyeball); pose
     // (≤ 1.73°; through the pinhole ≤ 1.30°) meets the issue. 1.41, 1.63, 5.25 before a
     // mouth point that slid along the lips was taken back (see
     // `FeatureConfig::mouth_recover_margin`); before the
@@ -470,7 +473,7 @@ fn glasses() {
             contour: 1.6,
             p95: 4.3,
             eye: 0.17,
-            gaze: 14.0,
+            gaze: 10.2,
             ..ISSUE
         },
     );
@@ -480,7 +483,9 @@ fn glasses() {
 fn head_motion() {
     // CURRENT: fixed 1.91, contour 2.46, p95 6.41, eye-open 0.092, pitch / yaw rms 2.58 /
     // 2.40 by weak perspective (0.84 / 1.11 through the pinhole; 2.87 / 2.31 before), gaze
-    // 4.7 (fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the
+    // 3.83 (4.83 with the 12 mm eyeball; the rest is the pose fit's centre, 3–5 px off
+    // at ±30° where the features slide, docs/tracker.md "Gaze under head rotation";
+    // fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the
     // brow fades; points drift at ±30°, and the brows' outer ends are still 3.6/4.6 px
     // off: their jets' across-brow slide under pitch, the weak-perspective pose's yaw).
     check(
@@ -491,7 +496,7 @@ fn head_motion() {
             p95: 8.2,
             pose: 3.4,
             eye: 0.12,
-            gaze: 6.2,
+            gaze: 5.0,
             ..ISSUE
         },
     );
@@ -499,7 +504,8 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.05, contour 1.78, p95 4.42, gaze 4.28 (eye-open 0.011 meets the
+    // CURRENT: fixed 1.05, contour 1.78, p95 4.42, gaze 3.39 (4.30 with the 12 mm
+    // eyeball; eye-open 0.011 meets the
     // issue; fixed 1.10, contour 1.75 before the mouth corners were calibrated onto the
     // lip line; fixed 1.26, p95 4.57 before the brows' outer ends were calibrated where
     // the brow fades); yaw rms 3.32 by weak perspective, the face seen turned as it nears
@@ -515,7 +521,7 @@ fn leave_frame() {
             contour: 2.3,
             p95: 5.8,
             pose: 4.3,
-            gaze: 5.9,
+            gaze: 4.4,
             missed: 8,
             ..ISSUE
         },
@@ -524,7 +530,7 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // Fixed 0.76, contour 1.06, p95 1.84, gaze 2.05 and pose (pitch rms 0.72; 2.63
+    // Fixed 0.76, contour 1.06, p95 1.84, gaze 1.62 and pose (pitch rms 0.72; 2.63
     // before the layout was levelled at acquisition) meet the issue (fixed 0.95, p95 2.81
     // before the mouth corners were calibrated onto the lip line; contour 1.57 and
     // p95 3.22 before the contour points took their place along their line from the
@@ -626,7 +632,7 @@ fn dump_errors() {
     let mut w = std::io::BufWriter::new(std::fs::File::create(&out).unwrap());
     writeln!(
         w,
-        "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd,fit_yaw,true_z,fit_roll,fit_pitch"
+        "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd,fit_yaw,true_z,fit_roll,fit_pitch,gaze_t_yaw,gaze_t_pitch,gaze_p0_yaw,gaze_p0_pitch,gaze_p1_yaw,gaze_p1_pitch"
     )
     .unwrap();
     let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
@@ -658,7 +664,7 @@ fn dump_errors() {
             if !t.face || !p.face {
                 writeln!(
                     w,
-                    "{n},{k},-1,,,,,,,,,,,{status}{},,,,,,,",
+                    "{n},{k},-1,,,,,,,,,,,{status}{},,,,,,,,,,,,,",
                     if t.face { "" } else { "_noface" }
                 )
                 .unwrap();
@@ -672,6 +678,7 @@ fn dump_errors() {
             let front: Vec<[f32; 3]> = serde_json::from_value(t.extra["points3d_front"].clone()).unwrap();
             let pose = t.pose_deg.unwrap();
             let te = t.eye_open.unwrap();
+            let tg = t.gaze_deg.unwrap();
             for i in 0..NUM_POINTS {
                 if !tv[i] {
                     continue;
@@ -681,7 +688,7 @@ fn dump_errors() {
                     (glam::Vec3::from(front[i]) - glam::Vec3::from(neutral.points[i])).length() / neutral.ipd;
                 writeln!(
                     w,
-                    "{n},{k},{i},{e:.3},{},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.1},{moved:.4},{status},{:.2},{:.2},{:.2},{:.2},{:.1},{:.2},{:.3},{:.2},{:.2}",
+                    "{n},{k},{i},{e:.3},{},{:.2},{:.2},{:.2},{:.2},{:.1},{:.1},{:.1},{moved:.4},{status},{:.2},{:.2},{:.2},{:.2},{:.1},{:.2},{:.3},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2},{:.2}",
                     p.valid[i] as u8,
                     tp[i][0],
                     tp[i][1],
@@ -698,10 +705,236 @@ fn dump_errors() {
                     p.pose.yaw_deg,
                     (neutral.points[i][2] - (6..10).map(|j| neutral.points[j][2]).sum::<f32>() / 4.0) / neutral.ipd,
                     p.pose.roll_deg,
-                    p.pose.pitch_deg
+                    p.pose.pitch_deg,
+                    tg[0][0],
+                    tg[0][1],
+                    p.gaze_deg[0][0],
+                    p.gaze_deg[0][1],
+                    p.gaze_deg[1][0],
+                    p.gaze_deg[1][1]
                 )
                 .unwrap();
             }
         }
     }
+}
+
+#[test]
+#[ignore = "diagnostics: where the subject's true pupils and eyeball centres sit relative to its eye corners (ipd units); ACCURACY_ONLY=NAME limits the scripts"]
+fn eye_geometry() {
+    let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let only = std::env::var("ACCURACY_ONLY").ok();
+    let learned = facecast_track::ModelJets::builtin().unwrap().depth.unwrap();
+    eprintln!(
+        "learned depth pattern (ipd): pupils {:.3} {:.3}, corners {:.3} {:.3} {:.3} {:.3}",
+        learned[10], learned[11], learned[6], learned[7], learned[8], learned[9]
+    );
+    for n in names
+        .into_iter()
+        .filter(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())))
+    {
+        let path = format!("{}/../sim/scripts/{n}", env!("CARGO_MANIFEST_DIR"));
+        let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let sim = Simulator::new(script).unwrap();
+        let head = sim.head();
+        let f = |v: u32| head.neutral[v as usize];
+        let corners: Vec<glam::Vec3> = (6..10).map(|i| f(head.features[i])).collect();
+        let c = corners.iter().copied().sum::<glam::Vec3>() / 4.0;
+        let pupils = [f(head.features[10]), f(head.features[11])];
+        let ipd = pupils[0].distance(pupils[1]);
+        let z = |p: glam::Vec3| (p.z - c.z) / ipd;
+        eprintln!(
+            "{n}: ipd {ipd:.1} mm; corner z {:.3} {:.3} {:.3} {:.3}; pupil z {:.3} {:.3}; ball centre z {:.3} {:.3}, radius {:.3} ({:.1} mm); pupil xy rel. corner-pair mid {:?} {:?}",
+            z(corners[0]),
+            z(corners[1]),
+            z(corners[2]),
+            z(corners[3]),
+            z(pupils[0]),
+            z(pupils[1]),
+            z(head.eyes[0].centre),
+            z(head.eyes[1].centre),
+            head.eyes[0].radius / ipd,
+            head.eyes[0].radius,
+            ((pupils[0] - (corners[0] + corners[1]) / 2.0) / ipd).truncate(),
+            ((pupils[1] - (corners[2] + corners[3]) / 2.0) / ipd).truncate(),
+        );
+    }
+}
+
+#[test]
+#[ignore = "diagnostics: the gaze error of each eye split into the tracker's (its pose fit and pupils) and that of its calibrated eye model under the true pose; ACCURACY_ONLY=NAME (default head_motion), ACCURACY_PINHOLE=1"]
+fn gaze_decomposition() {
+    use facecast_track::gaze;
+    use facecast_track::pose::PoseFit;
+    use glam::Vec3;
+    let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "head_motion".into());
+    let pinhole = std::env::var("ACCURACY_PINHOLE").is_ok();
+    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut sim = Simulator::new(script).unwrap();
+    let cfg = config(&sim, pinhole);
+    let radius_mm = cfg.eyeball_radius_mm;
+    let camera = cfg.camera;
+    let head = sim.head();
+    let true_ipd_mm =
+        head.neutral[head.features[10] as usize].distance(head.neutral[head.features[11] as usize]);
+    let ball_mm = [head.eyes[0].radius, head.eyes[1].radius];
+    let true_radius = ball_mm[0] / true_ipd_mm;
+    let truth_layout = Calibration::new(
+        0,
+        std::array::from_fn(|i| head.neutral[head.features[i] as usize].to_array()),
+    );
+    let mut tracker = Tracker::new(cfg);
+    let mut k = 0;
+    let (mut se_out, mut se_model, mut se_model_r, mut se_truth, mut se_fit, mut n) =
+        (0f64, 0f64, 0f64, 0f64, 0f64, 0usize);
+    let mut se_anch = [0f64; 3];
+    eprintln!(
+        "frame pose(r,p,y) | eye: tracked gaze | model gaze at true pose, true pupil (r {radius_mm} mm) | same with the true radius ratio {true_radius:.3}"
+    );
+    while let Some(f) = sim.next_frame() {
+        k += 1;
+        let out = tracker.track(&f.frame).unwrap();
+        let t = &f.truth;
+        let p = &out.params;
+        let Some(calib) = tracker.calibration().cloned() else {
+            continue;
+        };
+        if !t.face || !p.face {
+            continue;
+        }
+        let tp = t.points.unwrap();
+        let tv = t.valid.unwrap();
+        let te = t.eye_open.unwrap();
+        let tg = t.gaze_deg.unwrap();
+        let pose = Pose::from_array(t.pose_deg.unwrap());
+        let scale_mm = t.extra.get("scale").and_then(|v| v.as_f64()).unwrap() as f32;
+        // The centre where the true corner centroid projects: the truth's translation
+        // is the corners' image mean, which perspective moves off it under a turn.
+        let mut truth_fit = PoseFit {
+            pose,
+            scale: scale_mm,
+            center: Vec2::from(t.translation_px.unwrap()),
+            rms: 0.0,
+            camera,
+        };
+        for _ in 0..5 {
+            let proj = truth_fit.project(&truth_layout);
+            let d = (6..10).map(|i| Vec2::from(tp[i]) - proj[i]).sum::<Vec2>() / 4.0;
+            truth_fit.center += d;
+        }
+        let fit = PoseFit {
+            scale: scale_mm * true_ipd_mm / calib.ipd,
+            ..truth_fit
+        };
+        let r = radius_mm * calib.ipd / Calibration::generic().ipd;
+        let mut line = format!("{k} {:?} |", t.pose_deg.unwrap().map(|a| a.round()));
+        for e in 0..2 {
+            if !(te[e] > 0.5 && tv[10 + e]) {
+                line += " - |";
+                continue;
+            }
+            let model = gaze::estimate(e, Vec2::from(tp[10 + e]), &fit, &calib, r);
+            let model_r = gaze::estimate(e, Vec2::from(tp[10 + e]), &fit, &calib, true_radius * calib.ipd);
+            let truth_model =
+                gaze::estimate(e, Vec2::from(tp[10 + e]), &truth_fit, &truth_layout, ball_mm[e]);
+            let tf = tracker.last_fit().unwrap();
+            let at_fit = gaze::estimate(e, Vec2::from(tp[10 + e]), &tf, &calib, r);
+            // The fit moved onto the eye's own corners (tracked, or the truth's).
+            let proj = tf.project(&calib);
+            let cs = [6 + 2 * e, 7 + 2 * e];
+            let shift = |q: &[[f32; 2]; NUM_POINTS], cs: &[usize]| PoseFit {
+                center: tf.center
+                    + cs.iter().map(|&c| Vec2::from(q[c]) - proj[c]).sum::<Vec2>() / cs.len() as f32,
+                ..tf
+            };
+            let anchored = gaze::estimate(e, Vec2::from(tp[10 + e]), &shift(&p.points, &cs), &calib, r);
+            let anchored_t = gaze::estimate(e, Vec2::from(tp[10 + e]), &shift(&tp, &cs), &calib, r);
+            let anchored4 = gaze::estimate(
+                e,
+                Vec2::from(tp[10 + e]),
+                &shift(&p.points, &[6, 7, 8, 9]),
+                &calib,
+                r,
+            );
+            let miss = gaze::project_pupil(e, tg[e], &tf, &calib, r) - Vec2::from(tp[10 + e]);
+            let d2 = |g: [f32; 2]| ((g[0] - tg[e][0]).powi(2) + (g[1] - tg[e][1]).powi(2)) as f64;
+            se_out += d2(p.gaze_deg[e]);
+            se_model += d2(model);
+            se_model_r += d2(model_r);
+            se_truth += d2(truth_model);
+            se_fit += d2(at_fit);
+            se_anch[0] += d2(anchored);
+            se_anch[1] += d2(anchored_t);
+            se_anch[2] += d2(anchored4);
+            n += 1;
+            line += &format!(
+                " {:.1},{:.1} | {:.1},{:.1} | {:.1},{:.1} | {:.1},{:.1} | fit {:.1},{:.1} miss {:.1},{:.1} anch {:.1},{:.1} {:.1},{:.1} |",
+                p.gaze_deg[e][0],
+                p.gaze_deg[e][1],
+                model[0],
+                model[1],
+                model_r[0],
+                model_r[1],
+                truth_model[0],
+                truth_model[1],
+                at_fit[0],
+                at_fit[1],
+                miss.x,
+                miss.y,
+                anchored[0],
+                anchored[1],
+                anchored_t[0],
+                anchored_t[1]
+            );
+        }
+        if k % 3 == 0 {
+            let tf = tracker.last_fit().unwrap();
+            eprintln!(
+                "{line} fit-truth: pose {:.1?} centre {:.1?} scale {:.3}",
+                (Vec3::from(tf.pose.to_array()) - Vec3::from(fit.pose.to_array())).to_array(),
+                (tf.center - fit.center).to_array(),
+                tf.scale / fit.scale
+            );
+            if std::env::var("ACCURACY_VERBOSE").is_ok() {
+                let proj = tf.project(&calib);
+                let errs: Vec<String> = (0..NUM_POINTS)
+                    .map(|i| {
+                        let d = Vec2::from(p.points[i]) - Vec2::from(tp[i]);
+                        let m = proj[i] - Vec2::from(tp[i]);
+                        format!(
+                            "{i}{}{}:{:.1},{:.1}/{:.1},{:.1}",
+                            if tv[i] { "" } else { "h" },
+                            if p.valid[i] { "" } else { "i" },
+                            d.x,
+                            d.y,
+                            m.x,
+                            m.y
+                        )
+                    })
+                    .collect();
+                eprintln!("   tracked-truth / fit model-truth: {}", errs.join(" "));
+            }
+        }
+    }
+    let rms = |s: f64| (s / n.max(1) as f64).sqrt();
+    eprintln!(
+        "{name}: gaze rms tracked {:.2}, model at the true pose {:.2}, with the true radius {:.2}, the true layout and radius {:.2}; the tracker's fit with the true pupils {:.2} ({n} eye-frames)",
+        rms(se_out),
+        rms(se_model),
+        rms(se_model_r),
+        rms(se_truth),
+        rms(se_fit)
+    );
+    eprintln!(
+        "  with the true pupils, the fit moved onto the eye's tracked corners {:.2}, onto its true corners {:.2}, onto the four tracked corners {:.2}",
+        rms(se_anch[0]),
+        rms(se_anch[1]),
+        rms(se_anch[2])
+    );
 }

@@ -38,3 +38,38 @@ fn no_shipped_script_uses_a_training_subject() {
         }
     }
 }
+
+#[test]
+fn the_trackers_eyeball_radius_is_the_training_subjects() {
+    // `TrackerConfig::eyeball_radius_mm` (at the generic 63 mm inter-pupil distance) is
+    // the training subjects' mean distance from the eyeball's centre to the pupil, over
+    // their inter-pupil distance — learned like the depth pattern, from subjects no
+    // shipped script uses.
+    let mut ratios = Vec::new();
+    for seed in TRAINING_SEEDS {
+        let sim =
+            facecast_sim::simulator::Simulator::new(facecast_sender::learn::training_script(seed).unwrap())
+                .unwrap();
+        let head = sim.head();
+        let pupil = |e: usize| head.neutral[head.features[10 + e] as usize];
+        let ipd = pupil(0).distance(pupil(1));
+        for e in 0..2 {
+            ratios.push(pupil(e).distance(head.eyes[e].centre) / ipd);
+        }
+    }
+    let mean = ratios.iter().sum::<f32>() / ratios.len() as f32;
+    let generic_ipd = facecast_protocol::Calibration::generic().ipd;
+    let radius = facecast_track::TrackerConfig::default().eyeball_radius_mm;
+    eprintln!(
+        "training subjects: eyeball radius {:.4} ipd = {:.2} mm at {generic_ipd} mm (range {:.4}–{:.4}); the tracker's {radius}",
+        mean,
+        mean * generic_ipd,
+        ratios.iter().copied().fold(f32::INFINITY, f32::min),
+        ratios.iter().copied().fold(0.0, f32::max)
+    );
+    assert!(
+        (radius - mean * generic_ipd).abs() < 0.1,
+        "TrackerConfig::eyeball_radius_mm {radius} is not the training subjects' {:.2}",
+        mean * generic_ipd
+    );
+}

@@ -135,3 +135,45 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod radius_tests {
+    use super::*;
+    use crate::TrackerConfig;
+
+    #[test]
+    fn the_default_eyeball_reads_a_turned_eye_of_the_training_proportions() {
+        // An eye whose pupil sits 0.242 IPD from its centre of rotation (the training
+        // subjects' mean, `TrackerConfig::eyeball_radius_mm`) turned 20° under a turned
+        // head: the default radius reads it within 0.5°. The anatomical 12 mm read it
+        // 25.8° and every pixel the head's fit is off as 27 % more degrees.
+        let calib = Calibration::generic();
+        let head = PoseFit {
+            pose: Pose {
+                roll_deg: 0.0,
+                pitch_deg: -20.0,
+                yaw_deg: 25.0,
+            },
+            scale: 1.7,
+            center: Vec2::new(320.0, 240.0),
+            rms: 0.0,
+            camera: None,
+        };
+        let radius = TrackerConfig::default().eyeball_radius_mm * calib.ipd / Calibration::generic().ipd;
+        let true_radius = 0.242 * calib.ipd;
+        for eye in 0..2 {
+            for g in [[20.0, 0.0], [0.0, -15.0]] {
+                let seen = project_pupil(eye, g, &head, &calib, true_radius);
+                let got = estimate(eye, seen, &head, &calib, radius);
+                assert!(
+                    (got[0] - g[0]).abs() < 0.5 && (got[1] - g[1]).abs() < 0.5,
+                    "eye {eye}: {g:?} read {got:?}"
+                );
+            }
+            // A pupil 1 px off at a 107 px IPD reads under 2.6°.
+            let ahead = project_pupil(eye, [0.0, 0.0], &head, &calib, radius);
+            let off = estimate(eye, ahead + Vec2::new(1.0, 0.0), &head, &calib, radius);
+            assert!(off[0].abs() < 2.6, "eye {eye}: {off:?}");
+        }
+    }
+}

@@ -74,7 +74,10 @@ pub struct TrackerConfig {
     /// Frames with an image but no bright-pupil candidate pair, from the start, before
     /// the camera is reported as not active-IR.
     pub no_ir_frames: u32,
-    /// Radius of the eyeball, millimetres of a 63 mm inter-pupil distance.
+    /// Radius of the eyeball (its centre of rotation to the pupil), millimetres of a
+    /// 63 mm inter-pupil distance: the training subjects' mean, 0.242 IPD (checked by
+    /// `sender/tests/learn.rs`). The anatomical 12 mm read every pixel of pose error
+    /// as 27 % more degrees of gaze (`docs/tracker.md`, "Gaze under head rotation").
     pub eyeball_radius_mm: f32,
     /// Time from the bright (even) field to the frame's instant (the odd field), s.
     pub field_lag_s: f32,
@@ -102,7 +105,7 @@ impl Default for TrackerConfig {
             blink_max_s: 0.6,
             reset_after_s: 3.0,
             no_ir_frames: 30,
-            eyeball_radius_mm: 12.0,
+            eyeball_radius_mm: 15.2,
             field_lag_s: 1.0 / 60.0,
             camera: None,
         }
@@ -278,6 +281,15 @@ impl Tracker {
     /// The current calibration, if the subject has been calibrated.
     pub fn calibration(&self) -> Option<&Calibration> {
         self.calibrated.as_ref().map(|c| &c.calibration)
+    }
+
+    /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
+    /// is tracked; for diagnostics against the simulator's truth.
+    pub fn last_fit(&self) -> Option<PoseFit> {
+        match &self.state {
+            State::Active(face) => Some(face.fit),
+            _ => None,
+        }
     }
 
     /// Track one frame. `frame.capture_time_us` is its (odd field's) instant.
