@@ -417,7 +417,8 @@ fn default_performance() {
     // eyeball, `TrackerConfig::eyeball_radius_mm`); yaw rms 3.04 by weak
     // perspective, the face 80 px off the camera's axis seen 4° turned (1.14 through the
     // pinhole, which meets the issue; 3.43 before the pose fit's Cauchy weights) (eye-open
-    // 0.069 meets the issue); on expression frames the tracker (3.35 px) beats the
+    // 0.056 meets the issue; 0.069 before it allowed for the pupil's foreshortening and
+    // the far eye of a turned head); on expression frames the tracker (3.35 px) beats the
     // do-nothing baseline (10.33 px) 3.1-fold, just past the issue's 3 (3.98 px, 2.6-fold
     // before a mouth point that slid along the lips was taken back to where its
     // calibrated jet matches from the neutral model; 5.23 px, 2.0-fold before the mouth
@@ -458,7 +459,8 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 1.29, contour 1.26, p95 3.32, eye-open 0.130, gaze 7.87 (glare
+    // CURRENT: fixed 1.29, contour 1.26, p95 3.32, eye-open 0.099 (0.130 while a blob
+    // with glare joined to it read its openness 1.3–1.5), gaze 7.87 (glare
     // covers a pupil for over a second; its openness is not seen then, and its gaze is
     // the other eye's: 14.9 while it held its last, 10.9 with the 12 mm eyeball); pose
     // (≤ 1.73°; through the pinhole ≤ 1.30°) meets the issue. 1.41, 1.63, 5.25 before a
@@ -472,7 +474,7 @@ fn glasses() {
             fixed: 1.7,
             contour: 1.6,
             p95: 4.3,
-            eye: 0.17,
+            eye: 0.13,
             gaze: 10.2,
             ..ISSUE
         },
@@ -481,13 +483,15 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 1.91, contour 2.46, p95 6.41, eye-open 0.092, pitch / yaw rms 2.58 /
+    // CURRENT: fixed 1.91, contour 2.46, p95 6.41, pitch / yaw rms 2.58 /
     // 2.40 by weak perspective (0.84 / 1.11 through the pinhole; 2.87 / 2.31 before), gaze
     // 3.83 (4.83 with the 12 mm eyeball; the rest is the pose fit's centre, 3–5 px off
-    // at ±30° where the features slide, docs/tracker.md "Gaze under head rotation";
-    // fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the
-    // brow fades; points drift at ±30°, and the brows' outer ends are still 3.6/4.6 px
-    // off: their jets' across-brow slide under pitch, the weak-perspective pose's yaw).
+    // at ±30° where the features slide, docs/tracker.md "Gaze under head rotation").
+    // Eye-open 0.068 meets the issue (0.093 before it allowed for the pupil's
+    // foreshortening under pitch and took the far eye's pupil lost at 30° yaw as open).
+    // Fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the brow
+    // fades; points drift at ±30°, and the brows' outer ends are still 3.6/4.6 px off:
+    // their jets' across-brow slide under pitch, the weak-perspective pose's yaw.
     check(
         "head_motion.toml",
         Bounds {
@@ -495,7 +499,6 @@ fn head_motion() {
             contour: 3.1,
             p95: 8.2,
             pose: 3.4,
-            eye: 0.12,
             gaze: 5.0,
             ..ISSUE
         },

@@ -26,6 +26,22 @@ pub fn project_pupil(eye: usize, gaze: [f32; 2], head: &PoseFit, calib: &Calibra
     head.project_point(calib, pupil)
 }
 
+/// The fraction of its height that a pupil looking along gaze `[yaw, pitch]` (relative
+/// to the head) shows in the image under the head's pose, against a pupil facing the
+/// camera: `√(1 − n_y²)` for its axis `n` in the camera's frame, the vertical extent of
+/// a disc seen along `z`. [`crate::pupil::Pupil::height`] (area over the widest row)
+/// scales with it and not with a sideways turn, while the eye opening it is read as
+/// is the lids' alone (brief: in the head's own frontal view). Not below 0.5.
+pub fn height_seen(gaze: [f32; 2], head: &PoseFit) -> f32 {
+    let g = rotation(Pose {
+        roll_deg: 0.0,
+        pitch_deg: gaze[1],
+        yaw_deg: gaze[0],
+    });
+    let n = rotation(head.pose) * (g * Vec3::NEG_Z);
+    (1.0 - n.y * n.y).max(0.0).sqrt().max(0.5)
+}
+
 /// The gaze `[yaw, pitch]` of eye `eye` whose pupil is measured at `pupil`; `radius` is
 /// the eyeball's radius in calibration units. Solved by Gauss-Newton from straight
 /// ahead; limited to ±60°.
@@ -140,6 +156,31 @@ mod tests {
 mod radius_tests {
     use super::*;
     use crate::TrackerConfig;
+
+    #[test]
+    fn a_pupil_turned_up_or_down_shows_less_height_and_one_turned_aside_all() {
+        let at = |pitch_deg: f32, yaw_deg: f32| PoseFit {
+            pose: Pose {
+                roll_deg: 0.0,
+                pitch_deg,
+                yaw_deg,
+            },
+            scale: 1.0,
+            center: Vec2::ZERO,
+            rms: 0.0,
+            camera: None,
+        };
+        let cos = |d: f32| d.to_radians().cos();
+        // The head nodded 30°, the eyes ahead: the pupil's height is cos 30° of its own.
+        assert!((height_seen([0.0, 0.0], &at(30.0, 0.0)) - cos(30.0)).abs() < 1e-3);
+        assert!((height_seen([0.0, 0.0], &at(-30.0, 0.0)) - cos(30.0)).abs() < 1e-3);
+        // Turned aside, the height stays (area over the widest row is a height).
+        assert!((height_seen([0.0, 0.0], &at(0.0, 30.0)) - 1.0).abs() < 1e-3);
+        assert!((height_seen([25.0, 0.0], &at(0.0, 0.0)) - 1.0).abs() < 1e-3);
+        // The eyes looking up by what the head nods down face the camera again.
+        assert!((height_seen([0.0, 20.0], &at(-20.0, 0.0)) - 1.0).abs() < 1e-3);
+        assert!((height_seen([0.0, 20.0], &at(0.0, 0.0)) - cos(20.0)).abs() < 1e-3);
+    }
 
     #[test]
     fn the_default_eyeball_reads_a_turned_eye_of_the_training_proportions() {

@@ -236,6 +236,14 @@ enum State {
     Lost { since_us: u64 },
 }
 
+/// Head yaw, degrees, from which the far eye's unseen pupil is taken as hidden by the
+/// turn rather than shut (see `Tracker::step`).
+const FAR_EYE_YAW_DEG: f32 = 20.0;
+
+/// An eye-open reading above which a pupil's blob is taken to have glare joined to it:
+/// the lids do not open a quarter wider than at the neutral calibration.
+const OVERSIZE_OPEN: f32 = 1.25;
+
 /// The active-IR face tracker.
 #[derive(Clone, Debug)]
 pub struct Tracker {
@@ -805,7 +813,12 @@ impl Tracker {
                     ok[10 + e] = true;
                     face.gaze[e] = gazes[e].expect("measured");
                     eye_open[e] = match &self.calibrated {
-                        Some(c) => (m.height / (c.pupil_height[e] * fit.scale).max(1e-3)).clamp(0.0, 1.5),
+                        // A pupil turned up or down from the camera (the head's pitch,
+                        // the gaze's) shows less height with the lids where they were.
+                        Some(c) => (m.height
+                            / (c.pupil_height[e] * fit.scale * gaze::height_seen(face.gaze[e], &fit))
+                                .max(1e-3))
+                        .clamp(0.0, 1.5),
                         None => 1.0,
                     };
                 }
@@ -817,6 +830,28 @@ impl Tracker {
                         eye_open[e] = 0.0;
                     }
                 }
+            }
+        }
+        // A pupil's blob that shows far more height than at calibration has glare on a
+        // lens joined to it (`glasses`: 1.3–1.5 for 100 frames while the truth reads
+        // 1.0): its openness is the other eye's when that one reads true, else the last.
+        for e in 0..2 {
+            if measured[e].is_some() && eye_open[e] > OVERSIZE_OPEN {
+                eye_open[e] = if measured[1 - e].is_some() && eye_open[1 - e] <= OVERSIZE_OPEN {
+                    eye_open[1 - e]
+                } else {
+                    face.eye_open[e].min(OVERSIZE_OPEN)
+                };
+            }
+        }
+        // The far eye of a head turned well aside loses its pupil behind the nose and as
+        // its retro-reflection dims (`head_motion`: from 29° yaw on), not to its lids:
+        // while the near eye's pupil is seen, it is as open as that one (a wink of the
+        // far eye goes unseen there).
+        let far = if fit.pose.yaw_deg > 0.0 { 1 } else { 0 };
+        if fit.pose.yaw_deg.abs() >= FAR_EYE_YAW_DEG && measured[far].is_none() && !glare[far] {
+            if measured[1 - far].is_some() {
+                eye_open[far] = eye_open[1 - far];
             }
         }
         for i in 0..NUM_POINTS {
