@@ -459,23 +459,22 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // CURRENT: fixed 1.29, contour 1.26, p95 3.32, eye-open 0.099 (0.130 while a blob
-    // with glare joined to it read its openness 1.3–1.5), gaze 7.87 (glare
-    // covers a pupil for over a second; its openness is not seen then, and its gaze is
-    // the other eye's: 14.9 while it held its last, 10.9 with the 12 mm eyeball); pose
-    // (≤ 1.73°; through the pinhole ≤ 1.30°) meets the issue. 1.41, 1.63, 5.25 before a
+    // Gaze 2.90 meets the issue (7.87 while a pupil's blob with glare joined to it gave
+    // its eye's gaze, 10.9 also with the 12 mm eyeball, 14.9 while an unseen pupil's eye
+    // held its last gaze); pose (≤ 1.73°; through the pinhole ≤ 1.19°) meets the issue.
+    // CURRENT: fixed 1.18, contour 1.24, p95 3.19 (1.29, 1.26, 3.32 before), eye-open
+    // 0.080 (0.130 while such a blob read its openness 1.3–1.5): glare covers a pupil
+    // for over a second, and its openness is not seen then. 1.41, 1.63, 5.25 before a
     // mouth point that slid along the lips was taken back (see
-    // `FeatureConfig::mouth_recover_margin`); before the
-    // pupils were tracked on their own blob and the mouth on its opening: fixed 3.19,
-    // contour 7.73, p95 19.8, gaze 33.
+    // `FeatureConfig::mouth_recover_margin`); before the pupils were tracked on their
+    // own blob and the mouth on its opening: fixed 3.19, contour 7.73, p95 19.8, gaze 33.
     check(
         "glasses.toml",
         Bounds {
-            fixed: 1.7,
+            fixed: 1.5,
             contour: 1.6,
-            p95: 4.3,
-            eye: 0.13,
-            gaze: 10.2,
+            p95: 4.1,
+            eye: 0.10,
             ..ISSUE
         },
     );
@@ -533,7 +532,7 @@ fn leave_frame() {
 
 #[test]
 fn occlusion() {
-    // Fixed 0.76, contour 1.06, p95 1.84, gaze 1.62 and pose (pitch rms 0.72; 2.63
+    // Fixed 0.76, contour 1.06, p95 1.84, gaze 1.54 and pose (pitch rms 0.72; 2.63
     // before the layout was levelled at acquisition) meet the issue (fixed 0.95, p95 2.81
     // before the mouth corners were calibrated onto the lip line; contour 1.57 and
     // p95 3.22 before the contour points took their place along their line from the

@@ -806,6 +806,28 @@ impl Tracker {
                 face.gaze[e] = g;
             }
         }
+        // A blob far taller than the calibrated pupil has glare joined to it (see
+        // `OVERSIZE_OPEN`), and its centroid is off the pupil: its eye's gaze is the
+        // other's when that one's blob is a pupil's, else held.
+        let oversize: [bool; 2] = std::array::from_fn(|e| match (&measured[e], &self.calibrated) {
+            (Some(m), Some(c)) => {
+                m.height
+                    > OVERSIZE_OPEN
+                        * c.pupil_height[e]
+                        * fit.scale
+                        * gaze::height_seen(gazes[e].unwrap_or(face.gaze[e]), &fit)
+            }
+            _ => false,
+        });
+        let gazes: [Option<[f32; 2]>; 2] = std::array::from_fn(|e| {
+            if !oversize[e] {
+                gazes[e]
+            } else if !oversize[1 - e] && gazes[1 - e].is_some() {
+                gazes[1 - e]
+            } else {
+                Some(face.gaze[e])
+            }
+        });
         for e in 0..2 {
             match measured[e] {
                 Some(m) => {
