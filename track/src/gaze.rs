@@ -26,6 +26,22 @@ pub fn project_pupil(eye: usize, gaze: [f32; 2], head: &PoseFit, calib: &Calibra
     head.project_point(calib, pupil)
 }
 
+/// The fraction of its height that a pupil looking along gaze `[yaw, pitch]` (relative
+/// to the head) shows in the image under the head's pose, against a pupil facing the
+/// camera: `√(1 − n_y²)` for its axis `n` in the camera's frame, the vertical extent of
+/// a disc seen along `z`. [`crate::pupil::Pupil::height`] (area over the widest row)
+/// scales with it and not with a sideways turn, while the eye opening it is read as
+/// is the lids' alone (brief: in the head's own frontal view). Not below 0.5.
+pub fn height_seen(gaze: [f32; 2], head: &PoseFit) -> f32 {
+    let g = rotation(Pose {
+        roll_deg: 0.0,
+        pitch_deg: gaze[1],
+        yaw_deg: gaze[0],
+    });
+    let n = rotation(head.pose) * (g * Vec3::NEG_Z);
+    (1.0 - n.y * n.y).max(0.0).sqrt().max(0.5)
+}
+
 /// The gaze `[yaw, pitch]` of eye `eye` whose pupil is measured at `pupil`; `radius` is
 /// the eyeball's radius in calibration units. Solved by Gauss-Newton from straight
 /// ahead; limited to ±60°.
@@ -132,6 +148,73 @@ mod tests {
                 (back[0] - g[0]).abs() < 0.05 && (back[1] - g[1]).abs() < 0.05,
                 "{back:?}"
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod radius_tests {
+    use super::*;
+    use crate::TrackerConfig;
+
+    #[test]
+    fn a_pupil_turned_up_or_down_shows_less_height_and_one_turned_aside_all() {
+        let at = |pitch_deg: f32, yaw_deg: f32| PoseFit {
+            pose: Pose {
+                roll_deg: 0.0,
+                pitch_deg,
+                yaw_deg,
+            },
+            scale: 1.0,
+            center: Vec2::ZERO,
+            rms: 0.0,
+            camera: None,
+        };
+        let cos = |d: f32| d.to_radians().cos();
+        // The head nodded 30°, the eyes ahead: the pupil's height is cos 30° of its own.
+        assert!((height_seen([0.0, 0.0], &at(30.0, 0.0)) - cos(30.0)).abs() < 1e-3);
+        assert!((height_seen([0.0, 0.0], &at(-30.0, 0.0)) - cos(30.0)).abs() < 1e-3);
+        // Turned aside, the height stays (area over the widest row is a height).
+        assert!((height_seen([0.0, 0.0], &at(0.0, 30.0)) - 1.0).abs() < 1e-3);
+        assert!((height_seen([25.0, 0.0], &at(0.0, 0.0)) - 1.0).abs() < 1e-3);
+        // The eyes looking up by what the head nods down face the camera again.
+        assert!((height_seen([0.0, 20.0], &at(-20.0, 0.0)) - 1.0).abs() < 1e-3);
+        assert!((height_seen([0.0, 20.0], &at(0.0, 0.0)) - cos(20.0)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_default_eyeball_reads_a_turned_eye_of_the_training_proportions() {
+        // An eye whose pupil sits 0.242 IPD from its centre of rotation (the training
+        // subjects' mean, `TrackerConfig::eyeball_radius_mm`) turned 20° under a turned
+        // head: the default radius reads it within 0.5°. The anatomical 12 mm read it
+        // 25.8° and every pixel the head's fit is off as 27 % more degrees.
+        let calib = Calibration::generic();
+        let head = PoseFit {
+            pose: Pose {
+                roll_deg: 0.0,
+                pitch_deg: -20.0,
+                yaw_deg: 25.0,
+            },
+            scale: 1.7,
+            center: Vec2::new(320.0, 240.0),
+            rms: 0.0,
+            camera: None,
+        };
+        let radius = TrackerConfig::default().eyeball_radius_mm * calib.ipd / Calibration::generic().ipd;
+        let true_radius = 0.242 * calib.ipd;
+        for eye in 0..2 {
+            for g in [[20.0, 0.0], [0.0, -15.0]] {
+                let seen = project_pupil(eye, g, &head, &calib, true_radius);
+                let got = estimate(eye, seen, &head, &calib, radius);
+                assert!(
+                    (got[0] - g[0]).abs() < 0.5 && (got[1] - g[1]).abs() < 0.5,
+                    "eye {eye}: {g:?} read {got:?}"
+                );
+            }
+            // A pupil 1 px off at a 107 px IPD reads under 2.6°.
+            let ahead = project_pupil(eye, [0.0, 0.0], &head, &calib, radius);
+            let off = estimate(eye, ahead + Vec2::new(1.0, 0.0), &head, &calib, radius);
+            assert!(off[0].abs() < 2.6, "eye {eye}: {off:?}");
         }
     }
 }

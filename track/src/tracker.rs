@@ -74,7 +74,10 @@ pub struct TrackerConfig {
     /// Frames with an image but no bright-pupil candidate pair, from the start, before
     /// the camera is reported as not active-IR.
     pub no_ir_frames: u32,
-    /// Radius of the eyeball, millimetres of a 63 mm inter-pupil distance.
+    /// Radius of the eyeball (its centre of rotation to the pupil), millimetres of a
+    /// 63 mm inter-pupil distance: the training subjects' mean, 0.242 IPD (checked by
+    /// `sender/tests/learn.rs`). The anatomical 12 mm read every pixel of pose error
+    /// as 27 % more degrees of gaze (`docs/tracker.md`, "Gaze under head rotation").
     pub eyeball_radius_mm: f32,
     /// Time from the bright (even) field to the frame's instant (the odd field), s.
     pub field_lag_s: f32,
@@ -102,7 +105,7 @@ impl Default for TrackerConfig {
             blink_max_s: 0.6,
             reset_after_s: 3.0,
             no_ir_frames: 30,
-            eyeball_radius_mm: 12.0,
+            eyeball_radius_mm: 15.2,
             field_lag_s: 1.0 / 60.0,
             camera: None,
         }
@@ -233,6 +236,14 @@ enum State {
     Lost { since_us: u64 },
 }
 
+/// Head yaw, degrees, from which the far eye's unseen pupil is taken as hidden by the
+/// turn rather than shut (see `Tracker::step`).
+const FAR_EYE_YAW_DEG: f32 = 20.0;
+
+/// An eye-open reading above which a pupil's blob is taken to have glare joined to it:
+/// the lids do not open a quarter wider than at the neutral calibration.
+const OVERSIZE_OPEN: f32 = 1.25;
+
 /// The active-IR face tracker.
 #[derive(Clone, Debug)]
 pub struct Tracker {
@@ -278,6 +289,15 @@ impl Tracker {
     /// The current calibration, if the subject has been calibrated.
     pub fn calibration(&self) -> Option<&Calibration> {
         self.calibrated.as_ref().map(|c| &c.calibration)
+    }
+
+    /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
+    /// is tracked; for diagnostics against the simulator's truth.
+    pub fn last_fit(&self) -> Option<PoseFit> {
+        match &self.state {
+            State::Active(face) => Some(face.fit),
+            _ => None,
+        }
     }
 
     /// Track one frame. `frame.capture_time_us` is its (odd field's) instant.
@@ -786,6 +806,28 @@ impl Tracker {
                 face.gaze[e] = g;
             }
         }
+        // A blob far taller than the calibrated pupil has glare joined to it (see
+        // `OVERSIZE_OPEN`), and its centroid is off the pupil: its eye's gaze is the
+        // other's when that one's blob is a pupil's, else held.
+        let oversize: [bool; 2] = std::array::from_fn(|e| match (&measured[e], &self.calibrated) {
+            (Some(m), Some(c)) => {
+                m.height
+                    > OVERSIZE_OPEN
+                        * c.pupil_height[e]
+                        * fit.scale
+                        * gaze::height_seen(gazes[e].unwrap_or(face.gaze[e]), &fit)
+            }
+            _ => false,
+        });
+        let gazes: [Option<[f32; 2]>; 2] = std::array::from_fn(|e| {
+            if !oversize[e] {
+                gazes[e]
+            } else if !oversize[1 - e] && gazes[1 - e].is_some() {
+                gazes[1 - e]
+            } else {
+                Some(face.gaze[e])
+            }
+        });
         for e in 0..2 {
             match measured[e] {
                 Some(m) => {
@@ -793,7 +835,12 @@ impl Tracker {
                     ok[10 + e] = true;
                     face.gaze[e] = gazes[e].expect("measured");
                     eye_open[e] = match &self.calibrated {
-                        Some(c) => (m.height / (c.pupil_height[e] * fit.scale).max(1e-3)).clamp(0.0, 1.5),
+                        // A pupil turned up or down from the camera (the head's pitch,
+                        // the gaze's) shows less height with the lids where they were.
+                        Some(c) => (m.height
+                            / (c.pupil_height[e] * fit.scale * gaze::height_seen(face.gaze[e], &fit))
+                                .max(1e-3))
+                        .clamp(0.0, 1.5),
                         None => 1.0,
                     };
                 }
@@ -805,6 +852,28 @@ impl Tracker {
                         eye_open[e] = 0.0;
                     }
                 }
+            }
+        }
+        // A pupil's blob that shows far more height than at calibration has glare on a
+        // lens joined to it (`glasses`: 1.3–1.5 for 100 frames while the truth reads
+        // 1.0): its openness is the other eye's when that one reads true, else the last.
+        for e in 0..2 {
+            if measured[e].is_some() && eye_open[e] > OVERSIZE_OPEN {
+                eye_open[e] = if measured[1 - e].is_some() && eye_open[1 - e] <= OVERSIZE_OPEN {
+                    eye_open[1 - e]
+                } else {
+                    face.eye_open[e].min(OVERSIZE_OPEN)
+                };
+            }
+        }
+        // The far eye of a head turned well aside loses its pupil behind the nose and as
+        // its retro-reflection dims (`head_motion`: from 29° yaw on), not to its lids:
+        // while the near eye's pupil is seen, it is as open as that one (a wink of the
+        // far eye goes unseen there).
+        let far = if fit.pose.yaw_deg > 0.0 { 1 } else { 0 };
+        if fit.pose.yaw_deg.abs() >= FAR_EYE_YAW_DEG && measured[far].is_none() && !glare[far] {
+            if measured[1 - far].is_some() {
+                eye_open[far] = eye_open[1 - far];
             }
         }
         for i in 0..NUM_POINTS {
