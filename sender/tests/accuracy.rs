@@ -105,10 +105,28 @@ fn config(sim: &Simulator, pinhole: bool) -> TrackerConfig {
     cfg
 }
 
+/// The simulator of shipped script `file` (`sim/scripts/`, with its `.toml`).
+fn simulator(file: &str) -> Simulator {
+    let path = format!("{}/../sim/scripts/{file}", env!("CARGO_MANIFEST_DIR"));
+    Simulator::new(Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap()).unwrap()
+}
+
+/// The shipped scripts' file names, sorted; `ACCURACY_ONLY=NAME` keeps those whose name
+/// contains it (the diagnostics' filter).
+fn scripts_to_run() -> Vec<String> {
+    let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let only = std::env::var("ACCURACY_ONLY").ok();
+    names.retain(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())));
+    names
+}
+
 fn score(script_file: &str, pinhole: bool) -> Score {
-    let path = format!("{}/../sim/scripts/{script_file}", env!("CARGO_MANIFEST_DIR"));
-    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let mut sim = Simulator::new(script).unwrap();
+    let mut sim = simulator(script_file);
     let mut tracker = Tracker::new(config(&sim, pinhole));
     let mut s = Score::default();
     let mut absent_since_face: Option<usize> = None;
@@ -546,17 +564,7 @@ fn occlusion() {
 #[test]
 #[ignore = "prints the figures of every script; run with --ignored --nocapture (ACCURACY_PINHOLE=1: the tracker knows the simulated camera)"]
 fn survey() {
-    let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    let only = std::env::var("ACCURACY_ONLY").ok();
-    for n in names
-        .into_iter()
-        .filter(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())))
-    {
+    for n in scripts_to_run() {
         let s = score(&n, std::env::var("ACCURACY_PINHOLE").is_ok());
         s.report(&n);
         if !s.expr_tracker.is_empty() {
@@ -574,9 +582,7 @@ fn survey() {
 #[ignore = "diagnostics: the pupil candidates of a script's first frame"]
 fn first_frame_candidates() {
     let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "glasses".into());
-    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let mut sim = Simulator::new(script).unwrap();
+    let mut sim = simulator(&format!("{name}.toml"));
     let f = sim.next_frame().unwrap();
     let mut fields = facecast_track::fields::Fields::default();
     fields.split(&f.frame).unwrap();
@@ -602,9 +608,7 @@ fn first_frame_candidates() {
 fn first_frame_detection() {
     use facecast_track::features::{detect, layout_guess};
     let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "neutral".into());
-    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let mut sim = Simulator::new(script).unwrap();
+    let mut sim = simulator(&format!("{name}.toml"));
     let f = sim.next_frame().unwrap();
     let tp = f.truth.points.unwrap();
     let mut fields = facecast_track::fields::Fields::default();
@@ -639,20 +643,8 @@ fn dump_errors() {
         "script,frame,point,err,valid,tx,ty,px,py,roll,pitch,yaw,moved_ipd,status,eye_t0,eye_t1,eye_p0,eye_p1,ipd,fit_yaw,true_z,fit_roll,fit_pitch,gaze_t_yaw,gaze_t_pitch,gaze_p0_yaw,gaze_p0_pitch,gaze_p1_yaw,gaze_p1_pitch"
     )
     .unwrap();
-    let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    let only = std::env::var("ACCURACY_ONLY").ok();
-    for n in names
-        .into_iter()
-        .filter(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())))
-    {
-        let path = format!("{}/../sim/scripts/{n}", env!("CARGO_MANIFEST_DIR"));
-        let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let mut sim = Simulator::new(script).unwrap();
+    for n in scripts_to_run() {
+        let mut sim = simulator(&n);
         let mut tracker = Tracker::new(config(&sim, std::env::var("ACCURACY_PINHOLE").is_ok()));
         let mut k = 0;
         while let Some(f) = sim.next_frame() {
@@ -726,25 +718,13 @@ fn dump_errors() {
 #[test]
 #[ignore = "diagnostics: where the subject's true pupils and eyeball centres sit relative to its eye corners (ipd units); ACCURACY_ONLY=NAME limits the scripts"]
 fn eye_geometry() {
-    let dir = format!("{}/../sim/scripts", env!("CARGO_MANIFEST_DIR"));
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    let only = std::env::var("ACCURACY_ONLY").ok();
     let learned = facecast_track::ModelJets::builtin().unwrap().depth.unwrap();
     eprintln!(
         "learned depth pattern (ipd): pupils {:.3} {:.3}, corners {:.3} {:.3} {:.3} {:.3}",
         learned[10], learned[11], learned[6], learned[7], learned[8], learned[9]
     );
-    for n in names
-        .into_iter()
-        .filter(|n| only.as_ref().is_none_or(|o| n.contains(o.as_str())))
-    {
-        let path = format!("{}/../sim/scripts/{n}", env!("CARGO_MANIFEST_DIR"));
-        let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let sim = Simulator::new(script).unwrap();
+    for n in scripts_to_run() {
+        let sim = simulator(&n);
         let head = sim.head();
         let f = |v: u32| head.neutral[v as usize];
         let corners: Vec<glam::Vec3> = (6..10).map(|i| f(head.features[i])).collect();
@@ -778,9 +758,7 @@ fn gaze_decomposition() {
     use glam::Vec3;
     let name = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "head_motion".into());
     let pinhole = std::env::var("ACCURACY_PINHOLE").is_ok();
-    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let mut sim = Simulator::new(script).unwrap();
+    let mut sim = simulator(&format!("{name}.toml"));
     let cfg = config(&sim, pinhole);
     let radius_mm = cfg.eyeball_radius_mm;
     let camera = cfg.camera;

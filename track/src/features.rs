@@ -621,20 +621,7 @@ const LIP_EDGE_SPAN: f32 = 1.5;
 /// `sender/tests/accuracy.rs` and profiles across the true points). The profile is
 /// averaged over 9 px along the lip against noise.
 fn lip_edge(level: &crate::fields::Level, p: Vec2, n: Vec2, range: f32) -> Option<Vec2> {
-    let sample = |q: Vec2| -> f32 {
-        let x = (q.x - level.origin_x) / level.step;
-        let y = (q.y - level.origin_y) / level.step;
-        let (x0, y0) = (x.floor(), y.floor());
-        let (ax, ay) = (x - x0, y - y0);
-        let at = |i: isize, j: isize| {
-            let i = i.clamp(0, level.width as isize - 1) as usize;
-            let j = j.clamp(0, level.height as isize - 1) as usize;
-            level.data[j * level.width + i]
-        };
-        let (i, j) = (x0 as isize, y0 as isize);
-        (at(i, j) * (1.0 - ax) + at(i + 1, j) * ax) * (1.0 - ay)
-            + (at(i, j + 1) * (1.0 - ax) + at(i + 1, j + 1) * ax) * ay
-    };
+    let sample = |q: Vec2| crate::mouth::sample(level, q);
     let u = n.perp();
     let profile = |t: f32| -> f32 { (-4..=4).map(|a| sample(p + t * n + a as f32 * u)).sum::<f32>() / 9.0 };
     const STEP: f32 = 0.5;

@@ -858,8 +858,8 @@ impl Tracker {
         // lens joined to it (`glasses`: 1.3–1.5 for 100 frames while the truth reads
         // 1.0): its openness is the other eye's when that one reads true, else the last.
         for e in 0..2 {
-            if measured[e].is_some() && eye_open[e] > OVERSIZE_OPEN {
-                eye_open[e] = if measured[1 - e].is_some() && eye_open[1 - e] <= OVERSIZE_OPEN {
+            if oversize[e] {
+                eye_open[e] = if measured[1 - e].is_some() && !oversize[1 - e] {
                     eye_open[1 - e]
                 } else {
                     face.eye_open[e].min(OVERSIZE_OPEN)
