@@ -344,6 +344,8 @@ pub struct ShownAps {
 /// every point scored (a held point is what the avatar shows).
 pub fn shown_aps(frames: &[FrameParams], calib: &Calibration, conceal: ConcealConfig) -> Vec<ShownAps> {
     let mut concealer = Concealer::new(conceal);
+    // An origin only: every instant the concealer is given is this plus the frame's
+    // capture time, so the result does not depend on the clock.
     let t0 = std::time::Instant::now();
     let first_us = frames.first().map_or(0, |p| p.capture_time_us);
     let mut shown = Vec::with_capacity(frames.len());
