@@ -183,15 +183,23 @@ pub struct ApSummary {
     pub per_region: BTreeMap<String, f64>,
     /// The baseline per region.
     pub baseline_per_region: BTreeMap<String, f64>,
+    /// Point scores on expressive frames.
+    pub expressive_points: usize,
+    /// Per region over the expressive frames' point scores.
+    pub expressive_per_region: BTreeMap<String, f64>,
+    /// The baseline per region over the expressive frames.
+    pub expressive_baseline_per_region: BTreeMap<String, f64>,
 }
 
 impl ApSummary {
     /// Pool reports (epochs, scripts), each weighted by its scored points (the per
     /// region means by the report's points too, as the receiver's report does not
-    /// count per region) and its expressive figures by expressive frames.
+    /// count per region), its expressive figures by expressive frames and its
+    /// expressive per-region means by expressive points.
     fn pool<'a>(reports: impl IntoIterator<Item = &'a ApErrorReport>) -> ApSummary {
         let mut s = ApSummary::default();
         let mut region: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
+        let mut ex_region: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
         for r in reports {
             if r.points == 0 {
                 continue;
@@ -212,6 +220,15 @@ impl ApSummary {
                 acc.1 += b * w;
                 acc.2 += w;
             }
+            let wp = r.expressive_points as f64;
+            s.expressive_points += r.expressive_points;
+            for (name, e) in &r.expressive_per_region {
+                let b = r.expressive_baseline_per_region.get(name).copied().unwrap_or(0.0);
+                let acc = ex_region.entry(name.clone()).or_default();
+                acc.0 += e * wp;
+                acc.1 += b * wp;
+                acc.2 += wp;
+            }
         }
         let n = s.points.max(1) as f64;
         s.ap_error_iod_mean /= n;
@@ -222,6 +239,10 @@ impl ApSummary {
         for (name, (e, b, w)) in region {
             s.per_region.insert(name.clone(), e / w);
             s.baseline_per_region.insert(name, b / w);
+        }
+        for (name, (e, b, w)) in ex_region.into_iter().filter(|r| r.1.2 > 0.0) {
+            s.expressive_per_region.insert(name.clone(), e / w);
+            s.expressive_baseline_per_region.insert(name, b / w);
         }
         s
     }
@@ -320,7 +341,9 @@ pub struct EvalReport {
     pub ap_before_concealment: ApBeforeConcealment,
     /// The avatar named on the command line.
     pub avatar: String,
-    /// Per region over every script: `tracked`, `true_points`, `baseline`.
+    /// Per region over every script: `tracked`, `true_points`, `baseline`, and the
+    /// same over the expressive frames only: `tracked_expressive`,
+    /// `true_points_expressive`, `baseline_expressive`.
     pub per_region: BTreeMap<String, BTreeMap<String, f64>>,
     /// Per script.
     pub scripts: Vec<ScriptReport>,
@@ -821,6 +844,24 @@ pub fn summarize(scripts: Vec<ScriptReport>, avatar: &str) -> EvalReport {
             .or_default()
             .insert("true_points".into(), *e);
     }
+    for (name, e) in &tracked.expressive_per_region {
+        let r = per_region.entry(name.clone()).or_default();
+        r.insert("tracked_expressive".into(), *e);
+        r.insert(
+            "baseline_expressive".into(),
+            tracked
+                .expressive_baseline_per_region
+                .get(name)
+                .copied()
+                .unwrap_or(0.0),
+        );
+    }
+    for (name, e) in &truep.expressive_per_region {
+        per_region
+            .entry(name.clone())
+            .or_default()
+            .insert("true_points_expressive".into(), *e);
+    }
     EvalReport {
         point_error_px_mean: mean(point_sum, points),
         ap_error_iod_mean: tracked.ap_error_iod_mean,
@@ -850,6 +891,9 @@ fn pool_summaries<'a>(s: impl Iterator<Item = &'a ApSummary>) -> ApSummary {
             expressive_frames: a.expressive_frames,
             expressive_iod_mean: a.expressive_iod_mean,
             expressive_baseline_iod_mean: a.expressive_baseline_iod_mean,
+            expressive_points: a.expressive_points,
+            expressive_per_region: a.expressive_per_region.clone(),
+            expressive_baseline_per_region: a.expressive_baseline_per_region.clone(),
         })
         .collect();
     ApSummary::pool(&as_reports)
@@ -917,17 +961,20 @@ impl std::fmt::Display for EvalReport {
         writeln!(f)?;
         writeln!(
             f,
-            "| region | AP tracked %iod | AP true points %iod | neutral avatar %iod |"
+            "| region | AP tracked %iod | AP true points %iod | neutral avatar %iod | expressive frames: tracked / true points / neutral avatar %iod |"
         )?;
-        writeln!(f, "|---|---|---|---|")?;
+        writeln!(f, "|---|---|---|---|---|")?;
         for (name, r) in &self.per_region {
             let g = |k: &str| r.get(k).map_or("–".into(), |v| format!("{:.2}", v * 100.0));
             writeln!(
                 f,
-                "| {name} | {} | {} | {} |",
+                "| {name} | {} | {} | {} | {} / {} / {} |",
                 g("tracked"),
                 g("true_points"),
-                g("baseline")
+                g("baseline"),
+                g("tracked_expressive"),
+                g("true_points_expressive"),
+                g("baseline_expressive")
             )?;
         }
         writeln!(f)?;

@@ -84,6 +84,13 @@ pub struct ApErrorReport {
     pub expressive_iod_mean: f64,
     /// The baseline over the expressive frames.
     pub expressive_baseline_iod_mean: f64,
+    /// Point scores on the expressive frames.
+    pub expressive_points: usize,
+    /// Mean error per region over the expressive frames' point scores: where the
+    /// error that issue 5's threefold figure is judged on comes from.
+    pub expressive_per_region: BTreeMap<String, f64>,
+    /// The baseline per region over the expressive frames.
+    pub expressive_baseline_per_region: BTreeMap<String, f64>,
 }
 
 /// The snake_case name of a feature region, as reports spell it.
@@ -402,6 +409,7 @@ pub fn ap_error_of_aps(
     let mut sum = 0.0f64;
     let mut base = 0.0f64;
     let mut regions: BTreeMap<&'static str, (f64, f64, usize)> = BTreeMap::new();
+    let mut ex_regions: BTreeMap<&'static str, (f64, f64, usize)> = BTreeMap::new();
     let (mut ex_sum, mut ex_base, mut ex_n) = (0.0f64, 0.0f64, 0usize);
     let mut report = ApErrorReport::default();
     let mut any_face = false;
@@ -439,10 +447,17 @@ pub fn ap_error_of_aps(
             f_sum += err;
             f_base += b;
             f_n += 1;
-            let r = regions.entry(region_name(FEATURE_POINTS[i].region)).or_default();
-            r.0 += err;
-            r.1 += b;
-            r.2 += 1;
+            let name = region_name(FEATURE_POINTS[i].region);
+            let add = |m: &mut BTreeMap<&'static str, (f64, f64, usize)>| {
+                let r = m.entry(name).or_default();
+                r.0 += err;
+                r.1 += b;
+                r.2 += 1;
+            };
+            add(&mut regions);
+            if expressive {
+                add(&mut ex_regions);
+            }
         }
         if f_n == 0 {
             continue;
@@ -455,6 +470,7 @@ pub fn ap_error_of_aps(
             ex_sum += f_sum / f_n as f64;
             ex_base += f_base / f_n as f64;
             ex_n += 1;
+            report.expressive_points += f_n;
         }
     }
     if !any_face {
@@ -467,6 +483,14 @@ pub fn ap_error_of_aps(
         report.per_region.insert(name.into(), e / k.max(1) as f64);
         report
             .baseline_per_region
+            .insert(name.into(), b / k.max(1) as f64);
+    }
+    for (name, (e, b, k)) in ex_regions {
+        report
+            .expressive_per_region
+            .insert(name.into(), e / k.max(1) as f64);
+        report
+            .expressive_baseline_per_region
             .insert(name.into(), b / k.max(1) as f64);
     }
     report.expressive_frames = ex_n;
