@@ -431,8 +431,10 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.67, contour 2.37, p95 5.95, gaze 3.11 (3.75 with the 12 mm
-    // eyeball, `TrackerConfig::eyeball_radius_mm`); yaw rms 3.04 by weak
+    // CURRENT: fixed 1.57, contour 2.45, p95 5.89, gaze 3.38 (1.65, 2.37, 5.84, 3.11
+    // before the kernels were posed with the head, `Bank::posed`: the eye corners
+    // better, the mouth corners under a turned smile worse; gaze 3.75 with the 12 mm
+    // eyeball, `TrackerConfig::eyeball_radius_mm`); yaw rms 2.90 (3.04 unposed) by weak
     // perspective, the face 80 px off the camera's axis seen 4° turned (1.14 through the
     // pinhole, which meets the issue; 3.43 before the pose fit's Cauchy weights) (eye-open
     // 0.056 meets the issue; 0.069 before it allowed for the pupil's foreshortening and
@@ -458,20 +460,21 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.04, contour 1.99, p95 4.09, gaze 3.07 (3.86 with the 12 mm
+    // CURRENT: fixed 1.01, contour 1.93, p95 3.72 (1.04, 1.99, 4.09 and gaze 3.07 before
+    // the kernels were posed with the head, `Bank::posed`; gaze 3.86 with the 12 mm
     // eyeball; contour 3.19, p95 6.39 before an upper lip found far off the lips'
     // proportion was put onto it, `features::upper_lip_by_proportion`: the bunch found
     // this subject's faint, thin upper lip 5.5-6.4 px high; it is now 1-2 px low, after
     // the corners and lower lip; contour 3.56, p95 5.96 before the contour points took
     // their place along their line from the posed model). The pose meets the issue:
-    // pitch rms 0.42 (2.42 before the layout was levelled at acquisition).
+    // pitch rms 0.30 (2.42 before the layout was levelled at acquisition), and gaze
+    // 2.53.
     check(
         "fast_motion.toml",
         Bounds {
-            fixed: 1.4,
-            contour: 2.6,
-            p95: 5.3,
-            gaze: 4.0,
+            fixed: 1.35,
+            contour: 2.5,
+            p95: 4.9,
             ..ISSUE
         },
     );
@@ -502,10 +505,13 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 1.91, contour 2.46, p95 6.41, pitch / yaw rms 2.58 /
-    // 2.40 by weak perspective (0.84 / 1.11 through the pinhole; 2.87 / 2.31 before), gaze
-    // 3.83 (4.83 with the 12 mm eyeball; the rest is the pose fit's centre, 3–5 px off
-    // at ±30° where the features slide, docs/tracker.md "Gaze under head rotation").
+    // CURRENT: fixed 1.72, contour 2.20, p95 6.03, pitch / yaw rms 2.38 / 2.72 by weak
+    // perspective (0.82 / 0.72 through the pinhole), gaze 3.18; before the kernels were
+    // posed with the head (`Bank::posed`: at 30° of yaw a frontal jet sees a patch 13 %
+    // narrower, at 20° of roll each orientation two thirds of the way to the next)
+    // 1.91, 2.46, 6.41, 2.58 / 2.40 (1.07 / 1.05 through the pinhole), gaze 3.83 (4.83
+    // with the 12 mm eyeball; the rest is the pose fit's centre, 3–5 px off at ±30°
+    // where the features slide, docs/tracker.md "Gaze under head rotation").
     // Eye-open 0.068 meets the issue (0.093 before it allowed for the pupil's
     // foreshortening under pitch and took the far eye's pupil lost at 30° yaw as open).
     // Fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the brow
@@ -514,11 +520,11 @@ fn head_motion() {
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 2.5,
-            contour: 3.1,
-            p95: 8.2,
-            pose: 3.4,
-            gaze: 5.0,
+            fixed: 2.25,
+            contour: 2.9,
+            p95: 7.8,
+            pose: 3.5,
+            gaze: 4.2,
             ..ISSUE
         },
     );

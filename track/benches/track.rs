@@ -1,9 +1,11 @@
 //! Tracking speed at 640×480 on one core: a tracking frame (pupils, 20 jet points,
 //! pose, gaze) and, separately, the first acquisition (pupil search over the whole
-//! frame and the bunch detection). Frames are drawn test patterns, so the bench needs
+//! frame and the bunch detection), and the kernel bank rebuilt for a turned head's
+//! pose. Frames are drawn test patterns, so the bench needs
 //! no simulator.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use facecast_track::gabor::Bank;
 use facecast_track::pattern::{Pattern, render};
 use facecast_track::{ModelJets, Tracker, TrackerConfig};
 use glam::Vec2;
@@ -74,6 +76,15 @@ fn bench(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // A head turning: the kernels are rebuilt for its pose on each frame its
+    // orientation has moved by more than `Bank::suits_posed` allows.
+    let r = facecast_protocol::pose::rotation(facecast_protocol::Pose {
+        roll_deg: 8.0,
+        pitch_deg: -5.0,
+        yaw_deg: 20.0,
+    });
+    let shape = glam::Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
+    g.bench_function("posed_bank", |b| b.iter(|| Bank::posed(110.0, shape)));
     g.finish();
 }
 

@@ -1101,6 +1101,14 @@ impl FeatureTracks {
         }
     }
 
+    /// Take the last jets of the points `accepted` this frame again with another bank,
+    /// at their current estimates (the others' last jet is their calibrated one).
+    pub fn retake_last(&mut self, pyr: &Pyramid, bank: &Bank, accepted: &[bool; NUM_POINTS]) {
+        for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && accepted[i]) {
+            self.last[i] = jet::compute(pyr, bank, self.filters[i].pos);
+        }
+    }
+
     /// Current estimates.
     pub fn positions(&self) -> [Vec2; NUM_POINTS] {
         std::array::from_fn(|i| self.filters[i].pos)
@@ -1126,6 +1134,60 @@ mod tests {
         let mut pyr = Pyramid::default();
         pyr.build(&fields);
         pyr
+    }
+
+    /// A smooth corner-like texture on a face's plane, seen through `shape` about
+    /// `(160, 120)` and moved by `shift`: grey at frame pixel `x` is the texture at
+    /// `shape⁻¹·(x − c − shift)`.
+    fn posed_texture(shape: glam::Mat2, shift: Vec2) -> Pyramid {
+        let c = Vec2::new(160.0, 120.0) + shift;
+        let back = shape.inverse();
+        pyramid_of(320, 240, |x, y| {
+            let q = back * (Vec2::new(x as f32, y as f32) - c);
+            let wedge = if q.x > -2.0 && q.y.abs() < 0.4 * (q.x + 2.0) {
+                -45.0
+            } else {
+                0.0
+            };
+            let blob = 40.0 * (-((q.x + 9.0).powi(2) + (q.y - 6.0).powi(2)) / 20.0).exp();
+            let ripple = 25.0 * (0.23 * q.x + 0.4).sin() * (0.19 * q.y).cos();
+            (140.0 + wedge + blob + ripple).clamp(0.0, 255.0) as u8
+        })
+    }
+
+    #[test]
+    fn a_posed_bank_finds_a_turned_and_tilted_patch_by_its_frontal_jet() {
+        use facecast_protocol::Pose;
+        let frontal = posed_texture(glam::Mat2::IDENTITY, Vec2::ZERO);
+        let c = Vec2::new(160.0, 120.0);
+        let flat = Bank::for_ipd(110.0);
+        let reference = jet::compute(&frontal, &flat, c);
+        // 30° of yaw and 20° of roll: the patch 13 % narrower and turned by 20°.
+        let r = facecast_protocol::pose::rotation(Pose {
+            roll_deg: 20.0,
+            pitch_deg: 0.0,
+            yaw_deg: 30.0,
+        });
+        let shape = glam::Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
+        let shift = Vec2::new(2.6, -1.7);
+        let turned = posed_texture(shape, shift);
+        let posed = Bank::posed(110.0, shape);
+        let (found, s_posed) = jet::locate(&turned, &posed, &reference, c);
+        let s_flat = reference.similarity(&jet::compute(&turned, &flat, c + shift));
+        let (lost, _) = jet::locate(&turned, &flat, &reference, c);
+        assert!(
+            found.distance(c + shift) < 0.5,
+            "found {found}, truth {}",
+            c + shift
+        );
+        assert!(s_posed > 0.97, "posed similarity {s_posed}");
+        assert!(
+            s_flat < s_posed - 0.1,
+            "the frontal bank sees a different patch: {s_flat} vs {s_posed}"
+        );
+        // Without the pose the same search lands about 2 px off.
+        assert!(lost.distance(c + shift) > 1.0, "the frontal bank found {lost}");
+        assert!(posed.suits_posed(110.0, shape) && !flat.suits_posed(110.0, shape));
     }
 
     /// A dark band (a brow) on grey skin from x = 100 to 200 at y 96–104 (frame pixels).

@@ -11,7 +11,7 @@
 
 use std::f32::consts::PI;
 
-use glam::Vec2;
+use glam::{Mat2, Vec2};
 
 use crate::fields::Pyramid;
 
@@ -48,11 +48,14 @@ pub struct Band {
     pub k: [Vec2; ORIENTATIONS],
 }
 
-/// The 18-kernel bank for one face size.
+/// The 18-kernel bank for one face size and, optionally, one head orientation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bank {
     /// Frame pixels per normalised-face pixel.
     pub scale: f32,
+    /// How the face's frontal plane maps onto the image, at unit scale: the identity for
+    /// a frontal, level face; see [`Bank::posed`].
+    pub shape: Mat2,
     /// Bands fine to coarse, in [`WAVENUMBERS`] order.
     pub bands: [Band; 3],
 }
@@ -61,9 +64,38 @@ impl Bank {
     /// The bank for a face whose pupils are `ipd_px` frame pixels apart, given the
     /// pyramid's level steps (frame pixels per level pixel, finest first).
     pub fn new(ipd_px: f32, steps: &[f32]) -> Bank {
+        Bank::shaped(ipd_px, steps, Mat2::IDENTITY)
+    }
+
+    /// The bank for a face of `ipd_px` whose frontal plane the image shows through the
+    /// linear map `shape` (unit scale; a turned head's foreshortening and an in-plane
+    /// tilt), on the standard pyramid. Each kernel is equation 1's, drawn on the face's
+    /// plane and carried into the image by `shape`: a tap at image offset `x` takes the
+    /// kernel's value at `shape⁻¹·x`, so its wave vector in the image is `shape⁻ᵀ·k` and
+    /// its envelope is squeezed along the foreshortened direction. A jet of a turned
+    /// face computed with the bank of its pose then compares with the jet its frontal,
+    /// level patch had at calibration, which the jets of an unposed bank do not: at 30°
+    /// of yaw the patch is 13 % narrower and at 20° of roll each orientation is two
+    /// thirds of the way to the next.
+    ///
+    /// A `shape` that is not invertible, or that stretches (a singular value above 1,
+    /// which no rotated plane shows), gives the unposed bank.
+    pub fn posed(ipd_px: f32, shape: Mat2) -> Bank {
+        let steps: Vec<f32> = (0..Pyramid::LEVELS).map(|l| 2.0 * (1 << l) as f32).collect();
+        Bank::shaped(ipd_px, &steps, shape)
+    }
+
+    fn shaped(ipd_px: f32, steps: &[f32], shape: Mat2) -> Bank {
         let scale = (ipd_px / NORM_IPD).max(0.25);
-        let bands = std::array::from_fn(|b| band(WAVENUMBERS[b], scale, steps));
-        Bank { scale, bands }
+        let det = shape.determinant();
+        let stretch = shape.x_axis.length().max(shape.y_axis.length());
+        let shape = if det.abs() < 0.3 || !det.is_finite() || stretch > 1.0 + 1e-3 {
+            Mat2::IDENTITY
+        } else {
+            shape
+        };
+        let bands = std::array::from_fn(|b| band(WAVENUMBERS[b], scale, steps, shape));
+        Bank { scale, shape, bands }
     }
 
     /// The bank for a face size on the standard pyramid (steps 2, 4, 8).
@@ -82,9 +114,17 @@ impl Bank {
     pub fn suits(&self, ipd_px: f32) -> bool {
         ((ipd_px / NORM_IPD) / self.scale - 1.0).abs() < 0.04
     }
+
+    /// Whether this bank suits a face of `ipd_px` seen through `shape` (see
+    /// [`Bank::posed`]): the size within 4 % and each entry of the map within 0.02 (about
+    /// 1° of roll, or the foreshortening of 10° of yaw from frontal, 3° at 30°).
+    pub fn suits_posed(&self, ipd_px: f32, shape: Mat2) -> bool {
+        let d = (self.shape - shape).to_cols_array();
+        self.suits(ipd_px) && d.iter().all(|v| v.abs() < 0.02)
+    }
 }
 
-fn band(k_norm: f32, scale: f32, steps: &[f32]) -> Band {
+fn band(k_norm: f32, scale: f32, steps: &[f32], shape: Mat2) -> Band {
     let k_frame = k_norm / scale;
     // The finest level whose envelope (σ/k in level pixels) stays within MAX_ENVELOPE.
     let level = steps
@@ -99,16 +139,18 @@ fn band(k_norm: f32, scale: f32, steps: &[f32]) -> Band {
     let mut im = vec![[0f32; ORIENTATIONS]; n * n];
     let dc = (-SIGMA * SIGMA / 2.0).exp();
     let mut k = [Vec2::ZERO; ORIENTATIONS];
+    // Image offsets back onto the face's plane; the wave vectors carried the other way.
+    let to_face = shape.inverse();
     for o in 0..ORIENTATIONS {
         let th = o as f32 * PI / ORIENTATIONS as f32;
-        let kv = kl * Vec2::new(th.cos(), th.sin());
+        let kv = to_face.transpose() * (kl * Vec2::new(th.cos(), th.sin()));
         k[o] = kv / steps[level];
         let mut norm = 0f32;
         for v in -radius..=radius {
             for u in -radius..=radius {
                 let x = Vec2::new(u as f32, v as f32);
                 let g = (kl * kl / (SIGMA * SIGMA))
-                    * (-kl * kl * x.length_squared() / (2.0 * SIGMA * SIGMA)).exp();
+                    * (-kl * kl * (to_face * x).length_squared() / (2.0 * SIGMA * SIGMA)).exp();
                 // The conjugate kernel, so that moving the point by δ turns the phase by +k·δ.
                 let ph = -kv.dot(x);
                 let i = ((v + radius) as usize) * n + (u + radius) as usize;

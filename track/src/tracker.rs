@@ -21,8 +21,9 @@
 //!   tracker resets (`reset: true`) and calibrates again under a new epoch (paper,
 //!   section 6: "automatically reset to the initial condition and start over").
 
+use facecast_protocol::pose::rotation;
 use facecast_protocol::{Calibration, Epoch, FrameParams, GrayFrame, NUM_POINTS};
-use glam::Vec2;
+use glam::{Mat2, Vec2};
 
 use crate::calibrate::{CalibConfig, Calibrated, Calibrator};
 use crate::error::TrackError;
@@ -518,7 +519,12 @@ impl Tracker {
         let centers = [0, 1].map(|e| pupils[e].map_or(pair[e].ellipse.center, |p| p.center));
         let ipd = centers[0].distance(centers[1]);
         self.pyr.build(&self.fields);
-        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd)) {
+        // A face is acquired as the model jets were learned: frontal and level.
+        if !self
+            .bank
+            .as_ref()
+            .is_some_and(|b| b.suits_posed(ipd, Mat2::IDENTITY))
+        {
             self.bank = Some(Bank::for_ipd(ipd));
         }
         let bank = self.bank.as_ref().expect("bank just set");
@@ -666,8 +672,12 @@ impl Tracker {
         }
         // Features: predicted with the head motion, measured by their jets.
         self.pyr.build(&self.fields);
-        if !self.bank.as_ref().is_some_and(|b| b.suits(ipd_img)) {
-            self.bank = Some(Bank::for_ipd(ipd_img));
+        // The kernels follow the head's orientation (last frame's fit), so that a
+        // turned or tilted face's jets stay comparable with its frontal calibration.
+        let r = rotation(face.fit.pose);
+        let shape = Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
+        if !self.bank.as_ref().is_some_and(|b| b.suits_posed(ipd_img, shape)) {
+            self.bank = Some(Bank::posed(ipd_img, shape));
         }
         let bank = self.bank.as_ref().expect("bank just set");
         face.features.predict(dt, &head);
@@ -998,6 +1008,18 @@ impl Tracker {
                 eye_open = [1.0; 2];
                 status = Status::Tracking;
             }
+        }
+        // The next frame's kernels, posed as the head is now; the points' last jets are
+        // taken again with them here, on this frame, so that the next frame-to-frame
+        // match compares jets of one bank (a change of kernels between the two would
+        // read as a small displacement, the same at every frame the bank changes).
+        let r = rotation(face.fit.pose);
+        let shape = Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
+        let ipd_next = issued.as_ref().map_or(layout.ipd, |c| c.ipd) * face.fit.scale;
+        if !self.bank.as_ref().is_some_and(|b| b.suits_posed(ipd_next, shape)) {
+            let bank = Bank::posed(ipd_next, shape);
+            face.features.retake_last(&self.pyr, &bank, &ok);
+            self.bank = Some(bank);
         }
         let final_fit = face.fit;
         let gaze_deg = face.gaze;
