@@ -28,7 +28,10 @@
 //! of them far. Thresholding (the estimate of a sparse signal in noise) holds the
 //! resting points still; the garrote, unlike soft thresholding, takes little off the
 //! points that move far. The width is 1.5 times the tracker's noise, measured by
-//! `facecast eval` (`docs/eval.md`, "The dead zone").
+//! `facecast eval` (`docs/eval.md`, "The dead zone"). Before the dead zone each
+//! point's accepted APs pass a 1€ filter ([`ConcealConfig::smooth_min_cutoff_hz`]): a
+//! low-pass whose cutoff rises with the point's speed, which smooths the frame-to-frame
+//! jitter of a point at rest and follows a moving one with little lag.
 
 use std::time::{Duration, Instant};
 
@@ -80,6 +83,13 @@ pub struct ConcealConfig {
     /// shortened by the non-negative garrote (default 0.015, 0.9 mm of a 63 mm IPD:
     /// 1.5 times the tracker's noise; 0 turns the dead zone off).
     pub dead_zone_iod: f32,
+    /// The 1€ filter's cutoff for a still AP, hertz (default 1; 0 turns the filter
+    /// off). See [`OneEuro`].
+    pub smooth_min_cutoff_hz: f32,
+    /// How fast the 1€ filter's cutoff rises with the AP's speed, hertz per
+    /// inter-pupil distance per second (default 10: a jaw opening at 3 IPD/s is
+    /// filtered at 31 Hz, almost not at all).
+    pub smooth_beta: f32,
 }
 
 impl Default for ConcealConfig {
@@ -101,7 +111,39 @@ impl Default for ConcealConfig {
             max_dt: 1.0 / 15.0,
             camera: None,
             dead_zone_iod: 0.015,
+            smooth_min_cutoff_hz: 1.0,
+            smooth_beta: 10.0,
         }
+    }
+}
+
+/// The 1€ filter (Casiez, Roussel and Vogel, "1€ Filter: A Simple Speed-based Low-pass
+/// Filter for Noisy Input in Interactive Systems", CHI 2012) on one AP: a first-order
+/// low-pass whose cutoff rises with the AP's filtered speed, so that a resting point's
+/// jitter is smoothed at `min_cutoff` while a moving one follows with little lag.
+/// The tracker's points carry about a pixel of error frame to frame; what of it
+/// passes the dead zone shimmers on the avatar without this.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct OneEuro {
+    /// The filtered value and its filtered derivative, once started.
+    state: Option<(Vec3, Vec3)>,
+}
+
+impl OneEuro {
+    /// The cutoff of the derivative's own low-pass, hertz (the paper's 1 Hz).
+    const DERIVATIVE_CUTOFF_HZ: f32 = 1.0;
+
+    /// Filter `x` arriving `dt` seconds after the last value; `speed_unit` converts
+    /// the derivative's length to the units `beta` is given in.
+    fn step(&mut self, x: Vec3, dt: f32, min_cutoff: f32, beta: f32, speed_unit: f32) -> Vec3 {
+        // The smoothing factor of a first-order low-pass at cutoff `fc` sampled at `dt`.
+        let alpha = |fc: f32| 1.0 / (1.0 + 1.0 / (std::f32::consts::TAU * fc * dt));
+        let (prev, dprev) = self.state.unwrap_or((x, Vec3::ZERO));
+        let d = dprev + alpha(Self::DERIVATIVE_CUTOFF_HZ) * ((x - prev) / dt - dprev);
+        let fc = min_cutoff + beta * d.length() / speed_unit;
+        let out = prev + alpha(fc) * (x - prev);
+        self.state = Some((out, d));
+        out
     }
 }
 
@@ -247,6 +289,8 @@ pub struct Concealer {
     pose: Channel,
     place: Channel,
     confident: [bool; NUM_POINTS],
+    /// The 1€ filter of each point's accepted APs.
+    smooth: [OneEuro; NUM_POINTS],
     /// Whether any face frame has been used since construction.
     started: bool,
     stats: MonitorStats,
@@ -296,6 +340,7 @@ impl Concealer {
             pose: Channel::default(),
             place: Channel::default(),
             confident: [false; NUM_POINTS],
+            smooth: [OneEuro::default(); NUM_POINTS],
             started: false,
             stats: MonitorStats::default(),
         }
@@ -311,6 +356,7 @@ impl Concealer {
     /// is accepted as the new reference (through the rate limit).
     pub fn reset(&mut self) {
         self.points = Default::default();
+        self.smooth = [OneEuro::default(); NUM_POINTS];
         self.pose = Channel::default();
         self.place = Channel::default();
         self.last_capture_us = None;
@@ -428,8 +474,13 @@ impl Concealer {
             }
             match self.points[i].check(shown, aps.deltas[i], floor, &cfg) {
                 Some(target) => {
-                    // The dead zone shapes what is shown; the outlier check above
-                    // judges the data as it came.
+                    // The 1€ filter and the dead zone shape what is shown; the
+                    // outlier check above judges the data as it came.
+                    let target = if cfg.smooth_min_cutoff_hz > 0.0 {
+                        self.smooth[i].step(target, dt, cfg.smooth_min_cutoff_hz, cfg.smooth_beta, ipd)
+                    } else {
+                        target
+                    };
                     let target = shrink(target, cfg.dead_zone_iod * ipd);
                     next.deltas[i] = clamp_step(shown, target, max_step);
                     self.confident[i] = true;
@@ -520,11 +571,12 @@ mod tests {
         p
     }
 
-    /// The defaults without the dead zone, for tests of exact values carried through
+    /// The defaults without the dead zone and the 1€ filter, for tests of exact values carried through
     /// holds, eases and epochs (the dead zone has its own test).
     fn exact() -> ConcealConfig {
         ConcealConfig {
             dead_zone_iod: 0.0,
+            smooth_min_cutoff_hz: 0.0,
             ..ConcealConfig::default()
         }
     }
@@ -751,7 +803,11 @@ mod tests {
     #[test]
     fn the_dead_zone_holds_a_resting_face_still_and_keeps_an_expression() {
         let calib = Calibration::generic();
-        let cfg = ConcealConfig::default();
+        // The zone alone: the 1€ filter has its own test.
+        let cfg = ConcealConfig {
+            smooth_min_cutoff_hz: 0.0,
+            ..ConcealConfig::default()
+        };
         let width = cfg.dead_zone_iod * calib.ipd;
         let smile = 0.08 * calib.ipd;
         let corner = PointId::MouthLeftCorner.index();
@@ -797,6 +853,59 @@ mod tests {
             taken > 0.0 && taken < 2.0 * width * width / smile,
             "shortened by {taken} (width {width}, smile {smile})"
         );
+    }
+
+    #[test]
+    fn the_one_euro_filter_steadies_a_jittering_point_and_follows_a_fast_one() {
+        let calib = Calibration::generic();
+        let off = ConcealConfig {
+            dead_zone_iod: 0.0,
+            smooth_min_cutoff_hz: 0.0,
+            ..ConcealConfig::default()
+        };
+        let on = ConcealConfig {
+            smooth_min_cutoff_hz: ConcealConfig::default().smooth_min_cutoff_hz,
+            ..off
+        };
+        let brow = PointId::LeftBrowMiddle.index();
+        let (rest, raise) = (0.03 * calib.ipd, 0.12 * calib.ipd);
+        let t0 = Instant::now();
+        let mut rng = Lcg(5);
+        let (mut filtered, mut raw) = (Concealer::new(on), Concealer::new(off));
+        let (mut jitter_on, mut jitter_off) = (0.0f32, 0.0f32);
+        let mut last = [0.0f32; 2];
+        let mut followed_at = None;
+        for n in 0..100u64 {
+            // A brow held 3 % raised with a tracker's jitter on it, then raised to 12 %
+            // over 100 ms at frame 60.
+            let mut d = [Vec3::ZERO; NUM_POINTS];
+            let lift = rest + (raise - rest) * ((n as f32 - 60.0) / 3.0).clamp(0.0, 1.0);
+            d[brow].y = -lift + rng.signed() * 0.01 * calib.ipd;
+            let p = frame(n, Pose::FRONTAL, &d);
+            for (k, c) in [&mut filtered, &mut raw].into_iter().enumerate() {
+                c.push(&p, &calib, at(t0, &p));
+                let y = c.state_at(at(t0, &p)).deltas[brow].y;
+                if (30..60).contains(&n) {
+                    let j = (y - last[k]).abs();
+                    if k == 0 {
+                        jitter_on += j;
+                    } else {
+                        jitter_off += j;
+                    }
+                }
+                last[k] = y;
+                if k == 0 && n >= 60 && followed_at.is_none() && -y > raise - 0.1 * (raise - rest) {
+                    followed_at = Some(n);
+                }
+            }
+        }
+        assert!(
+            jitter_on < 0.4 * jitter_off,
+            "frame-to-frame motion at rest {jitter_on} with the filter, {jitter_off} without"
+        );
+        // The raise ends at frame 63; the filtered brow is within 10 % of it by frame 66.
+        let at_frame = followed_at.expect("the filtered brow reaches the raise");
+        assert!(at_frame <= 66, "the raise was followed at frame {at_frame}");
     }
 
     #[test]
