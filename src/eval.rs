@@ -537,6 +537,8 @@ pub struct Setup {
     pub geometry: Geometry,
     /// The receiver's dead zone ([`ConcealConfig::dead_zone_iod`]).
     pub dead_zone_iod: f32,
+    /// The receiver's 1€ filter ([`ConcealConfig::smooth_min_cutoff_hz`]).
+    pub smooth_min_cutoff_hz: f32,
 }
 
 impl Default for Setup {
@@ -544,6 +546,7 @@ impl Default for Setup {
         Setup {
             geometry: Geometry::default(),
             dead_zone_iod: ConcealConfig::default().dead_zone_iod,
+            smooth_min_cutoff_hz: ConcealConfig::default().smooth_min_cutoff_hz,
         }
     }
 }
@@ -583,7 +586,8 @@ pub fn evaluate_with(
     });
     let mut scorer = Scorer::new(&named.name)
         .with_camera(camera)
-        .with_dead_zone(setup.dead_zone_iod);
+        .with_dead_zone(setup.dead_zone_iod)
+        .with_smoothing(setup.smooth_min_cutoff_hz);
     for n in 0..frames {
         let sf = sim.render(n);
         let out = tracker
@@ -645,6 +649,12 @@ impl Scorer {
     /// Score with the receiver's dead zone at `iod` inter-pupil distances (0: off).
     pub fn with_dead_zone(mut self, iod: f32) -> Scorer {
         self.conceal.dead_zone_iod = iod;
+        self
+    }
+
+    /// Score with the receiver's 1€ filter at a resting cutoff of `hz` (0: off).
+    pub fn with_smoothing(mut self, hz: f32) -> Scorer {
+        self.conceal.smooth_min_cutoff_hz = hz;
         self
     }
 

@@ -68,11 +68,16 @@ enum Command {
         /// know its camera (by default the sender announces the simulated camera).
         #[arg(long)]
         weak_perspective: bool,
-        /// The receiver's dead zone, inter-pupil distances: every AP is shortened by
-        /// this much and a shorter one is zero (0 turns it off).
+        /// The receiver's dead zone, inter-pupil distances: an AP shorter than this is
+        /// zero, a longer one is shortened by the non-negative garrote (0 turns it off).
         #[arg(long, value_name = "IOD", default_value_t = facecast_receiver::conceal::ConcealConfig::default().dead_zone_iod,
               value_parser = parse_dead_zone)]
         dead_zone: f32,
+        /// The receiver's 1€ filter on the APs: its cutoff for a point at rest, hertz
+        /// (0 turns it off).
+        #[arg(long, value_name = "HZ", default_value_t = facecast_receiver::conceal::ConcealConfig::default().smooth_min_cutoff_hz,
+              value_parser = parse_smooth)]
+        smooth: f32,
     },
     /// Measure the redundancy mode (each datagram also carries the previous frame's
     /// packet) against concealment alone, in-process, under seeded Bernoulli and
@@ -368,6 +373,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             frames,
             weak_perspective,
             dead_zone,
+            smooth,
         } => {
             let geometry = if weak_perspective {
                 facecast::eval::Geometry::WeakPerspective
@@ -377,6 +383,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let setup = facecast::eval::Setup {
                 geometry,
                 dead_zone_iod: dead_zone,
+                smooth_min_cutoff_hz: smooth,
             };
             eval(&scripts, &avatar, report.as_deref(), frames, setup)?
         }
@@ -441,6 +448,19 @@ fn parse_dead_zone(s: &str) -> Result<f32, String> {
         Err(format!(
             "{v} is outside 0 to 0.1 inter-pupil distances (0 turns the dead zone off)"
         ))
+    }
+}
+
+/// `--smooth`: the 1€ filter's resting cutoff, 0 (off) to 30 Hz (at the frame rate's
+/// Nyquist frequency and beyond it filters nothing).
+fn parse_smooth(s: &str) -> Result<f32, String> {
+    let v: f32 = s
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number (a cutoff in hertz, e.g. 1)"))?;
+    if (0.0..=30.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} Hz is outside 0 to 30 (0 turns the filter off)"))
     }
 }
 

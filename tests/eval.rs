@@ -146,6 +146,15 @@ fn a_dead_zone_out_of_range_is_a_clear_error() {
 }
 
 #[test]
+fn a_smoothing_cutoff_out_of_range_is_a_clear_error() {
+    let out = facecast(&["eval", "--smooth", "45", "--frames", "2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("45") && err.contains("0 to 30"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
 fn an_unknown_avatar_is_an_error() {
     let out = facecast(&["eval", "--avatar", "mael", "--frames", "2"]);
     assert!(!out.status.success());
