@@ -532,8 +532,10 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.05, contour 1.78, p95 4.42, gaze 3.39 (4.30 with the 12 mm
-    // eyeball; eye-open 0.011 meets the
+    // CURRENT: fixed 1.08, contour 1.82, p95 4.48; gaze 1.42 meets the issue (3.45
+    // before the pupils of a face not yet calibrated were taken as looking straight
+    // ahead, `gaze::pupils_ahead`: the second entry's 20 frames read 6–9° off through
+    // the generic layout's pupils; 4.30 with the 12 mm eyeball); eye-open 0.011 meets the
     // issue; fixed 1.10, contour 1.75 before the mouth corners were calibrated onto the
     // lip line; fixed 1.26, p95 4.57 before the brows' outer ends were calibrated where
     // the brow fades); yaw rms 3.32 by weak perspective, the face seen turned as it nears
@@ -549,7 +551,6 @@ fn leave_frame() {
             contour: 2.3,
             p95: 5.8,
             pose: 4.3,
-            gaze: 4.4,
             missed: 8,
             ..ISSUE
         },

@@ -73,9 +73,77 @@ pub fn estimate(eye: usize, pupil: Vec2, head: &PoseFit, calib: &Calibration, ra
     g
 }
 
+/// `calib` with its pupils moved, across the face only, to where `head` shows the
+/// `measured` pupils `[right, left]` (pixels): the layout under which those pupils look
+/// straight ahead. Calibration assumes as much of its frames; before it, a face's
+/// generic layout puts the pupils where other faces have them, and a subject whose
+/// pupils sit 2 px higher against the eye corners than that reads 6–9° of gaze until
+/// calibrated (`leave_frame` on its second entry). A pupil further than a tenth of the
+/// inter-pupil distance from the layout's (a mismeasured one) is left where it was.
+pub fn pupils_ahead(calib: &Calibration, head: &PoseFit, measured: [Vec2; 2]) -> Calibration {
+    let mut points = calib.points;
+    for e in 0..2 {
+        let mut p = Vec3::from(points[10 + e]);
+        for _ in 0..3 {
+            let q = head.project_point(calib, p);
+            let h = 0.01 * calib.ipd.max(1e-3);
+            let jx = (head.project_point(calib, p + Vec3::X * h) - q) / h;
+            let jy = (head.project_point(calib, p + Vec3::Y * h) - q) / h;
+            let det = jx.perp_dot(jy);
+            if det.abs() < 1e-9 {
+                break;
+            }
+            let r = measured[e] - q;
+            p.x += r.perp_dot(jy) / det;
+            p.y += jx.perp_dot(r) / det;
+        }
+        let moved = p.distance(Vec3::from(calib.points[10 + e]));
+        if p.is_finite() && moved <= 0.1 * calib.ipd {
+            points[10 + e] = p.to_array();
+        }
+    }
+    Calibration::new(calib.epoch, points)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pupils_ahead_makes_the_measured_pupils_look_straight_ahead() {
+        let calib = Calibration::generic();
+        let head = PoseFit {
+            pose: Pose {
+                roll_deg: 4.0,
+                pitch_deg: -6.0,
+                yaw_deg: 10.0,
+            },
+            scale: 1.8,
+            center: Vec2::new(320.0, 240.0),
+            rms: 0.0,
+            camera: None,
+        };
+        let radius = 12.0;
+        // This subject's pupils sit 2 mm higher and 1 mm further out than the layout's.
+        let truth = [Vec3::new(-1.0, -2.0, 0.0), Vec3::new(1.0, -2.0, 0.0)];
+        let measured: [Vec2; 2] =
+            std::array::from_fn(|e| head.project_point(&calib, Vec3::from(calib.points[10 + e]) + truth[e]));
+        let before = estimate(0, measured[0], &head, &calib, radius);
+        assert!(
+            before[1].abs() > 5.0,
+            "the generic layout reads a gaze: {before:?}"
+        );
+        let own = pupils_ahead(&calib, &head, measured);
+        for e in 0..2 {
+            let g = estimate(e, measured[e], &head, &own, radius);
+            assert!(g[0].abs() < 0.05 && g[1].abs() < 0.05, "eye {e}: {g:?}");
+            assert_eq!(own.points[10 + e][2], calib.points[10 + e][2], "depth kept");
+        }
+        // A pupil measured far from any eye is not taken.
+        let far = [measured[0] + Vec2::new(0.0, 40.0), measured[1]];
+        let kept = pupils_ahead(&calib, &head, far);
+        assert_eq!(kept.points[10], calib.points[10]);
+    }
 
     #[test]
     fn gaze_round_trips_under_head_pose_and_signs_match() {

@@ -192,6 +192,10 @@ const STEADY: [usize; 6] = [0, 2, 3, 5, 12, 13];
 
 /// Weight of each point in the pose fit: eye corners and nostrils move only with the
 /// head; brow ends and mouth corners less so; contour points and pupils not at all.
+/// The largest difference between the two eyes' gaze angles, degrees, at which a face's
+/// first frame is taken as looking straight ahead ([`gaze::pupils_ahead`]).
+const CONJUGATE_DEG: f32 = 5.0;
+
 const POSE_WEIGHTS: [f32; NUM_POINTS] = [
     0.5, 0.1, 0.5, 0.5, 0.1, 0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.3, 0.05, 0.05, 0.05, 0.3, 0.05,
     0.05, 0.05,
@@ -443,7 +447,20 @@ impl Tracker {
                 ..fit
             };
             fit = pose::fit(&points, &POSE_WEIGHTS, &nodded, level);
-            self.provisional = Some(nodded);
+            // The acquisition frame's pupils look straight ahead, as calibration will
+            // assume of its frames a few frames on — when the two eyes agree on where
+            // they look: a pupil split between the fields of a fast face disagrees, and
+            // is left to the first calibration frame (a still one, below).
+            let radius = self.cfg.eyeball_radius_mm * nodded.ipd / Calibration::generic().ipd;
+            let g: [[f32; 2]; 2] =
+                std::array::from_fn(|e| gaze::estimate(e, centers[e], &fit, &nodded, radius));
+            let agree =
+                (g[0][0] - g[1][0]).abs() < CONJUGATE_DEG && (g[0][1] - g[1][1]).abs() < CONJUGATE_DEG;
+            self.provisional = Some(if agree {
+                gaze::pupils_ahead(&nodded, &fit, centers)
+            } else {
+                nodded
+            });
         }
         let layout = self.layout();
         let model = fit.project(&layout);
@@ -970,6 +987,13 @@ impl Tracker {
                 }
                 let m = [measured[0].expect("both"), measured[1].expect("both")];
                 cal.push(points, [m[0].height, m[1].height], [m[0].peak, m[1].peak]);
+                // Until the calibration is issued, gaze is read against the first
+                // calibration frame's pupils, taken as looking straight ahead.
+                if cal.len() == 1
+                    && let Some(p) = &self.provisional
+                {
+                    self.provisional = Some(gaze::pupils_ahead(p, &fit, [points[10], points[11]]));
+                }
             } else {
                 cal.clear();
             }
