@@ -55,14 +55,39 @@ pub fn training_script(seed: u64) -> Result<Script, LearnError> {
     })
 }
 
+/// The closed-mouth expressions the mouth corners' expression bunch is learned under
+/// (script keys of `facecast_sim::script`, and their strengths).
+pub const CORNER_EXPRESSIONS: [(&str, f32); 7] = [
+    ("smile", 0.4),
+    ("smile", 0.8),
+    ("pucker", 0.7),
+    ("lip_stretch", 0.7),
+    ("lip_stretch", 0.4),
+    ("jaw_open", 0.5),
+    ("jaw_open", 1.0),
+];
+
+/// The script of one training subject holding expression `key` at `value` (a neutral
+/// frontal face otherwise).
+pub fn expression_script(seed: u64, key: &str, value: f32) -> Result<Script, LearnError> {
+    let text = format!(
+        "name = \"train{seed}-{key}\"\nduration_s = 0.5\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 0.0\n{key} = {value}\n"
+    );
+    Script::parse(&text).map_err(|e| LearnError::Sim {
+        seed,
+        source: SimError::Script(e),
+    })
+}
+
 /// Learn the bunch from the subjects of `seeds`: each one's jets at its true points in
-/// one frame, its contour parameters, front view and depth pattern.
+/// one frame, its contour parameters, front view and depth pattern; and its mouth
+/// corners' jets under each of [`CORNER_EXPRESSIONS`].
 ///
 /// # Errors
 /// [`LearnError`] when a subject cannot be simulated or its truth is incomplete.
 pub fn learn_model_jets(seeds: Range<u64>) -> Result<ModelJets, LearnError> {
     let mut faces = Vec::new();
-    for seed in seeds {
+    for seed in seeds.clone() {
         let mut sim =
             Simulator::new(training_script(seed)?).map_err(|source| LearnError::Sim { seed, source })?;
         let f = sim.render(3);
@@ -79,5 +104,17 @@ pub fn learn_model_jets(seeds: Range<u64>) -> Result<ModelJets, LearnError> {
         })?;
         faces.push((f.frame, points, Some(front)));
     }
-    Ok(ModelJets::learn(faces.iter().map(|(f, p, d)| (f, *p, *d)))?)
+    let mut model = ModelJets::learn(faces.iter().map(|(f, p, d)| (f, *p, *d)))?;
+    let mut expressive = Vec::new();
+    for seed in seeds {
+        for (key, value) in CORNER_EXPRESSIONS {
+            let mut sim = Simulator::new(expression_script(seed, key, value)?)
+                .map_err(|source| LearnError::Sim { seed, source })?;
+            let f = sim.render(3);
+            let points = f.truth.points.ok_or(LearnError::Truth { seed, what: "points" })?;
+            expressive.push((f.frame, points));
+        }
+    }
+    model.learn_mouth_corners(expressive.iter().map(|(f, p)| (f, *p)))?;
+    Ok(model)
 }

@@ -320,6 +320,12 @@ pub struct ModelJets {
     /// The training faces' mean front view, in inter-pupil distances with the pupils at
     /// `(−½, 0)` and `(½, 0)`: the anthropometric ratios the face is located by.
     pub layout: [[f32; 2]; NUM_POINTS],
+    /// The mouth corners' jets (right 14, left 18) of the training faces under closed-mouth
+    /// expressions (a smile, a pucker, a lip stretch): the expression bunch a corner whose
+    /// calibrated (neutral) jet no longer describes it is looked for with along the lips
+    /// ([`FeatureTracks::measure`]). Empty in a file learned without them.
+    #[serde(default)]
+    pub mouth_corners: Vec<[Jet; 2]>,
 }
 
 /// One training face for [`ModelJets::learn`]: a frame, its 22 points, and optionally
@@ -378,7 +384,29 @@ impl ModelJets {
             depth: (!depths.is_empty()).then(|| {
                 std::array::from_fn(|i| depths.iter().map(|d| d[i]).sum::<f32>() / depths.len() as f32)
             }),
+            mouth_corners: Vec::new(),
         })
+    }
+
+    /// Learn the expression bunch of the mouth corners ([`ModelJets::mouth_corners`]) from
+    /// training frames under expressions with their true points.
+    ///
+    /// # Errors
+    /// [`TrackError::FrameSize`] for a frame that cannot be split into fields.
+    pub fn learn_mouth_corners<'a>(
+        &mut self,
+        samples: impl IntoIterator<Item = (&'a GrayFrame, [[f32; 2]; NUM_POINTS])>,
+    ) -> Result<(), TrackError> {
+        let mut fields = Fields::default();
+        let mut pyr = Pyramid::default();
+        for (frame, pts) in samples {
+            fields.split(frame)?;
+            pyr.build(&fields);
+            let bank = Bank::for_ipd(Vec2::from(pts[10]).distance(Vec2::from(pts[11])));
+            self.mouth_corners
+                .push([14, 18].map(|i| jet::compute(&pyr, &bank, Vec2::from(pts[i]))));
+        }
+        Ok(())
     }
 
     /// The learned front view as a layout for [`layout_guess`] (depth from the learned
@@ -416,6 +444,19 @@ impl ModelJets {
             return Err(TrackError::ModelJets("every face needs 22 jets".into()));
         }
         Ok(m)
+    }
+
+    /// The mouth corners' bunch for [`FeatureTracks::corner_bunch`]: each training face's
+    /// neutral corner jets and its expressive ones ([`ModelJets::mouth_corners`]).
+    pub fn corner_bunch(&self) -> std::sync::Arc<[Vec<Jet>; 2]> {
+        std::sync::Arc::new([0, 1].map(|side| {
+            let i = [14, 18][side];
+            self.faces
+                .iter()
+                .map(|f| f[i])
+                .chain(self.mouth_corners.iter().map(|c| c[side]))
+                .collect()
+        }))
     }
 
     /// The JSON data file.
@@ -644,6 +685,46 @@ fn lip_edge(level: &crate::fields::Level, p: Vec2, n: Vec2, range: f32) -> Optio
     Some(p + t * n)
 }
 
+/// How far (inter-pupil distances) along the lips a corner's bunch search starts either
+/// side of the measured corner, and how far from it a match may lie.
+const CORNER_BUNCH_STEP: f32 = 0.04;
+const CORNER_BUNCH_REACH: f32 = 0.1;
+
+/// A mouth corner looked for along the lips (the unit vector `along`) from `at` with a
+/// bunch of corner jets (the training faces' neutral and expressive ones): every jet is
+/// located from three starts, moving only along the lips (across, the measurement
+/// stands), and the matches scoring within [`DETECT_CONSENSUS`] of the best are averaged,
+/// as in [`detect`]. Returns the consensus and the best score, or `None` for an empty
+/// bunch or no match within reach.
+pub fn corner_by_bunch(
+    pyr: &Pyramid,
+    bank: &Bank,
+    bunch: &[Jet],
+    at: Vec2,
+    along: Vec2,
+    ipd: f32,
+) -> Option<(Vec2, f32)> {
+    let reach = CORNER_BUNCH_REACH * ipd;
+    let mut found: Vec<(f32, Vec2)> = Vec::with_capacity(3 * bunch.len());
+    for t in [-1.0f32, 0.0, 1.0] {
+        let start = at + t * CORNER_BUNCH_STEP * ipd * along;
+        for j in bunch {
+            let (p, s) = jet::locate_phase(pyr, bank, j, start, Some(along));
+            let d = p.distance(at);
+            if d <= reach {
+                found.push((s - prior(d, reach), p));
+            }
+        }
+    }
+    let best = found.iter().map(|f| f.0).fold(f32::MIN, f32::max);
+    let near: Vec<Vec2> = found
+        .iter()
+        .filter(|(sc, _)| *sc >= best - DETECT_CONSENSUS)
+        .map(|&(_, p)| p)
+        .collect();
+    (!near.is_empty()).then(|| (near.iter().sum::<Vec2>() / near.len() as f32, best))
+}
+
 /// How far below the best match's score a match still joins the detection's consensus.
 const DETECT_CONSENSUS: f32 = 0.03;
 
@@ -746,6 +827,9 @@ pub struct FeatureTracks {
     /// inter-pupil distances, by [`CONTOUR`] index (`None` for the brows): measured on
     /// the subject when the tracks start and again at calibration.
     pub lips: [Option<f32>; 8],
+    /// The mouth corners' bunch (right, left): the training faces' neutral and
+    /// expressive corner jets ([`ModelJets::corner_bunch`]); empty, none is used.
+    pub corner_bunch: std::sync::Arc<[Vec<Jet>; 2]>,
 }
 
 /// Where the slit is looked for across the mouth, and how wide the lips' tissue is, in
@@ -876,6 +960,7 @@ impl FeatureTracks {
             contour,
             brow_ends_from_model: false,
             lips: [None; 8],
+            corner_bunch: Default::default(),
         }
         .with_lips(points)
     }
@@ -1048,6 +1133,22 @@ impl FeatureTracks {
                         && out[i].is_some_and(|m| m.pos.distance(p) <= SLIT_CORNER_STEP * ipd)
                 });
                 if let (Some(p), Some(m)) = (end, out[i].as_mut()) {
+                    m.pos = p;
+                }
+            }
+        } else {
+            // A closed mouth's corner is placed along the lips by the corners' bunch: the
+            // calibrated (neutral) jet does not describe a smiling, puckered or stretched
+            // corner (its best match along the lips lies ~4 px from the truth on
+            // `default`), and its frame-to-frame match slides along them. Across the
+            // lips the jets' measurement stands. (Gated on a poor match to the calibrated
+            // jet instead — below 0.9, 0.95, 0.97 — `default`'s corners kept 1–3 px more.)
+            let u = (predicted[18] - predicted[14]).normalize_or_zero();
+            for i in [14usize, 18] {
+                let bunch = &self.corner_bunch[usize::from(i == 18)];
+                if let Some(m) = out[i].as_mut()
+                    && let Some((p, _)) = corner_by_bunch(pyr, bank, bunch, m.pos, u, ipd)
+                {
                     m.pos = p;
                 }
             }
@@ -1242,6 +1343,54 @@ mod tests {
             lip_line_corner(&pyr, Vec2::new(40.0, 60.0), Vec2::new(160.0, 60.0), ipd),
             None
         );
+    }
+
+    /// A closed mouth whose dark line runs from `x0` to `x1` on rows 200–201 between
+    /// lips as long, with a crease `crease` px beyond each end into the skin (a
+    /// smile's: the corner is the crease's end).
+    fn drawn_mouth(x0: usize, x1: usize, crease: usize) -> Pyramid {
+        pyramid_of(320, 300, move |x, y| {
+            let lips = (x0..x1).contains(&x);
+            if lips && (200..202).contains(&y) {
+                60
+            } else if (x0 - crease..x1 + crease).contains(&x) && (200..202).contains(&y) {
+                80
+            } else if lips && (190..212).contains(&y) {
+                130
+            } else {
+                160
+            }
+        })
+    }
+
+    #[test]
+    fn a_smiling_corner_is_found_by_the_bunch_where_its_neutral_jet_stays_at_the_line() {
+        let ipd = 110.0;
+        let bank = Bank::for_ipd(ipd);
+        let along = Vec2::X;
+        // The subject's neutral corner: the line's end at x = 100.
+        let neutral = jet::compute(&drawn_mouth(100, 220, 0), &bank, Vec2::new(100.0, 201.0));
+        // Another face (a training subject, a narrower mouth), neutral and smiling.
+        let bunch = [
+            jet::compute(&drawn_mouth(110, 210, 0), &bank, Vec2::new(110.0, 201.0)),
+            jet::compute(&drawn_mouth(110, 210, 8), &bank, Vec2::new(102.0, 201.0)),
+        ];
+        // The subject smiles: the corner is the crease's end, 8 px beyond the line's.
+        let smile = drawn_mouth(100, 220, 8);
+        let truth = Vec2::new(92.0, 201.0);
+        let at = Vec2::new(100.0, 201.0);
+        let (p, _) = jet::locate_across(&smile, &bank, &neutral, at, Some(along));
+        assert!(
+            p.distance(truth) > 4.0,
+            "the neutral jet stays at the line's end: {p}"
+        );
+        let (p, _) = corner_by_bunch(&smile, &bank, &bunch, at, along, ipd).expect("a match in reach");
+        assert!(p.distance(truth) < 2.0, "the bunch finds the crease's end: {p}");
+        assert!((p.y - 201.0).abs() < 1e-3, "across the lips it stays: {p}");
+        // Unsmiling, the bunch keeps the line's end.
+        let (p, _) = corner_by_bunch(&drawn_mouth(100, 220, 0), &bank, &bunch, at, along, ipd).unwrap();
+        assert!(p.distance(at) < 2.0, "{p}");
+        assert_eq!(corner_by_bunch(&smile, &bank, &[], at, along, ipd), None);
     }
 
     #[test]

@@ -431,6 +431,12 @@ impl Tracker {
         };
         let bank = self.bank.as_ref().expect("bank set by try_pair");
         let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, contour, &self.cfg.features);
+        tracks.corner_bunch = self
+            .cfg
+            .model
+            .as_ref()
+            .map(ModelJets::corner_bunch)
+            .unwrap_or_default();
         if let Some(r) = &self.reference {
             tracks.reference = *r;
         }
@@ -574,6 +580,7 @@ impl Tracker {
                     contour,
                     depth: None,
                     layout: [[0.0; 2]; NUM_POINTS],
+                    mouth_corners: Vec::new(),
                 },
                 reach,
             ),
