@@ -392,25 +392,32 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.71, contour 1.19, p95 2.57, pose ≤ 0.03°, gaze 0.53.
+    // Every issue threshold: fixed 0.61, contour 1.26, p95 2.69, pose ≤ 0.03°, gaze 0.07
+    // (0.71, 1.19, 2.57 before a closed mouth's corners were placed along the lips by the
+    // corners' bunch, `features::corner_by_bunch`).
     check("neutral.toml", ISSUE);
 }
 
 #[test]
 fn expressions() {
-    // Fixed 0.81, contour 1.02 and p95 2.11 meet the issue (0.96, 1.01, 2.81 before the
+    // Fixed 0.77, contour 1.01 and p95 1.97 meet the issue (0.80, 1.02, 2.02 before a
+    // closed mouth's corners were placed along the lips by the corners' bunch,
+    // `features::corner_by_bunch`; 0.96, 1.01, 2.81 before the
     // mouth corners were calibrated onto the lip line, `features::lip_line_corner`; before
     // the mouth was measured on its opening and the lips on their outline: 1.08, 1.47,
     // 3.27); so does the pose, pitch rms 1.06 (1.06 through the pinhole; 2.13 before the
     // layout was levelled at acquisition and the fit's weights made Cauchy,
-    // docs/tracker.md "The head's pitch"). The baseline is beaten 8.0-fold (1.55 against
-    // 12.39 px; 5.2-fold before the mouth's opening); every blink keeps the face.
+    // docs/tracker.md "The head's pitch"). The baseline is beaten 8.9-fold (1.40 against
+    // 12.39 px; 8.3-fold, 1.49 px, before the corners' bunch; 5.2-fold before the mouth's
+    // opening); every blink keeps the face.
     check("expressions.toml", ISSUE);
 }
 
 #[test]
 fn gaze() {
-    // Every issue threshold: fixed 0.95, contour 1.00, p95 2.08, pose ≤ 1.01°, eye-open
+    // Every issue threshold: fixed 0.98, contour 1.06, p95 2.17 (0.95, 1.00, 2.08 before a
+    // closed mouth's corners were placed along the lips by the corners' bunch: this
+    // subject's neutral corners 0.9 px outward of where its own jets put them), pose ≤ 1.01°, eye-open
     // 0.069, gaze 2.78 (2.47 with the 12 mm eyeball, whose overshoot offset the pose's
     // following the eyes); the baseline is beaten 18-fold (0.46 against 8.36 px).
     check("gaze.toml", ISSUE);
@@ -419,11 +426,13 @@ fn gaze() {
 #[test]
 fn noise_low_light() {
     // Fixed 0.66, contour 1.01, p95 1.95, pose, eye-open and gaze meet the issue;
-    // CURRENT: the baseline is beaten 2.3-fold (1.93 against 4.42 px), not 3-fold.
+    // CURRENT: the baseline is beaten 2.8-fold (1.59 against 4.42 px), not 3-fold (2.3-fold,
+    // 1.89 px, before a closed mouth's corners were placed along the lips by the corners'
+    // bunch, `features::corner_by_bunch`; fixed 0.66, contour 1.02, p95 1.95 then).
     check(
         "noise_low_light.toml",
         Bounds {
-            beat_baseline: 1.8,
+            beat_baseline: 2.3,
             ..ISSUE
         },
     );
@@ -431,28 +440,30 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.57, contour 2.45, p95 5.89, gaze 3.38 (1.65, 2.37, 5.84, 3.11
+    // CURRENT: fixed 1.37, contour 1.97, p95 4.61, gaze 3.42 (1.57, 2.45, 5.89, 3.37
+    // before a closed mouth's corners were placed along the lips by the corners' bunch
+    // of expressive training jets, `features::corner_by_bunch`; 1.65, 2.37, 5.84, 3.11
     // before the kernels were posed with the head, `Bank::posed`: the eye corners
     // better, the mouth corners under a turned smile worse; gaze 3.75 with the 12 mm
     // eyeball, `TrackerConfig::eyeball_radius_mm`); yaw rms 2.90 (3.04 unposed) by weak
     // perspective, the face 80 px off the camera's axis seen 4° turned (1.14 through the
     // pinhole, which meets the issue; 3.43 before the pose fit's Cauchy weights) (eye-open
     // 0.056 meets the issue; 0.069 before it allowed for the pupil's foreshortening and
-    // the far eye of a turned head); on expression frames the tracker (3.35 px) beats the
-    // do-nothing baseline (10.33 px) 3.1-fold, just past the issue's 3 (3.98 px, 2.6-fold
+    // the far eye of a turned head); on expression frames the tracker (2.44 px) beats the
+    // do-nothing baseline (10.33 px) 4.2-fold, past the issue's 3 (3.31 px, 3.1-fold
+    // before the corners' bunch; 3.98 px, 2.6-fold
     // before a mouth point that slid along the lips was taken back to where its
     // calibrated jet matches from the neutral model; 5.23 px, 2.0-fold before the mouth
-    // was measured on its opening): the mouth corners still lag a smile with the mouth
-    // closed and the head turned.
+    // was measured on its opening): the mouth corners under a turned pucker and a lip
+    // stretch are still 4-7 px off.
     check(
         "default.toml",
         Bounds {
-            fixed: 2.2,
-            contour: 3.1,
-            p95: 7.7,
+            fixed: 1.8,
+            contour: 2.6,
+            p95: 6.0,
             pose: 4.0,
             gaze: 4.0,
-            beat_baseline: 2.4,
             ..ISSUE
         },
     );
@@ -460,7 +471,9 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // CURRENT: fixed 1.01, contour 1.93, p95 3.72 (1.04, 1.99, 4.09 and gaze 3.07 before
+    // Fixed 0.95 meets the issue; CURRENT: contour 1.77, p95 3.45 (1.01, 1.93, 3.72 before
+    // a closed mouth's corners were placed along the lips by the corners' bunch,
+    // `features::corner_by_bunch`; 1.04, 1.99, 4.09 and gaze 3.07 before
     // the kernels were posed with the head, `Bank::posed`; gaze 3.86 with the 12 mm
     // eyeball; contour 3.19, p95 6.39 before an upper lip found far off the lips'
     // proportion was put onto it, `features::upper_lip_by_proportion`: the bunch found
@@ -472,9 +485,9 @@ fn fast_motion() {
     check(
         "fast_motion.toml",
         Bounds {
-            fixed: 1.35,
-            contour: 2.5,
-            p95: 4.9,
+            fixed: 1.25,
+            contour: 2.3,
+            p95: 4.5,
             ..ISSUE
         },
     );
@@ -485,7 +498,9 @@ fn glasses() {
     // Gaze 2.90 meets the issue (7.87 while a pupil's blob with glare joined to it gave
     // its eye's gaze, 10.9 also with the 12 mm eyeball, 14.9 while an unseen pupil's eye
     // held its last gaze); pose (≤ 1.73°; through the pinhole ≤ 1.19°) meets the issue.
-    // CURRENT: fixed 1.18, contour 1.24, p95 3.19 (1.29, 1.26, 3.32 before), eye-open
+    // Contour 1.05 and p95 2.53 meet the issue (1.22, 3.15 before a closed mouth's corners
+    // were placed along the lips by the corners' bunch, `features::corner_by_bunch`).
+    // CURRENT: fixed 1.10 (1.18; 1.29 before the kernels were posed), eye-open
     // 0.080 (0.130 while such a blob read its openness 1.3–1.5): glare covers a pupil
     // for over a second, and its openness is not seen then. 1.41, 1.63, 5.25 before a
     // mouth point that slid along the lips was taken back (see
@@ -494,9 +509,7 @@ fn glasses() {
     check(
         "glasses.toml",
         Bounds {
-            fixed: 1.5,
-            contour: 1.6,
-            p95: 4.1,
+            fixed: 1.4,
             eye: 0.10,
             ..ISSUE
         },
