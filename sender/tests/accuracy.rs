@@ -392,7 +392,7 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.61, contour 1.26, p95 2.69, pose ≤ 0.03°, gaze 0.07
+    // Every issue threshold: fixed 0.61, contour 1.24, p95 2.67, pose ≤ 0.03°, gaze 0.07
     // (0.71, 1.19, 2.57 before a closed mouth's corners were placed along the lips by the
     // corners' bunch, `features::corner_by_bunch`).
     check("neutral.toml", ISSUE);
@@ -407,7 +407,7 @@ fn expressions() {
     // the mouth was measured on its opening and the lips on their outline: 1.08, 1.47,
     // 3.27); so does the pose, pitch rms 1.06 (1.06 through the pinhole; 2.13 before the
     // layout was levelled at acquisition and the fit's weights made Cauchy,
-    // docs/tracker.md "The head's pitch"). The baseline is beaten 8.9-fold (1.40 against
+    // docs/tracker.md "The head's pitch"). The baseline is beaten 8.8-fold (1.41 against
     // 12.39 px; 8.3-fold, 1.49 px, before the corners' bunch; 5.2-fold before the mouth's
     // opening); every blink keeps the face.
     check("expressions.toml", ISSUE);
@@ -440,7 +440,7 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.37, contour 1.97, p95 4.61, gaze 3.42 (1.57, 2.45, 5.89, 3.37
+    // CURRENT: fixed 1.41, contour 1.98, p95 4.69, gaze 3.42 (1.57, 2.45, 5.89, 3.37
     // before a closed mouth's corners were placed along the lips by the corners' bunch
     // of expressive training jets, `features::corner_by_bunch`; 1.65, 2.37, 5.84, 3.11
     // before the kernels were posed with the head, `Bank::posed`: the eye corners
@@ -449,8 +449,8 @@ fn default_performance() {
     // perspective, the face 80 px off the camera's axis seen 4° turned (1.14 through the
     // pinhole, which meets the issue; 3.43 before the pose fit's Cauchy weights) (eye-open
     // 0.056 meets the issue; 0.069 before it allowed for the pupil's foreshortening and
-    // the far eye of a turned head); on expression frames the tracker (2.44 px) beats the
-    // do-nothing baseline (10.33 px) 4.2-fold, past the issue's 3 (3.31 px, 3.1-fold
+    // the far eye of a turned head); on expression frames the tracker (2.64 px) beats the
+    // do-nothing baseline (10.33 px) 3.9-fold, past the issue's 3 (3.31 px, 3.1-fold
     // before the corners' bunch; 3.98 px, 2.6-fold
     // before a mouth point that slid along the lips was taken back to where its
     // calibrated jet matches from the neutral model; 5.23 px, 2.0-fold before the mouth
@@ -471,7 +471,7 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // Fixed 0.95 meets the issue; CURRENT: contour 1.77, p95 3.45 (1.01, 1.93, 3.72 before
+    // Fixed 0.95 meets the issue; CURRENT: contour 1.77, p95 3.49 (1.01, 1.93, 3.72 before
     // a closed mouth's corners were placed along the lips by the corners' bunch,
     // `features::corner_by_bunch`; 1.04, 1.99, 4.09 and gaze 3.07 before
     // the kernels were posed with the head, `Bank::posed`; gaze 3.86 with the 12 mm
@@ -498,7 +498,7 @@ fn glasses() {
     // Gaze 2.90 meets the issue (7.87 while a pupil's blob with glare joined to it gave
     // its eye's gaze, 10.9 also with the 12 mm eyeball, 14.9 while an unseen pupil's eye
     // held its last gaze); pose (≤ 1.73°; through the pinhole ≤ 1.19°) meets the issue.
-    // Contour 1.05 and p95 2.53 meet the issue (1.22, 3.15 before a closed mouth's corners
+    // Contour 1.04 and p95 2.52 meet the issue (1.22, 3.15 before a closed mouth's corners
     // were placed along the lips by the corners' bunch, `features::corner_by_bunch`).
     // CURRENT: fixed 1.10 (1.18; 1.29 before the kernels were posed), eye-open
     // 0.080 (0.130 while such a blob read its openness 1.3–1.5): glare covers a pupil

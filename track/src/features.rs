@@ -685,17 +685,21 @@ fn lip_edge(level: &crate::fields::Level, p: Vec2, n: Vec2, range: f32) -> Optio
     Some(p + t * n)
 }
 
-/// How far (inter-pupil distances) along the lips a corner's bunch search starts either
-/// side of the measured corner, and how far from it a match may lie.
-const CORNER_BUNCH_STEP: f32 = 0.04;
+/// How far (inter-pupil distances) along the lips from the measured corner a corner's
+/// bunch search looks.
 const CORNER_BUNCH_REACH: f32 = 0.1;
 
 /// A mouth corner looked for along the lips (the unit vector `along`) from `at` with a
-/// bunch of corner jets (the training faces' neutral and expressive ones): every jet is
-/// located from three starts, moving only along the lips (across, the measurement
-/// stands), and the matches scoring within [`DETECT_CONSENSUS`] of the best are averaged,
-/// as in [`detect`]. Returns the consensus and the best score, or `None` for an empty
-/// bunch or no match within reach.
+/// bunch of corner jets (the training faces' neutral and expressive ones): the image's
+/// jets are taken at 1 px steps along the lips within [`CORNER_BUNCH_REACH`] (across, the
+/// measurement stands), each bunch jet's best place among them is refined by a parabola
+/// through its neighbours' scores (phase similarity less the detection's prior), the jets
+/// scoring within twice [`DETECT_CONSENSUS`] of the best are located by phase displacement
+/// from there, along the lips only, and the places of those within [`DETECT_CONSENSUS`] of
+/// the best are averaged, as in [`detect`]. (Locating every bunch jet from three starts
+/// found the same places, `default`'s corners within 0.05 px, at about ten times the cost;
+/// the sampled places alone were 0.2–0.6 px worse.)
+/// Returns the consensus and the best score, or `None` for an empty bunch.
 pub fn corner_by_bunch(
     pyr: &Pyramid,
     bank: &Bank,
@@ -705,17 +709,48 @@ pub fn corner_by_bunch(
     ipd: f32,
 ) -> Option<(Vec2, f32)> {
     let reach = CORNER_BUNCH_REACH * ipd;
-    let mut found: Vec<(f32, Vec2)> = Vec::with_capacity(3 * bunch.len());
-    for t in [-1.0f32, 0.0, 1.0] {
-        let start = at + t * CORNER_BUNCH_STEP * ipd * along;
-        for j in bunch {
-            let (p, s) = jet::locate_phase(pyr, bank, j, start, Some(along));
-            let d = p.distance(at);
-            if d <= reach {
-                found.push((s - prior(d, reach), p));
+    let n = reach.floor().max(1.0) as i32;
+    let samples: Vec<Jet> = (-n..=n)
+        .map(|t| jet::compute(pyr, bank, at + t as f32 * along))
+        .collect();
+    let mut found: Vec<(f32, Vec2)> = Vec::with_capacity(bunch.len());
+    for j in bunch {
+        let score: Vec<f32> = samples
+            .iter()
+            .zip(-n..=n)
+            .map(|(s, t)| j.phase_similarity(s) - prior(t.abs() as f32, reach))
+            .collect();
+        let (k, &best) = score
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .expect("samples along the lips");
+        let frac = if k > 0 && k + 1 < score.len() {
+            let (l, r) = (score[k - 1], score[k + 1]);
+            let den = l - 2.0 * best + r;
+            if den < -1e-6 {
+                (0.5 * (l - r) / den).clamp(-0.5, 0.5)
+            } else {
+                0.0
             }
-        }
+        } else {
+            0.0
+        };
+        found.push((best, at + ((k as i32 - n) as f32 + frac) * along));
     }
+    // The sampled phase similarity is coarse (its finest band turns over 4 px); the jets
+    // near the best are located by phase displacement from their sampled place.
+    let coarse = found.iter().map(|f| f.0).fold(f32::MIN, f32::max);
+    let found: Vec<(f32, Vec2)> = bunch
+        .iter()
+        .zip(&found)
+        .filter(|(_, f)| f.0 >= coarse - 2.0 * DETECT_CONSENSUS)
+        .filter_map(|(j, f)| {
+            let (p, s) = jet::locate_phase(pyr, bank, j, f.1, Some(along));
+            let d = p.distance(at);
+            (d <= reach).then(|| (s - prior(d, reach), p))
+        })
+        .collect();
     let best = found.iter().map(|f| f.0).fold(f32::MIN, f32::max);
     let near: Vec<Vec2> = found
         .iter()
