@@ -198,8 +198,8 @@ impl ApSummary {
     /// expressive per-region means by expressive points.
     fn pool<'a>(reports: impl IntoIterator<Item = &'a ApErrorReport>) -> ApSummary {
         let mut s = ApSummary::default();
-        let mut region: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
-        let mut ex_region: BTreeMap<String, (f64, f64, f64)> = BTreeMap::new();
+        let mut region = RegionSums::new();
+        let mut ex_region = RegionSums::new();
         for r in reports {
             if r.points == 0 {
                 continue;
@@ -213,22 +213,14 @@ impl ApSummary {
             s.expressive_frames += r.expressive_frames;
             s.expressive_iod_mean += r.expressive_iod_mean * we;
             s.expressive_baseline_iod_mean += r.expressive_baseline_iod_mean * we;
-            for (name, e) in &r.per_region {
-                let b = r.baseline_per_region.get(name).copied().unwrap_or(0.0);
-                let acc = region.entry(name.clone()).or_default();
-                acc.0 += e * w;
-                acc.1 += b * w;
-                acc.2 += w;
-            }
-            let wp = r.expressive_points as f64;
+            add_regions(&mut region, &r.per_region, &r.baseline_per_region, w);
             s.expressive_points += r.expressive_points;
-            for (name, e) in &r.expressive_per_region {
-                let b = r.expressive_baseline_per_region.get(name).copied().unwrap_or(0.0);
-                let acc = ex_region.entry(name.clone()).or_default();
-                acc.0 += e * wp;
-                acc.1 += b * wp;
-                acc.2 += wp;
-            }
+            add_regions(
+                &mut ex_region,
+                &r.expressive_per_region,
+                &r.expressive_baseline_per_region,
+                r.expressive_points as f64,
+            );
         }
         let n = s.points.max(1) as f64;
         s.ap_error_iod_mean /= n;
@@ -236,16 +228,37 @@ impl ApSummary {
         let ne = s.expressive_frames.max(1) as f64;
         s.expressive_iod_mean /= ne;
         s.expressive_baseline_iod_mean /= ne;
-        for (name, (e, b, w)) in region {
-            s.per_region.insert(name.clone(), e / w);
-            s.baseline_per_region.insert(name, b / w);
-        }
-        for (name, (e, b, w)) in ex_region.into_iter().filter(|r| r.1.2 > 0.0) {
-            s.expressive_per_region.insert(name.clone(), e / w);
-            s.expressive_baseline_per_region.insert(name, b / w);
-        }
+        (s.per_region, s.baseline_per_region) = region_means(region);
+        (s.expressive_per_region, s.expressive_baseline_per_region) = region_means(ex_region);
         s
     }
+}
+
+/// Per-region sums of (error, baseline, weight).
+type RegionSums = BTreeMap<String, (f64, f64, f64)>;
+
+/// Add one report's per-region means, weighted by `w`.
+fn add_regions(
+    acc: &mut RegionSums,
+    means: &BTreeMap<String, f64>,
+    baseline: &BTreeMap<String, f64>,
+    w: f64,
+) {
+    for (name, e) in means {
+        let b = baseline.get(name).copied().unwrap_or(0.0);
+        let a = acc.entry(name.clone()).or_default();
+        a.0 += e * w;
+        a.1 += b * w;
+        a.2 += w;
+    }
+}
+
+/// The pooled means (error, baseline) of the regions with any weight.
+fn region_means(acc: RegionSums) -> (BTreeMap<String, f64>, BTreeMap<String, f64>) {
+    acc.into_iter()
+        .filter(|(_, (_, _, w))| *w > 0.0)
+        .map(|(name, (e, b, w))| ((name.clone(), e / w), (name, b / w)))
+        .unzip()
 }
 
 /// The figures of one script.

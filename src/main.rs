@@ -439,28 +439,42 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 /// `--dead-zone`: a fraction of the inter-pupil distance, 0 to 0.1 (beyond, the
 /// avatar would hold still through real expressions).
 fn parse_dead_zone(s: &str) -> Result<f32, String> {
-    let v: f32 = s
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number (a fraction of the inter-pupil distance, e.g. 0.01)"))?;
-    if (0.0..=0.1).contains(&v) {
-        Ok(v)
-    } else {
-        Err(format!(
-            "{v} is outside 0 to 0.1 inter-pupil distances (0 turns the dead zone off)"
-        ))
-    }
+    parse_within(
+        s,
+        0.0..=0.1,
+        "a fraction of the inter-pupil distance, e.g. 0.01",
+        "inter-pupil distances (0 turns the dead zone off)",
+    )
 }
 
 /// `--smooth`: the 1€ filter's resting cutoff, 0 (off) to 30 Hz (at the frame rate's
 /// Nyquist frequency and beyond it filters nothing).
 fn parse_smooth(s: &str) -> Result<f32, String> {
-    let v: f32 = s
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number (a cutoff in hertz, e.g. 1)"))?;
-    if (0.0..=30.0).contains(&v) {
+    parse_within(
+        s,
+        0.0..=30.0,
+        "a cutoff in hertz, e.g. 1",
+        "Hz (0 turns the filter off)",
+    )
+}
+
+/// A number within `range`; the errors say what was expected (`what`) and in which
+/// `unit` the range is.
+fn parse_within(
+    s: &str,
+    range: std::ops::RangeInclusive<f32>,
+    what: &str,
+    unit: &str,
+) -> Result<f32, String> {
+    let v: f32 = s.parse().map_err(|_| format!("`{s}` is not a number ({what})"))?;
+    if range.contains(&v) {
         Ok(v)
     } else {
-        Err(format!("{v} Hz is outside 0 to 30 (0 turns the filter off)"))
+        Err(format!(
+            "{v} is outside {} to {} {unit}",
+            range.start(),
+            range.end()
+        ))
     }
 }
 
