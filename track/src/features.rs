@@ -13,6 +13,7 @@ use crate::fields::{Fields, Pyramid};
 use crate::gabor::{Bank, NORM_IPD};
 use crate::jet::{self, Jet};
 use crate::kalman::{Kalman, KalmanConfig};
+use crate::surface::PointBanks;
 
 /// Whether point `i` is tracked by its jet (every point except the two pupils, which the
 /// bright-pupil tracker measures).
@@ -697,6 +698,9 @@ pub struct FeatureConfig {
     /// model's own error there (the generic depth pattern's, ~5 px at ±27° yaw on
     /// `head_motion`), within which the neutral model is no better a guess.
     pub mouth_slide: f32,
+    /// Whether each point's posed kernels follow its own surface's turn
+    /// ([`crate::surface`]) rather than the face's plane alone ([`Bank::posed`]).
+    pub surface_turns: bool,
 }
 
 impl Default for FeatureConfig {
@@ -714,6 +718,7 @@ impl Default for FeatureConfig {
             recover_margin: 0.03,
             mouth_recover_margin: -0.02,
             mouth_slide: 0.05,
+            surface_turns: true,
         }
     }
 }
@@ -924,7 +929,7 @@ impl FeatureTracks {
     pub fn measure(
         &self,
         pyr: &Pyramid,
-        bank: &Bank,
+        banks: &PointBanks,
         neutral: &[Vec2; NUM_POINTS],
         cfg: &FeatureConfig,
     ) -> [Option<Measured>; NUM_POINTS] {
@@ -934,8 +939,9 @@ impl FeatureTracks {
         // nearby, so that frame-to-frame drift does not accumulate. A point that matches
         // its calibrated jet poorly is also looked for from where the neutral face model
         // puts it, which recovers a point that slid off its feature.
-        let anchor = cfg.anchor_reach * bank.scale * crate::gabor::NORM_IPD;
+        let anchor = cfg.anchor_reach * banks.scale() * crate::gabor::NORM_IPD;
         let one_jet = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
+            let bank = banks.bank(i);
             let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
             if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
@@ -979,11 +985,11 @@ impl FeatureTracks {
         // has slid onto another feature (the chin's shading, a lip of the wrong side),
         // where it can match its jet well enough never to be recovered by similarity:
         // it is looked for from the neutral model's position instead.
-        let reach = MOUTH_REACH * bank.scale * crate::gabor::NORM_IPD;
+        let reach = MOUTH_REACH * banks.scale() * crate::gabor::NORM_IPD;
         let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
             let m = one_jet(i, start, normal, fallback);
             if i >= 14 && m.pos.distance(fallback) > reach {
-                let (pos, similarity) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
+                let (pos, similarity) = jet::locate_across(pyr, banks.bank(i), &self.reference[i], fallback, normal);
                 return Measured { pos, similarity };
             }
             m
@@ -1007,7 +1013,7 @@ impl FeatureTracks {
             });
         }
         let predicted = self.positions();
-        let ipd = bank.scale * crate::gabor::NORM_IPD;
+        let ipd = banks.scale() * crate::gabor::NORM_IPD;
         // Where along their end points' line the contour points sit, under the current
         // pose: the lips' middle stands out of the corners' depth (and a brow's middle
         // out of its ends'), so a turned head moves it towards the far end in the image
@@ -1081,7 +1087,7 @@ impl FeatureTracks {
     pub fn update(
         &mut self,
         pyr: &Pyramid,
-        bank: &Bank,
+        banks: &PointBanks,
         measured: &[Option<Measured>; NUM_POINTS],
         accepted: &[bool; NUM_POINTS],
         inferred: &[Vec2; NUM_POINTS],
@@ -1094,18 +1100,18 @@ impl FeatureTracks {
             // An inferred point's patch is not the feature (it is covered or changed):
             // it is matched against its calibrated jet again next frame.
             self.last[i] = if accepted[i] {
-                jet::compute(pyr, bank, self.filters[i].pos)
+                jet::compute(pyr, banks.bank(i), self.filters[i].pos)
             } else {
                 self.reference[i]
             };
         }
     }
 
-    /// Take the last jets of the points `accepted` this frame again with another bank,
+    /// Take the last jets of the points `accepted` this frame again with other banks,
     /// at their current estimates (the others' last jet is their calibrated one).
-    pub fn retake_last(&mut self, pyr: &Pyramid, bank: &Bank, accepted: &[bool; NUM_POINTS]) {
+    pub fn retake_last(&mut self, pyr: &Pyramid, banks: &PointBanks, accepted: &[bool; NUM_POINTS]) {
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && accepted[i]) {
-            self.last[i] = jet::compute(pyr, bank, self.filters[i].pos);
+            self.last[i] = jet::compute(pyr, banks.bank(i), self.filters[i].pos);
         }
     }
 
@@ -1365,6 +1371,7 @@ mod tests {
         let a = Pattern::frontal(320.0, 220.0, 110.0);
         let cfg = FeatureConfig::default();
         let bank = Bank::for_ipd(110.0);
+        let banks = PointBanks::uniform(bank.clone());
         let pyr = pyramid(&a, 0);
         let mut tracks = FeatureTracks::start(&pyr, &bank, &a.points, ContourParams::of(&a.points), &cfg);
         let inward = (a.points[18] - a.points[14]).normalize();
@@ -1375,9 +1382,9 @@ mod tests {
         for k in 1..4 {
             let pyr = pyramid(&a, k);
             tracks.predict(1.0 / 30.0, &Similarity::IDENTITY);
-            let m = tracks.measure(&pyr, &bank, &a.points, &cfg);
+            let m = tracks.measure(&pyr, &banks, &a.points, &cfg);
             let inferred = tracks.positions();
-            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
+            tracks.update(&pyr, &banks, &m, &[true; NUM_POINTS], &inferred);
         }
         let p = tracks.positions()[14];
         assert!(p.distance(a.points[14]) < 1.5, "{p} vs {}", a.points[14]);
@@ -1388,6 +1395,7 @@ mod tests {
         let a = Pattern::frontal(320.0, 220.0, 110.0);
         let cfg = FeatureConfig::default();
         let bank = Bank::for_ipd(110.0);
+        let banks = PointBanks::uniform(bank.clone());
         let mut tracks = FeatureTracks::start(
             &pyramid(&a, 0),
             &bank,
@@ -1402,9 +1410,9 @@ mod tests {
             let pyr = pyramid(&face, k);
             tracks.predict(1.0 / 30.0, &Similarity::between(prev, face.pupils));
             let neutral = tracks.positions();
-            let m = tracks.measure(&pyr, &bank, &neutral, &cfg);
+            let m = tracks.measure(&pyr, &banks, &neutral, &cfg);
             let inferred = tracks.positions();
-            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
+            tracks.update(&pyr, &banks, &m, &[true; NUM_POINTS], &inferred);
         }
         let pos = tracks.positions();
         for i in [0usize, 6, 7, 8, 9, 12, 13, 14, 18] {

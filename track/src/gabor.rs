@@ -32,6 +32,32 @@ pub const NORM_IPD: f32 = 44.0;
 /// pyramid level before its kernel grows past this.
 const MAX_ENVELOPE: f32 = 3.6;
 
+/// The smallest singular value a posed kernel's map may have: the fine band's carrier,
+/// squeezed by it, stays below about 3 radians per level pixel (under Nyquist's π) at
+/// the face sizes the tracker meets.
+pub const MIN_SQUEEZE: f32 = 0.4;
+/// The largest singular value a posed kernel's map may have (its taps widen by it).
+pub const MAX_STRETCH: f32 = 1.5;
+
+/// `shape` with its singular values bounded to `[MIN_SQUEEZE, MAX_STRETCH]`, and its
+/// largest singular value after bounding; `None` when it is not finite, (nearly)
+/// singular or mirrors. The closed-form 2×2 SVD `M = R(α) · diag(s₁, s₂) · R(β)`.
+fn bounded(shape: Mat2) -> Option<(Mat2, f32)> {
+    let [a, c, b, d] = shape.to_cols_array();
+    // M = [[a, b], [c, d]] (rows).
+    let (e, f, g, h) = ((a + d) / 2.0, (a - d) / 2.0, (c + b) / 2.0, (c - b) / 2.0);
+    let (q, r) = (e.hypot(h), f.hypot(g));
+    let (s1, s2) = (q + r, q - r);
+    if !(s1.is_finite() && s2.is_finite()) || s2 < 1e-3 {
+        return None;
+    }
+    let (a1, a2) = (g.atan2(f), h.atan2(e));
+    let (alpha, beta) = ((a2 + a1) / 2.0, (a2 - a1) / 2.0);
+    let (s1, s2) = (s1.clamp(MIN_SQUEEZE, MAX_STRETCH), s2.clamp(MIN_SQUEEZE, MAX_STRETCH));
+    let out = Mat2::from_angle(alpha) * Mat2::from_diagonal(Vec2::new(s1, s2)) * Mat2::from_angle(beta);
+    Some((out, s1))
+}
+
 /// One band (wavenumber) of the bank at one face size.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Band {
@@ -78,8 +104,12 @@ impl Bank {
     /// of yaw the patch is 13 % narrower and at 20° of roll each orientation is two
     /// thirds of the way to the next.
     ///
-    /// A `shape` that is not invertible, or that stretches (a singular value above 1,
-    /// which no rotated plane shows), gives the unposed bank.
+    /// A `shape` that is not invertible or that mirrors gives the unposed bank. One
+    /// that stretches (a singular value above 1: a surface turned away from the camera
+    /// at calibration and towards it now, [`crate::surface`]) widens the kernel's taps
+    /// by the stretch, so that the envelope is not cut off; the singular values are
+    /// bounded to [`MIN_SQUEEZE`]–[`MAX_STRETCH`] (beyond the squeeze the fine band's
+    /// carrier would alias on its level, beyond the stretch the taps grow costly).
     pub fn posed(ipd_px: f32, shape: Mat2) -> Bank {
         let steps: Vec<f32> = (0..Pyramid::LEVELS).map(|l| 2.0 * (1 << l) as f32).collect();
         Bank::shaped(ipd_px, &steps, shape)
@@ -87,14 +117,8 @@ impl Bank {
 
     fn shaped(ipd_px: f32, steps: &[f32], shape: Mat2) -> Bank {
         let scale = (ipd_px / NORM_IPD).max(0.25);
-        let det = shape.determinant();
-        let stretch = shape.x_axis.length().max(shape.y_axis.length());
-        let shape = if det.abs() < 0.3 || !det.is_finite() || stretch > 1.0 + 1e-3 {
-            Mat2::IDENTITY
-        } else {
-            shape
-        };
-        let bands = std::array::from_fn(|b| band(WAVENUMBERS[b], scale, steps, shape));
+        let (shape, stretch) = bounded(shape).unwrap_or((Mat2::IDENTITY, 1.0));
+        let bands = std::array::from_fn(|b| band(WAVENUMBERS[b], scale, steps, shape, stretch));
         Bank { scale, shape, bands }
     }
 
@@ -124,7 +148,7 @@ impl Bank {
     }
 }
 
-fn band(k_norm: f32, scale: f32, steps: &[f32], shape: Mat2) -> Band {
+fn band(k_norm: f32, scale: f32, steps: &[f32], shape: Mat2, stretch: f32) -> Band {
     let k_frame = k_norm / scale;
     // The finest level whose envelope (σ/k in level pixels) stays within MAX_ENVELOPE.
     let level = steps
@@ -133,37 +157,51 @@ fn band(k_norm: f32, scale: f32, steps: &[f32], shape: Mat2) -> Band {
         .unwrap_or(steps.len() - 1);
     let kl = k_frame * steps[level];
     let env = SIGMA / kl;
-    let radius = (2.5 * env).ceil() as isize;
+    // A stretched kernel's envelope reaches further along the stretch.
+    let radius = (2.5 * env * stretch.max(1.0)).ceil() as isize;
     let n = (2 * radius + 1) as usize;
     let mut re = vec![[0f32; ORIENTATIONS]; n * n];
     let mut im = vec![[0f32; ORIENTATIONS]; n * n];
     let dc = (-SIGMA * SIGMA / 2.0).exp();
-    let mut k = [Vec2::ZERO; ORIENTATIONS];
     // Image offsets back onto the face's plane; the wave vectors carried the other way.
     let to_face = shape.inverse();
-    for o in 0..ORIENTATIONS {
+    let kvs: [Vec2; ORIENTATIONS] = std::array::from_fn(|o| {
         let th = o as f32 * PI / ORIENTATIONS as f32;
-        let kv = to_face.transpose() * (kl * Vec2::new(th.cos(), th.sin()));
-        k[o] = kv / steps[level];
-        let mut norm = 0f32;
-        for v in -radius..=radius {
-            for u in -radius..=radius {
-                let x = Vec2::new(u as f32, v as f32);
-                let g = (kl * kl / (SIGMA * SIGMA))
-                    * (-kl * kl * (to_face * x).length_squared() / (2.0 * SIGMA * SIGMA)).exp();
-                // The conjugate kernel, so that moving the point by δ turns the phase by +k·δ.
-                let ph = -kv.dot(x);
-                let i = ((v + radius) as usize) * n + (u + radius) as usize;
-                re[i][o] = g * (ph.cos() - dc);
-                im[i][o] = g * ph.sin();
-                norm += re[i][o] * re[i][o] + im[i][o] * im[i][o];
+        to_face.transpose() * (kl * Vec2::new(th.cos(), th.sin()))
+    });
+    let k = kvs.map(|kv| kv / steps[level]);
+    let amp = kl * kl / (SIGMA * SIGMA);
+    let spread = kl * kl / (2.0 * SIGMA * SIGMA);
+    // One step along a row turns each carrier by −k_x: a complex rotation, so that a row
+    // takes one sin_cos per orientation and the envelope one exp per tap (the envelope
+    // is the same for the six orientations).
+    let step: [(f32, f32); ORIENTATIONS] = kvs.map(|kv| (-kv.x).sin_cos());
+    let mut norm = [0f32; ORIENTATIONS];
+    for v in -radius..=radius {
+        let mut carrier: [(f32, f32); ORIENTATIONS] =
+            kvs.map(|kv| (-kv.dot(Vec2::new(-radius as f32, v as f32))).sin_cos());
+        for u in -radius..=radius {
+            let x = Vec2::new(u as f32, v as f32);
+            let g = amp * (-spread * (to_face * x).length_squared()).exp();
+            let i = ((v + radius) as usize) * n + (u + radius) as usize;
+            for o in 0..ORIENTATIONS {
+                // The conjugate kernel, so that moving the point by δ turns the phase by
+                // +k·δ.
+                let (s, c) = carrier[o];
+                re[i][o] = g * (c - dc);
+                im[i][o] = g * s;
+                norm[o] += re[i][o] * re[i][o] + im[i][o] * im[i][o];
+                let (ss, cs) = step[o];
+                carrier[o] = (s * cs + c * ss, c * cs - s * ss);
             }
         }
-        // Unit energy per kernel, so that bands computed on different levels weigh alike.
-        let inv = 1.0 / norm.sqrt();
-        for i in 0..n * n {
-            re[i][o] *= inv;
-            im[i][o] *= inv;
+    }
+    // Unit energy per kernel, so that bands computed on different levels weigh alike.
+    let inv = norm.map(|e| 1.0 / e.sqrt());
+    for i in 0..n * n {
+        for o in 0..ORIENTATIONS {
+            re[i][o] *= inv[o];
+            im[i][o] *= inv[o];
         }
     }
     Band {
@@ -208,5 +246,51 @@ mod tests {
             }
         }
         assert!(bank.suits(112.0) && !bank.suits(130.0));
+    }
+
+    #[test]
+    fn bounding_keeps_a_map_within_range_and_clamps_a_stretch() {
+        let m = Mat2::from_angle(0.4) * Mat2::from_diagonal(Vec2::new(1.3, 0.6)) * Mat2::from_angle(-1.1);
+        let (b, s1) = bounded(m).expect("invertible");
+        assert!((b - m).to_cols_array().iter().all(|v| v.abs() < 1e-5), "{b} vs {m}");
+        assert!((s1 - 1.3).abs() < 1e-5);
+        let far = Mat2::from_angle(0.4) * Mat2::from_diagonal(Vec2::new(2.5, 0.2));
+        let (b, s1) = bounded(far).expect("invertible");
+        let want = Mat2::from_angle(0.4) * Mat2::from_diagonal(Vec2::new(MAX_STRETCH, MIN_SQUEEZE));
+        assert!((b - want).to_cols_array().iter().all(|v| v.abs() < 1e-5), "{b}");
+        assert_eq!(s1, MAX_STRETCH);
+        assert!(bounded(Mat2::from_diagonal(Vec2::new(1.0, -1.0))).is_none(), "a mirror");
+    }
+
+    #[test]
+    fn a_stretched_bank_widens_its_taps_and_keeps_equation_1() {
+        let shape = Mat2::from_angle(0.3) * Mat2::from_diagonal(Vec2::new(1.3, 0.8));
+        let bank = Bank::posed(110.0, shape);
+        let flat = Bank::for_ipd(110.0);
+        for (b, f) in bank.bands.iter().zip(&flat.bands) {
+            assert!(b.radius > f.radius, "{} vs {}", b.radius, f.radius);
+            assert!(b.radius as f32 <= (f.radius as f32 * MAX_STRETCH).ceil() + 1.0);
+        }
+        // A tap's value against equation 1 evaluated directly at the tap's place on the
+        // face's plane (the row recurrence of the carrier must not drift).
+        let b = &bank.bands[1];
+        let n = (2 * b.radius + 1) as usize;
+        let kl = WAVENUMBERS[1] / bank.scale * [2.0f32, 4.0, 8.0][b.level];
+        let to_face = shape.inverse();
+        for &(u, v) in &[(b.radius, b.radius), (-3, 2), (b.radius - 1, -b.radius)] {
+            let x = Vec2::new(u as f32, v as f32);
+            let i = ((v + b.radius) as usize) * n + (u + b.radius) as usize;
+            for o in 0..ORIENTATIONS {
+                let th = o as f32 * PI / ORIENTATIONS as f32;
+                let kv = to_face.transpose() * (kl * Vec2::new(th.cos(), th.sin()));
+                let g = (-kl * kl * (to_face * x).length_squared() / (2.0 * SIGMA * SIGMA)).exp();
+                let dc = (-SIGMA * SIGMA / 2.0).exp();
+                // Up to the kernel's normalisation, which `re`'s ratio to `im` cancels.
+                let (want_re, want_im) = (g * ((-kv.dot(x)).cos() - dc), g * (-kv.dot(x)).sin());
+                let cross = b.re[i][o] * want_im - b.im[i][o] * want_re;
+                let size = b.re[i][o].hypot(b.im[i][o]) * want_re.hypot(want_im);
+                assert!(cross.abs() <= 1e-3 * size.max(1e-12), "tap ({u}, {v}) o {o}");
+            }
+        }
     }
 }

@@ -19,6 +19,7 @@ pub mod mouth;
 pub mod pattern;
 pub mod pose;
 pub mod pupil;
+pub mod surface;
 pub mod tracker;
 pub mod verify;
 

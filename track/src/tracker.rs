@@ -30,6 +30,7 @@ use crate::error::TrackError;
 use crate::features::{self, ContourParams, FeatureConfig, FeatureTracks, ModelJets, Similarity};
 use crate::fields::{Fields, Pyramid};
 use crate::gabor::Bank;
+use crate::surface::{self, PointBanks};
 use crate::gaze;
 use crate::jet::Jet;
 use crate::kalman::{Kalman, KalmanConfig};
@@ -252,6 +253,8 @@ pub struct Tracker {
     fields: Fields,
     pyr: Pyramid,
     bank: Option<Bank>,
+    /// The tracking frames' kernels, posed per point ([`crate::surface`]).
+    banks: PointBanks,
     size: Option<(usize, usize)>,
     sequence: u64,
     last_time_us: Option<u64>,
@@ -274,6 +277,7 @@ impl Tracker {
             fields: Fields::default(),
             pyr: Pyramid::default(),
             bank: None,
+            banks: PointBanks::default(),
             size: None,
             sequence: 0,
             last_time_us: None,
@@ -674,12 +678,13 @@ impl Tracker {
         self.pyr.build(&self.fields);
         // The kernels follow the head's orientation (last frame's fit), so that a
         // turned or tilted face's jets stay comparable with its frontal calibration.
-        let r = rotation(face.fit.pose);
-        let shape = Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
-        if !self.bank.as_ref().is_some_and(|b| b.suits_posed(ipd_img, shape)) {
-            self.bank = Some(Bank::posed(ipd_img, shape));
-        }
-        let bank = self.bank.as_ref().expect("bank just set");
+        // Each point's kernels also follow its own surface's turn (the layout's depth),
+        // so that a brow's end or a mouth corner, already turned outward at the frontal
+        // pose, foreshortens as its patch does.
+        let turned = self.cfg.features.surface_turns;
+        let turns = surface::turns(&layout);
+        self.banks.pose(ipd_img, rotation(face.fit.pose), &turns, turned);
+        let bank = &self.banks;
         face.features.predict(dt, &head);
         let neutral = face.fit.project(&layout).map(|p| head.apply(p));
         let meas = face
@@ -989,7 +994,7 @@ impl Tracker {
                     .expect("frames collected");
                 // The subject's own jets at the calibrated frame become the references.
                 for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
-                    face.features.reference[i] = crate::jet::compute(&self.pyr, bank, points[i]);
+                    face.features.reference[i] = crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
                 }
                 self.reference = Some(face.features.reference);
                 face.features.measure_lips(&lips_from);
@@ -1013,14 +1018,13 @@ impl Tracker {
         // taken again with them here, on this frame, so that the next frame-to-frame
         // match compares jets of one bank (a change of kernels between the two would
         // read as a small displacement, the same at every frame the bank changes).
-        let r = rotation(face.fit.pose);
-        let shape = Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
         let ipd_next = issued.as_ref().map_or(layout.ipd, |c| c.ipd) * face.fit.scale;
-        if !self.bank.as_ref().is_some_and(|b| b.suits_posed(ipd_next, shape)) {
-            let bank = Bank::posed(ipd_next, shape);
-            face.features.retake_last(&self.pyr, &bank, &ok);
-            self.bank = Some(bank);
-        }
+        let turns_next = surface::turns(issued.as_ref().unwrap_or(&layout));
+        let changed = self
+            .banks
+            .pose(ipd_next, rotation(face.fit.pose), &turns_next, turned);
+        let retake: [bool; NUM_POINTS] = std::array::from_fn(|i| ok[i] && changed[i]);
+        face.features.retake_last(&self.pyr, &self.banks, &retake);
         let final_fit = face.fit;
         let gaze_deg = face.gaze;
         self.state = State::Active(Box::new(face));
