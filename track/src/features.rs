@@ -989,7 +989,8 @@ impl FeatureTracks {
         let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
             let m = one_jet(i, start, normal, fallback);
             if i >= 14 && m.pos.distance(fallback) > reach {
-                let (pos, similarity) = jet::locate_across(pyr, banks.bank(i), &self.reference[i], fallback, normal);
+                let (pos, similarity) =
+                    jet::locate_across(pyr, banks.bank(i), &self.reference[i], fallback, normal);
                 return Measured { pos, similarity };
             }
             m
@@ -1194,6 +1195,60 @@ mod tests {
         // Without the pose the same search lands about 2 px off.
         assert!(lost.distance(c + shift) > 1.0, "the frontal bank found {lost}");
         assert!(posed.suits_posed(110.0, shape) && !flat.suits_posed(110.0, shape));
+    }
+
+    #[test]
+    fn a_point_bank_finds_a_patch_on_a_turned_surface_by_its_frontal_jet() {
+        use crate::surface::{self, TURN_STEP_DEG};
+        use facecast_protocol::Pose;
+        // A patch on a surface turned 30° outward (a brow's middle): at the frontal
+        // pose, where its jet is calibrated, it already shows foreshortened.
+        let turn = 4;
+        let local = facecast_protocol::pose::rotation(Pose {
+            yaw_deg: turn as f32 * TURN_STEP_DEG,
+            ..Pose::FRONTAL
+        });
+        let block = |m: glam::Mat3| glam::Mat2::from_cols(m.x_axis.truncate(), m.y_axis.truncate());
+        let c = Vec2::new(160.0, 120.0);
+        let frontal = posed_texture(block(local), Vec2::ZERO);
+        let reference = jet::compute(&frontal, &Bank::for_ipd(110.0), c);
+        let shift = Vec2::new(1.8, -1.3);
+        // The far side (its surface turns further away: 0.66 of its calibrated width, where
+        // the face's plane says 0.91) and the near side (1.15, a stretch).
+        for yaw in [25.0, -25.0] {
+            let r = facecast_protocol::pose::rotation(Pose {
+                yaw_deg: yaw,
+                pitch_deg: -8.0,
+                roll_deg: 6.0,
+            });
+            let image = posed_texture(block(r * local), shift);
+            let mut banks = PointBanks::default();
+            banks.pose(110.0, r, &[turn; NUM_POINTS], true);
+            let own = banks.bank(0);
+            assert_eq!(own.shape, Bank::posed(110.0, surface::shape(r, turn)).shape);
+            let plane = Bank::posed(110.0, surface::shape(r, 0));
+            let (found, s_own) = jet::locate(&image, own, &reference, c);
+            let (lost, s_plane) = jet::locate(&image, &plane, &reference, c);
+            assert!(
+                found.distance(c + shift) < 0.5,
+                "yaw {yaw}: found {found}, truth {}",
+                c + shift
+            );
+            assert!(s_own > 0.97, "yaw {yaw}: similarity {s_own}");
+            // The face's plane alone sees a patch of another width: it matches worse (0.956
+            // and 0.973 against 0.987 and 0.994), and on the far side lands 0.9 px off.
+            assert!(
+                s_plane < s_own - 0.015,
+                "yaw {yaw}: the plane's bank {s_plane} vs {s_own}"
+            );
+            let (e_own, e_plane) = (found.distance(c + shift), lost.distance(c + shift));
+            if yaw > 0.0 {
+                assert!(
+                    e_plane > 0.6 && e_plane > 2.0 * e_own,
+                    "yaw {yaw}: the plane's bank {e_plane} px off, its own {e_own}"
+                );
+            }
+        }
     }
 
     /// A dark band (a brow) on grey skin from x = 100 to 200 at y 96–104 (frame pixels).

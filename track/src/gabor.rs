@@ -32,10 +32,13 @@ pub const NORM_IPD: f32 = 44.0;
 /// pyramid level before its kernel grows past this.
 const MAX_ENVELOPE: f32 = 3.6;
 
-/// The smallest singular value a posed kernel's map may have: the fine band's carrier,
-/// squeezed by it, stays below about 3 radians per level pixel (under Nyquist's π) at
-/// the face sizes the tracker meets.
-pub const MIN_SQUEEZE: f32 = 0.4;
+/// The smallest singular value a posed kernel's map may have: squeezed by it, the fine
+/// band's carrier (1.26 radians per level pixel at 110 px between the pupils) comes to
+/// 2.1, two thirds of the sampling's π. At 0.4 it reached π: on `fast_motion` a brow's
+/// outer end (its surface turned 45°, [`crate::surface`]) on the far side of a head
+/// turned 25° then locked 8 px below the brow for the rest of the script (fixed points
+/// 1.03 → 1.39 px by weak perspective).
+pub const MIN_SQUEEZE: f32 = 0.6;
 /// The largest singular value a posed kernel's map may have (its taps widen by it).
 pub const MAX_STRETCH: f32 = 1.5;
 
@@ -53,7 +56,10 @@ fn bounded(shape: Mat2) -> Option<(Mat2, f32)> {
     }
     let (a1, a2) = (g.atan2(f), h.atan2(e));
     let (alpha, beta) = ((a2 + a1) / 2.0, (a2 - a1) / 2.0);
-    let (s1, s2) = (s1.clamp(MIN_SQUEEZE, MAX_STRETCH), s2.clamp(MIN_SQUEEZE, MAX_STRETCH));
+    let (s1, s2) = (
+        s1.clamp(MIN_SQUEEZE, MAX_STRETCH),
+        s2.clamp(MIN_SQUEEZE, MAX_STRETCH),
+    );
     let out = Mat2::from_angle(alpha) * Mat2::from_diagonal(Vec2::new(s1, s2)) * Mat2::from_angle(beta);
     Some((out, s1))
 }
@@ -252,14 +258,20 @@ mod tests {
     fn bounding_keeps_a_map_within_range_and_clamps_a_stretch() {
         let m = Mat2::from_angle(0.4) * Mat2::from_diagonal(Vec2::new(1.3, 0.6)) * Mat2::from_angle(-1.1);
         let (b, s1) = bounded(m).expect("invertible");
-        assert!((b - m).to_cols_array().iter().all(|v| v.abs() < 1e-5), "{b} vs {m}");
+        assert!(
+            (b - m).to_cols_array().iter().all(|v| v.abs() < 1e-5),
+            "{b} vs {m}"
+        );
         assert!((s1 - 1.3).abs() < 1e-5);
         let far = Mat2::from_angle(0.4) * Mat2::from_diagonal(Vec2::new(2.5, 0.2));
         let (b, s1) = bounded(far).expect("invertible");
         let want = Mat2::from_angle(0.4) * Mat2::from_diagonal(Vec2::new(MAX_STRETCH, MIN_SQUEEZE));
         assert!((b - want).to_cols_array().iter().all(|v| v.abs() < 1e-5), "{b}");
         assert_eq!(s1, MAX_STRETCH);
-        assert!(bounded(Mat2::from_diagonal(Vec2::new(1.0, -1.0))).is_none(), "a mirror");
+        assert!(
+            bounded(Mat2::from_diagonal(Vec2::new(1.0, -1.0))).is_none(),
+            "a mirror"
+        );
     }
 
     #[test]

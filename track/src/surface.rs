@@ -17,57 +17,26 @@ use glam::{Mat2, Mat3};
 
 use crate::gabor::Bank;
 
-/// For each point, the two points `(a, b)` whose depth difference over their
-/// horizontal distance, `(z_b − z_a) / (x_b − x_a)`, is the slope of its surface along its
-/// feature: a brow's end and middle against their outer neighbour (the middle across
-/// the whole brow), a lip's points against their neighbours along the lip. The eye
-/// corners' depths are equal in the learned pattern (their pair gives no turn), and the
-/// pupils are not jet points.
-const ALONG: [(usize, usize); NUM_POINTS] = [
-    (1, 0),
-    (2, 0),
-    (2, 1),
-    (3, 4),
-    (3, 5),
-    (4, 5),
-    (7, 6),
-    (7, 6),
-    (8, 9),
-    (8, 9),
-    (10, 10),
-    (11, 11),
-    (12, 13),
-    (12, 13),
-    (15, 14),
-    (16, 14),
-    (15, 17),
-    (16, 18),
-    (17, 18),
-    (20, 18),
-    (21, 19),
-    (20, 14),
-];
-
 /// The largest surface turn a point is given, degrees: beyond it the slope between two
 /// points says more about the layout's error than about the skin.
 pub const MAX_TURN_DEG: f32 = 45.0;
 /// The turns are quantised to this step (degrees), so that a handful of banks serves
-/// the 20 jet points; a 7.5° error in a surface turn of 30° moves its foreshortening
-/// under 30° of yaw by about 0.1.
+/// the 20 jet points (9 banks on the learned depth pattern); half a step's error in a
+/// surface turn of 30° moves its foreshortening under 30° of yaw by about 0.1.
 pub const TURN_STEP_DEG: f32 = 7.5;
 
 /// Each point's surface turn about the vertical axis in [`TURN_STEP_DEG`] steps,
 /// positive where the surface faces towards +x (the subject's left, image right), from
-/// the layout's depth.
+/// the layout's depth: the slope of the parabola `z(x)` through the point and its
+/// neighbours along its feature ([`THREE`]), at the point. On a convex feature the
+/// chord to the inner neighbour understates an end's turn (the brow's outer end: 45°
+/// by the chord, 53° by the parabola, so the bound) and overstates the inner end's
+/// (the brow's inner end: 17° by the chord, about 0° by the parabola).
 pub fn turns(layout: &Calibration) -> [i32; NUM_POINTS] {
     std::array::from_fn(|i| {
-        let (a, b) = ALONG[i];
-        let (pa, pb) = (layout.points[a], layout.points[b]);
-        let dx = pb[0] - pa[0];
-        if dx.abs() < 1e-3 * layout.ipd.max(1e-6) {
+        let Some(slope) = tangent(layout, i) else {
             return 0;
-        }
-        let slope = (pb[2] - pa[2]) / dx;
+        };
         let deg = slope.atan().to_degrees().clamp(-MAX_TURN_DEG, MAX_TURN_DEG);
         if deg.is_finite() {
             (deg / TURN_STEP_DEG).round() as i32
@@ -75,6 +44,56 @@ pub fn turns(layout: &Calibration) -> [i32; NUM_POINTS] {
             0
         }
     })
+}
+
+/// The three points along each point's feature through which a parabola `z(x)` gives
+/// its surface's slope at the point (the point among them): a brow's three, a lip's
+/// point with its neighbours along the lip (a mouth corner with the upper lip's side
+/// and middle). Where two coincide the chord between the other two is taken: the eye
+/// corners (equal in depth in the learned pattern) and the nostrils; the pupils are
+/// not jet points.
+const THREE: [[usize; 3]; NUM_POINTS] = [
+    [2, 1, 0],
+    [2, 1, 0],
+    [2, 1, 0],
+    [3, 4, 5],
+    [3, 4, 5],
+    [3, 4, 5],
+    [6, 7, 7],
+    [6, 7, 7],
+    [8, 9, 9],
+    [8, 9, 9],
+    [10, 10, 10],
+    [11, 11, 11],
+    [12, 13, 13],
+    [12, 13, 13],
+    [16, 15, 14],
+    [16, 15, 14],
+    [15, 16, 17],
+    [16, 17, 18],
+    [16, 17, 18],
+    [20, 19, 18],
+    [21, 20, 19],
+    [20, 21, 14],
+];
+
+/// The slope `dz/dx` at point `i` of the parabola through its [`THREE`] points (the
+/// chord's where two coincide), `None` where they do not span x.
+fn tangent(layout: &Calibration, i: usize) -> Option<f32> {
+    let [a, b, c] = THREE[i].map(|k| layout.points[k]);
+    let eps = 1e-3 * layout.ipd.max(1e-6);
+    let x = layout.points[i][0];
+    let chord = |p: [f32; 3], q: [f32; 3]| ((q[0] - p[0]).abs() > eps).then(|| (q[2] - p[2]) / (q[0] - p[0]));
+    if (c[0] - b[0]).abs() <= eps {
+        return chord(a, b);
+    }
+    let (ab, bc) = (chord(a, b)?, chord(b, c)?);
+    let curv = (bc - ab) / (c[0] - a[0]);
+    if !curv.is_finite() {
+        return None;
+    }
+    // Newton's form: z'(x) = f[a,b] + f[a,b,c] · (2x − x_a − x_b).
+    Some(ab + curv * (2.0 * x - a[0] - b[0]))
 }
 
 /// The image block (2×2 top-left) of a 3D rotation: how a plane through the model's
@@ -135,7 +154,13 @@ impl PointBanks {
     /// turned by `turns` ([`turns`]); `turned == false` poses every point's bank as the
     /// head's plane (turn 0), as [`Bank::posed`] does. Returns which points' banks
     /// changed (their last jets need taking again).
-    pub fn pose(&mut self, ipd_px: f32, r: Mat3, turns: &[i32; NUM_POINTS], turned: bool) -> [bool; NUM_POINTS] {
+    pub fn pose(
+        &mut self,
+        ipd_px: f32,
+        r: Mat3,
+        turns: &[i32; NUM_POINTS],
+        turned: bool,
+    ) -> [bool; NUM_POINTS] {
         let turns = if turned { *turns } else { [0; NUM_POINTS] };
         let mut rebuilt = vec![false; self.banks.len()];
         let old = self.of;
@@ -173,13 +198,14 @@ mod tests {
     fn the_learned_depth_turns_the_brow_ends_and_mouth_corners_outward() {
         let layout = crate::ModelJets::builtin().expect("builtin").mean_layout();
         let t = turns(&layout);
-        // The brows' outer ends about 45°, their middles about 33°, the mouth corners
-        // about 17°; mirrored on the right; the eye corners and lip centres flat.
-        assert_eq!((t[5], t[4], t[18]), (6, 4, 2), "{t:?}");
+        // The brows' outer ends 45° (the bound), their middles 30°, the mouth corners
+        // 22.5°; mirrored on the right; the brows' inner ends, the eye corners and the
+        // lips' middles flat.
+        assert_eq!((t[5], t[4], t[18]), (6, 4, 3), "{t:?}");
         for (r, l) in [(0, 5), (1, 4), (2, 3), (14, 18), (15, 17), (19, 21)] {
             assert_eq!(t[r], -t[l], "{r} {l}: {t:?}");
         }
-        for i in [6, 7, 8, 9, 16, 20] {
+        for i in [2, 3, 6, 7, 8, 9, 16, 20] {
             assert_eq!(t[i], 0, "{i}: {t:?}");
         }
     }
@@ -195,12 +221,23 @@ mod tests {
         let phi = (4.0 * TURN_STEP_DEG).to_radians();
         let th = 25f32.to_radians();
         let far = shape(yaw(25.0), 4);
-        assert!((far.x_axis.x - (th + phi).cos() / phi.cos()).abs() < 1e-5, "{far}");
+        assert!(
+            (far.x_axis.x - (th + phi).cos() / phi.cos()).abs() < 1e-5,
+            "{far}"
+        );
         let near = shape(yaw(-25.0), 4);
-        assert!((near.x_axis.x - (phi - th).cos() / phi.cos()).abs() < 1e-5, "{near}");
+        assert!(
+            (near.x_axis.x - (phi - th).cos() / phi.cos()).abs() < 1e-5,
+            "{near}"
+        );
         assert!(near.x_axis.x > 1.0, "the near side widens");
         assert!((shape(yaw(25.0), 0).x_axis.x - th.cos()).abs() < 1e-5);
-        assert!((shape(Mat3::IDENTITY, 4) - Mat2::IDENTITY).to_cols_array().iter().all(|v| v.abs() < 1e-6));
+        assert!(
+            (shape(Mat3::IDENTITY, 4) - Mat2::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .all(|v| v.abs() < 1e-6)
+        );
     }
 
     #[test]
@@ -217,10 +254,16 @@ mod tests {
         assert!(banks.pose(110.0, r(20.0), &t, true).iter().all(|&c| c));
         let distinct: std::collections::BTreeSet<i32> = t.iter().copied().collect();
         assert_eq!(banks.banks.len(), distinct.len());
-        assert!(banks.pose(110.0, r(20.2), &t, true).iter().all(|&c| !c), "within the tolerance");
+        assert!(
+            banks.pose(110.0, r(20.2), &t, true).iter().all(|&c| !c),
+            "within the tolerance"
+        );
         // A larger turn moves the far side's steep surfaces' shapes first.
         let changed = banks.pose(110.0, r(21.0), &t, true);
         assert!(changed[5] && !changed[0], "{changed:?}");
-        assert_eq!(banks.bank(5).shape, Bank::posed(110.0, shape(r(21.0), t[5])).shape);
+        assert_eq!(
+            banks.bank(5).shape,
+            Bank::posed(110.0, shape(r(21.0), t[5])).shape
+        );
     }
 }

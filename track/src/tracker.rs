@@ -30,12 +30,12 @@ use crate::error::TrackError;
 use crate::features::{self, ContourParams, FeatureConfig, FeatureTracks, ModelJets, Similarity};
 use crate::fields::{Fields, Pyramid};
 use crate::gabor::Bank;
-use crate::surface::{self, PointBanks};
 use crate::gaze;
 use crate::jet::Jet;
 use crate::kalman::{Kalman, KalmanConfig};
 use crate::pose::{self, PoseFilter, PoseFit};
 use crate::pupil::{self, Pupil, PupilConfig};
+use crate::surface::{self, PointBanks};
 use crate::verify::{self, VerifyConfig};
 
 /// Everything the tracker is told and never changes.
@@ -431,6 +431,9 @@ impl Tracker {
         };
         let bank = self.bank.as_ref().expect("bank set by try_pair");
         let mut tracks = FeatureTracks::start(&self.pyr, bank, &points, contour, &self.cfg.features);
+        // The tracks' jets are the frontal bank's: tracking starts from it (its other
+        // points' banks are posed on the first frame).
+        self.banks = PointBanks::uniform(bank.clone());
         if let Some(r) = &self.reference {
             tracks.reference = *r;
         }
@@ -678,10 +681,13 @@ impl Tracker {
         self.pyr.build(&self.fields);
         // The kernels follow the head's orientation (last frame's fit), so that a
         // turned or tilted face's jets stay comparable with its frontal calibration.
-        // Each point's kernels also follow its own surface's turn (the layout's depth),
-        // so that a brow's end or a mouth corner, already turned outward at the frontal
-        // pose, foreshortens as its patch does.
-        let turned = self.cfg.features.surface_turns;
+        // Once the subject is calibrated, each point's kernels also follow its own
+        // surface's turn (the calibrated layout's depth), so that a brow's end or a mouth
+        // corner, already turned outward at the frontal pose, foreshortens as its patch
+        // does. Before, the references are the detected jets and the layout the generic
+        // one: turned kernels then cost `leave_frame` a frame of 11° pitch while the face
+        // came back into view (pitch rms 0.24 → 0.99° by weak perspective).
+        let turned = self.cfg.features.surface_turns && self.calibrated.is_some();
         let turns = surface::turns(&layout);
         self.banks.pose(ipd_img, rotation(face.fit.pose), &turns, turned);
         let bank = &self.banks;
@@ -994,7 +1000,8 @@ impl Tracker {
                     .expect("frames collected");
                 // The subject's own jets at the calibrated frame become the references.
                 for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
-                    face.features.reference[i] = crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
+                    face.features.reference[i] =
+                        crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
                 }
                 self.reference = Some(face.features.reference);
                 face.features.measure_lips(&lips_from);
