@@ -1,12 +1,13 @@
 //! Tracking speed at 640×480 on one core: a tracking frame (pupils, 20 jet points,
 //! pose, gaze) and, separately, the first acquisition (pupil search over the whole
 //! frame and the bunch detection), and the kernel bank rebuilt for a turned head's
-//! pose. Frames are drawn test patterns, so the bench needs
+//! pose, alone and for every surface turn of the 20 points. Frames are drawn test patterns, so the bench needs
 //! no simulator.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use facecast_track::gabor::Bank;
 use facecast_track::pattern::{Pattern, render};
+use facecast_track::surface::{self, PointBanks};
 use facecast_track::{ModelJets, Tracker, TrackerConfig};
 use glam::Vec2;
 
@@ -85,6 +86,25 @@ fn bench(c: &mut Criterion) {
     });
     let shape = glam::Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
     g.bench_function("posed_bank", |b| b.iter(|| Bank::posed(110.0, shape)));
+    // The 20 jet points' banks of a calibrated face turning (one per surface turn in
+    // use, 9 on the learned depth pattern), every one rebuilt: the two poses alternate,
+    // 6° of yaw apart.
+    let turns = surface::turns(&ModelJets::builtin().unwrap().mean_layout());
+    let mut banks = PointBanks::default();
+    let poses = [20.0f32, 26.0].map(|yaw_deg| {
+        facecast_protocol::pose::rotation(facecast_protocol::Pose {
+            roll_deg: 8.0,
+            pitch_deg: -5.0,
+            yaw_deg,
+        })
+    });
+    let mut n = 0usize;
+    g.bench_function("point_banks_all_rebuilt", |b| {
+        b.iter(|| {
+            n += 1;
+            banks.pose(110.0, poses[n % 2], &turns, true)
+        })
+    });
     g.finish();
 }
 
