@@ -431,15 +431,18 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // CURRENT: fixed 1.57, contour 2.45, p95 5.89, gaze 3.38 (1.65, 2.37, 5.84, 3.11
-    // before the kernels were posed with the head, `Bank::posed`: the eye corners
-    // better, the mouth corners under a turned smile worse; gaze 3.75 with the 12 mm
-    // eyeball, `TrackerConfig::eyeball_radius_mm`); yaw rms 2.90 (3.04 unposed) by weak
+    // CURRENT: fixed 1.57, contour 2.35, p95 5.73, gaze 3.13 (1.57, 2.45, 5.89, 3.38
+    // before each point's kernels followed its own surface's turn, `surface`; 1.65,
+    // 2.37, 5.84, 3.11 before the kernels were posed with the head, `Bank::posed`: the
+    // eye corners better, the mouth corners under a turned smile worse; gaze 3.75 with
+    // the 12 mm eyeball, `TrackerConfig::eyeball_radius_mm`); yaw rms 3.01 (2.90 with
+    // the face's plane alone, 3.04 unposed) by weak
     // perspective, the face 80 px off the camera's axis seen 4° turned (1.14 through the
     // pinhole, which meets the issue; 3.43 before the pose fit's Cauchy weights) (eye-open
-    // 0.056 meets the issue; 0.069 before it allowed for the pupil's foreshortening and
-    // the far eye of a turned head); on expression frames the tracker (3.35 px) beats the
-    // do-nothing baseline (10.33 px) 3.1-fold, just past the issue's 3 (3.98 px, 2.6-fold
+    // 0.057 meets the issue; 0.069 before it allowed for the pupil's foreshortening and
+    // the far eye of a turned head); on expression frames the tracker (3.11 px; 3.31
+    // with the face's plane alone) beats the do-nothing baseline (10.33 px) 3.3-fold,
+    // past the issue's 3 (3.98 px, 2.6-fold
     // before a mouth point that slid along the lips was taken back to where its
     // calibrated jet matches from the neutral model; 5.23 px, 2.0-fold before the mouth
     // was measured on its opening): the mouth corners still lag a smile with the mouth
@@ -482,10 +485,13 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // Gaze 2.90 meets the issue (7.87 while a pupil's blob with glare joined to it gave
+    // Gaze 2.89 meets the issue (7.87 while a pupil's blob with glare joined to it gave
     // its eye's gaze, 10.9 also with the 12 mm eyeball, 14.9 while an unseen pupil's eye
-    // held its last gaze); pose (≤ 1.73°; through the pinhole ≤ 1.19°) meets the issue.
-    // CURRENT: fixed 1.18, contour 1.24, p95 3.19 (1.29, 1.26, 3.32 before), eye-open
+    // held its last gaze; the held gaze is fragile: 3.07 in a variant of the per-point
+    // kernels that started tracking from them, docs/tracker.md "Each point's own
+    // surface"); pose (≤ 1.73°; through the pinhole ≤ 1.11°) meets the issue.
+    // CURRENT: fixed 1.15, contour 1.16, p95 2.84 (1.18, 1.22, 3.15 with the face's
+    // plane alone, `Bank::posed`; 1.29, 1.26, 3.32 before), eye-open
     // 0.080 (0.130 while such a blob read its openness 1.3–1.5): glare covers a pupil
     // for over a second, and its openness is not seen then. 1.41, 1.63, 5.25 before a
     // mouth point that slid along the lips was taken back (see
@@ -505,9 +511,12 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 1.72, contour 2.20, p95 6.03, pitch / yaw rms 2.38 / 2.72 by weak
-    // perspective (0.82 / 0.72 through the pinhole), gaze 3.18; before the kernels were
-    // posed with the head (`Bank::posed`: at 30° of yaw a frontal jet sees a patch 13 %
+    // CURRENT: fixed 1.58, contour 2.04, p95 5.04, pitch / yaw rms 2.35 / 2.77 by weak
+    // perspective (0.85 / 0.69 through the pinhole), gaze 2.83; before each point's
+    // kernels followed its own surface's turn (`surface`: a brow's outer end sits on a
+    // surface turned 45° at the frontal pose, foreshortened by cos(θ + φ) / cos φ, not
+    // cos θ) 1.72, 2.20, 6.03, 2.38 / 2.72 (0.82 / 0.72), gaze 3.18; before the kernels
+    // were posed with the head (`Bank::posed`: at 30° of yaw a frontal jet sees a patch 13 %
     // narrower, at 20° of roll each orientation two thirds of the way to the next)
     // 1.91, 2.46, 6.41, 2.58 / 2.40 (1.07 / 1.05 through the pinhole), gaze 3.83 (4.83
     // with the 12 mm eyeball; the rest is the pose fit's centre, 3–5 px off at ±30°
@@ -520,11 +529,11 @@ fn head_motion() {
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 2.25,
-            contour: 2.9,
-            p95: 7.8,
+            fixed: 2.05,
+            contour: 2.65,
+            p95: 6.6,
             pose: 3.5,
-            gaze: 4.2,
+            gaze: 3.7,
             ..ISSUE
         },
     );

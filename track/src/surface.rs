@@ -8,8 +8,9 @@
 //! (the slope `dz/dx` along its feature), and its kernels are carried into the image by
 //! `A_i(pose) · A_i(frontal)⁻¹`, `A_i` the image block (2×2 top-left) of
 //! `R(pose) · R_local(φ_i)`: the identity at the frontal pose, where the calibrated jets
-//! were taken. Nothing here reads the simulator: the turns come from the calibrated
-//! layout (before calibration, the learned depth pattern).
+//! were taken. Nothing here reads the simulator: the turns come from a layout's depth
+//! (the tracker turns the kernels once the subject is calibrated, from the calibrated
+//! layout, whose depth is the learned pattern scaled to the subject).
 
 use facecast_protocol::pose::rotation;
 use facecast_protocol::{Calibration, NUM_POINTS, Pose};
