@@ -37,7 +37,7 @@ const MAX_ENVELOPE: f32 = 3.6;
 /// 2.1, two thirds of the sampling's π. At 0.4 it reached π: on `fast_motion` a brow's
 /// outer end (its surface turned 45°, [`crate::surface`]) on the far side of a head
 /// turned 25° then locked 8 px below the brow for the rest of the script (fixed points
-/// 1.03 → 1.39 px by weak perspective).
+/// 1.39 px by weak perspective, 1.03 at 0.6).
 pub const MIN_SQUEEZE: f32 = 0.6;
 /// The largest singular value a posed kernel's map may have (its taps widen by it).
 pub const MAX_STRETCH: f32 = 1.5;
