@@ -13,6 +13,7 @@ use crate::fields::{Fields, Pyramid};
 use crate::gabor::{Bank, NORM_IPD};
 use crate::jet::{self, Jet};
 use crate::kalman::{Kalman, KalmanConfig};
+use crate::surface::PointBanks;
 
 /// Whether point `i` is tracked by its jet (every point except the two pupils, which the
 /// bright-pupil tracker measures).
@@ -813,6 +814,9 @@ pub struct FeatureConfig {
     /// model's own error there (the generic depth pattern's, ~5 px at ±27° yaw on
     /// `head_motion`), within which the neutral model is no better a guess.
     pub mouth_slide: f32,
+    /// Whether each point's posed kernels follow its own surface's turn
+    /// ([`crate::surface`]) rather than the face's plane alone ([`Bank::posed`]).
+    pub surface_turns: bool,
 }
 
 impl Default for FeatureConfig {
@@ -830,6 +834,7 @@ impl Default for FeatureConfig {
             recover_margin: 0.03,
             mouth_recover_margin: -0.02,
             mouth_slide: 0.05,
+            surface_turns: true,
         }
     }
 }
@@ -1044,7 +1049,7 @@ impl FeatureTracks {
     pub fn measure(
         &self,
         pyr: &Pyramid,
-        bank: &Bank,
+        banks: &PointBanks,
         neutral: &[Vec2; NUM_POINTS],
         cfg: &FeatureConfig,
     ) -> [Option<Measured>; NUM_POINTS] {
@@ -1054,8 +1059,9 @@ impl FeatureTracks {
         // nearby, so that frame-to-frame drift does not accumulate. A point that matches
         // its calibrated jet poorly is also looked for from where the neutral face model
         // puts it, which recovers a point that slid off its feature.
-        let anchor = cfg.anchor_reach * bank.scale * crate::gabor::NORM_IPD;
+        let anchor = cfg.anchor_reach * banks.scale() * crate::gabor::NORM_IPD;
         let one_jet = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
+            let bank = banks.bank(i);
             let (q, _) = jet::locate_across(pyr, bank, &self.last[i], start, normal);
             let (p, s) = jet::locate_across(pyr, bank, &self.reference[i], q, normal);
             if s >= cfg.min_ref_similarity && p.distance(q) <= anchor {
@@ -1099,11 +1105,12 @@ impl FeatureTracks {
         // has slid onto another feature (the chin's shading, a lip of the wrong side),
         // where it can match its jet well enough never to be recovered by similarity:
         // it is looked for from the neutral model's position instead.
-        let reach = MOUTH_REACH * bank.scale * crate::gabor::NORM_IPD;
+        let reach = MOUTH_REACH * banks.scale() * crate::gabor::NORM_IPD;
         let one = |i: usize, start: Vec2, normal: Option<Vec2>, fallback: Vec2| {
             let m = one_jet(i, start, normal, fallback);
             if i >= 14 && m.pos.distance(fallback) > reach {
-                let (pos, similarity) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
+                let (pos, similarity) =
+                    jet::locate_across(pyr, banks.bank(i), &self.reference[i], fallback, normal);
                 return Measured { pos, similarity };
             }
             m
@@ -1127,7 +1134,7 @@ impl FeatureTracks {
             });
         }
         let predicted = self.positions();
-        let ipd = bank.scale * crate::gabor::NORM_IPD;
+        let ipd = banks.scale() * crate::gabor::NORM_IPD;
         // Where along their end points' line the contour points sit, under the current
         // pose: the lips' middle stands out of the corners' depth (and a brow's middle
         // out of its ends'), so a turned head moves it towards the far end in the image
@@ -1182,7 +1189,7 @@ impl FeatureTracks {
             for i in [14usize, 18] {
                 let bunch = &self.corner_bunch[usize::from(i == 18)];
                 if let Some(m) = out[i].as_mut()
-                    && let Some((p, _)) = corner_by_bunch(pyr, bank, bunch, m.pos, u, ipd)
+                    && let Some((p, _)) = corner_by_bunch(pyr, banks.bank(i), bunch, m.pos, u, ipd)
                 {
                     m.pos = p;
                 }
@@ -1217,7 +1224,7 @@ impl FeatureTracks {
     pub fn update(
         &mut self,
         pyr: &Pyramid,
-        bank: &Bank,
+        banks: &PointBanks,
         measured: &[Option<Measured>; NUM_POINTS],
         accepted: &[bool; NUM_POINTS],
         inferred: &[Vec2; NUM_POINTS],
@@ -1230,18 +1237,18 @@ impl FeatureTracks {
             // An inferred point's patch is not the feature (it is covered or changed):
             // it is matched against its calibrated jet again next frame.
             self.last[i] = if accepted[i] {
-                jet::compute(pyr, bank, self.filters[i].pos)
+                jet::compute(pyr, banks.bank(i), self.filters[i].pos)
             } else {
                 self.reference[i]
             };
         }
     }
 
-    /// Take the last jets of the points `accepted` this frame again with another bank,
+    /// Take the last jets of the points `accepted` this frame again with other banks,
     /// at their current estimates (the others' last jet is their calibrated one).
-    pub fn retake_last(&mut self, pyr: &Pyramid, bank: &Bank, accepted: &[bool; NUM_POINTS]) {
+    pub fn retake_last(&mut self, pyr: &Pyramid, banks: &PointBanks, accepted: &[bool; NUM_POINTS]) {
         for i in (0..NUM_POINTS).filter(|&i| is_jet_point(i) && accepted[i]) {
-            self.last[i] = jet::compute(pyr, bank, self.filters[i].pos);
+            self.last[i] = jet::compute(pyr, banks.bank(i), self.filters[i].pos);
         }
     }
 
@@ -1324,6 +1331,60 @@ mod tests {
         // Without the pose the same search lands about 2 px off.
         assert!(lost.distance(c + shift) > 1.0, "the frontal bank found {lost}");
         assert!(posed.suits_posed(110.0, shape) && !flat.suits_posed(110.0, shape));
+    }
+
+    #[test]
+    fn a_point_bank_finds_a_patch_on_a_turned_surface_by_its_frontal_jet() {
+        use crate::surface::{self, TURN_STEP_DEG};
+        use facecast_protocol::Pose;
+        // A patch on a surface turned 30° outward (a brow's middle): at the frontal
+        // pose, where its jet is calibrated, it already shows foreshortened.
+        let turn = 4;
+        let local = facecast_protocol::pose::rotation(Pose {
+            yaw_deg: turn as f32 * TURN_STEP_DEG,
+            ..Pose::FRONTAL
+        });
+        let block = |m: glam::Mat3| glam::Mat2::from_cols(m.x_axis.truncate(), m.y_axis.truncate());
+        let c = Vec2::new(160.0, 120.0);
+        let frontal = posed_texture(block(local), Vec2::ZERO);
+        let reference = jet::compute(&frontal, &Bank::for_ipd(110.0), c);
+        let shift = Vec2::new(1.8, -1.3);
+        // The far side (its surface turns further away: 0.66 of its calibrated width, where
+        // the face's plane says 0.91) and the near side (1.15, a stretch).
+        for yaw in [25.0, -25.0] {
+            let r = facecast_protocol::pose::rotation(Pose {
+                yaw_deg: yaw,
+                pitch_deg: -8.0,
+                roll_deg: 6.0,
+            });
+            let image = posed_texture(block(r * local), shift);
+            let mut banks = PointBanks::default();
+            banks.pose(110.0, r, &[turn; NUM_POINTS], true);
+            let own = banks.bank(0);
+            assert_eq!(own.shape, Bank::posed(110.0, surface::shape(r, turn)).shape);
+            let plane = Bank::posed(110.0, surface::shape(r, 0));
+            let (found, s_own) = jet::locate(&image, own, &reference, c);
+            let (lost, s_plane) = jet::locate(&image, &plane, &reference, c);
+            assert!(
+                found.distance(c + shift) < 0.5,
+                "yaw {yaw}: found {found}, truth {}",
+                c + shift
+            );
+            assert!(s_own > 0.97, "yaw {yaw}: similarity {s_own}");
+            // The face's plane alone sees a patch of another width: it matches worse (0.956
+            // and 0.973 against 0.987 and 0.994), and on the far side lands 0.9 px off.
+            assert!(
+                s_plane < s_own - 0.015,
+                "yaw {yaw}: the plane's bank {s_plane} vs {s_own}"
+            );
+            let (e_own, e_plane) = (found.distance(c + shift), lost.distance(c + shift));
+            if yaw > 0.0 {
+                assert!(
+                    e_plane > 0.6 && e_plane > 2.0 * e_own,
+                    "yaw {yaw}: the plane's bank {e_plane} px off, its own {e_own}"
+                );
+            }
+        }
     }
 
     /// A dark band (a brow) on grey skin from x = 100 to 200 at y 96–104 (frame pixels).
@@ -1549,6 +1610,7 @@ mod tests {
         let a = Pattern::frontal(320.0, 220.0, 110.0);
         let cfg = FeatureConfig::default();
         let bank = Bank::for_ipd(110.0);
+        let banks = PointBanks::uniform(bank.clone());
         let pyr = pyramid(&a, 0);
         let mut tracks = FeatureTracks::start(&pyr, &bank, &a.points, ContourParams::of(&a.points), &cfg);
         let inward = (a.points[18] - a.points[14]).normalize();
@@ -1559,9 +1621,9 @@ mod tests {
         for k in 1..4 {
             let pyr = pyramid(&a, k);
             tracks.predict(1.0 / 30.0, &Similarity::IDENTITY);
-            let m = tracks.measure(&pyr, &bank, &a.points, &cfg);
+            let m = tracks.measure(&pyr, &banks, &a.points, &cfg);
             let inferred = tracks.positions();
-            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
+            tracks.update(&pyr, &banks, &m, &[true; NUM_POINTS], &inferred);
         }
         let p = tracks.positions()[14];
         assert!(p.distance(a.points[14]) < 1.5, "{p} vs {}", a.points[14]);
@@ -1572,6 +1634,7 @@ mod tests {
         let a = Pattern::frontal(320.0, 220.0, 110.0);
         let cfg = FeatureConfig::default();
         let bank = Bank::for_ipd(110.0);
+        let banks = PointBanks::uniform(bank.clone());
         let mut tracks = FeatureTracks::start(
             &pyramid(&a, 0),
             &bank,
@@ -1586,9 +1649,9 @@ mod tests {
             let pyr = pyramid(&face, k);
             tracks.predict(1.0 / 30.0, &Similarity::between(prev, face.pupils));
             let neutral = tracks.positions();
-            let m = tracks.measure(&pyr, &bank, &neutral, &cfg);
+            let m = tracks.measure(&pyr, &banks, &neutral, &cfg);
             let inferred = tracks.positions();
-            tracks.update(&pyr, &bank, &m, &[true; NUM_POINTS], &inferred);
+            tracks.update(&pyr, &banks, &m, &[true; NUM_POINTS], &inferred);
         }
         let pos = tracks.positions();
         for i in [0usize, 6, 7, 8, 9, 12, 13, 14, 18] {
