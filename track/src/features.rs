@@ -690,12 +690,19 @@ fn lip_edge(level: &crate::fields::Level, p: Vec2, n: Vec2, range: f32) -> Optio
 /// bunch search looks.
 const CORNER_BUNCH_REACH: f32 = 0.1;
 
+/// How many of the bunch's best-scoring jets a corner's search locates by phase. Of the
+/// 80, about 19 score within the consensus's window on `default`, and locating them was
+/// most of a tracking frame's cost (`facecast bench`: 1.35 ms a frame with all, 1.09 ms
+/// with the best 8; `default`'s contour 1.73 → 1.76 px and its expression frames 2.21 →
+/// 2.28 px in the survey with the camera known).
+const CORNER_BUNCH_REFINED: usize = 8;
+
 /// A mouth corner looked for along the lips (the unit vector `along`) from `at` with a
 /// bunch of corner jets (the training faces' neutral and expressive ones): the image's
 /// jets are taken at 1 px steps along the lips within [`CORNER_BUNCH_REACH`] (across, the
 /// measurement stands), each bunch jet's best place among them is refined by a parabola
 /// through its neighbours' scores (phase similarity less the detection's prior), the jets
-/// scoring within twice [`DETECT_CONSENSUS`] of the best are located by phase displacement
+/// scoring within twice [`DETECT_CONSENSUS`] of the best (at most [`CORNER_BUNCH_REFINED`]) are located by phase displacement
 /// from there, along the lips only, and the places of those within [`DETECT_CONSENSUS`] of
 /// the best are averaged, as in [`detect`]. (Locating every bunch jet from three starts
 /// found the same places, `default`'s corners within 0.05 px, at about ten times the cost;
@@ -711,9 +718,8 @@ pub fn corner_by_bunch(
 ) -> Option<(Vec2, f32)> {
     let reach = CORNER_BUNCH_REACH * ipd;
     let n = reach.floor().max(1.0) as i32;
-    let samples: Vec<Jet> = (-n..=n)
-        .map(|t| jet::compute(pyr, bank, at + t as f32 * along))
-        .collect();
+    let places: Vec<Vec2> = (-n..=n).map(|t| at + t as f32 * along).collect();
+    let samples = jet::compute_many(pyr, bank, &places);
     let mut found: Vec<(f32, Vec2)> = Vec::with_capacity(bunch.len());
     for j in bunch {
         let score: Vec<f32> = samples
@@ -741,11 +747,17 @@ pub fn corner_by_bunch(
     }
     // The sampled phase similarity is coarse (its finest band turns over 4 px); the jets
     // near the best are located by phase displacement from their sampled place.
+    // At most the best `CORNER_BUNCH_REFINED` of them: locating is most of the search's
+    // cost, and the consensus comes from the best few.
     let coarse = found.iter().map(|f| f.0).fold(f32::MIN, f32::max);
-    let found: Vec<(f32, Vec2)> = bunch
+    let mut order: Vec<usize> = (0..found.len())
+        .filter(|&k| found[k].0 >= coarse - 2.0 * DETECT_CONSENSUS)
+        .collect();
+    order.sort_by(|&a, &b| found[b].0.total_cmp(&found[a].0));
+    order.truncate(CORNER_BUNCH_REFINED);
+    let found: Vec<(f32, Vec2)> = order
         .iter()
-        .zip(&found)
-        .filter(|(_, f)| f.0 >= coarse - 2.0 * DETECT_CONSENSUS)
+        .map(|&k| (&bunch[k], &found[k]))
         .filter_map(|(j, f)| {
             let (p, s) = jet::locate_phase(pyr, bank, j, f.1, Some(along));
             let d = p.distance(at);

@@ -9,7 +9,7 @@ use glam::Vec2;
 use serde::{Deserialize, Serialize};
 
 use crate::fields::Pyramid;
-use crate::gabor::{Bank, JET_LEN, ORIENTATIONS};
+use crate::gabor::{Band, Bank, JET_LEN, ORIENTATIONS};
 
 /// The 18 complex coefficients at one point, band-major (fine band first).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -104,39 +104,87 @@ impl Jet {
 pub fn compute_bands(pyr: &Pyramid, bank: &Bank, p: Vec2, bands: std::ops::Range<usize>, jet: &mut Jet) {
     for b in bands {
         let band = &bank.bands[b];
-        let level = &pyr.levels[band.level];
-        let (ci, cj) = level.nearest(p.x, p.y);
-        let r = band.radius;
-        let n = (2 * r + 1) as usize;
-        let (mut re, mut im) = ([0f32; ORIENTATIONS], [0f32; ORIENTATIONS]);
-        let (w, h) = (level.width as isize, level.height as isize);
-        let inside = ci - r >= 0 && cj - r >= 0 && ci + r < w && cj + r < h;
-        for v in 0..n {
-            let y = cj - r + v as isize;
-            for u in 0..n {
-                let x = ci - r + u as isize;
-                let px = if inside {
-                    level.data[(y * w + x) as usize]
-                } else {
-                    level.data[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize]
-                };
-                let t = v * n + u;
-                let (kr, ki) = (&band.re[t], &band.im[t]);
-                for o in 0..ORIENTATIONS {
-                    re[o] += px * kr[o];
-                    im[o] += px * ki[o];
-                }
+        let (ci, cj) = pyr.levels[band.level].nearest(p.x, p.y);
+        let raw = raw_band(pyr, band, ci, cj);
+        turn_into(pyr, band, b, ci, cj, raw, p, jet);
+    }
+}
+
+/// The dot products of `band`'s six kernels with its pyramid level at pixel `(ci, cj)`
+/// (edge pixels repeated beyond the border).
+fn raw_band(pyr: &Pyramid, band: &Band, ci: isize, cj: isize) -> ([f32; ORIENTATIONS], [f32; ORIENTATIONS]) {
+    let level = &pyr.levels[band.level];
+    let r = band.radius;
+    let n = (2 * r + 1) as usize;
+    let (mut re, mut im) = ([0f32; ORIENTATIONS], [0f32; ORIENTATIONS]);
+    let (w, h) = (level.width as isize, level.height as isize);
+    let inside = ci - r >= 0 && cj - r >= 0 && ci + r < w && cj + r < h;
+    for v in 0..n {
+        let y = cj - r + v as isize;
+        for u in 0..n {
+            let x = ci - r + u as isize;
+            let px = if inside {
+                level.data[(y * w + x) as usize]
+            } else {
+                level.data[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize]
+            };
+            let t = v * n + u;
+            let (kr, ki) = (&band.re[t], &band.im[t]);
+            for o in 0..ORIENTATIONS {
+                re[o] += px * kr[o];
+                im[o] += px * ki[o];
             }
         }
-        let (fx, fy) = level.to_frame(ci, cj);
-        let d = p - Vec2::new(fx, fy);
-        for o in 0..ORIENTATIONS {
-            let (s, c) = band.k[o].dot(d).sin_cos();
-            let j = b * ORIENTATIONS + o;
-            jet.re[j] = re[o] * c - im[o] * s;
-            jet.im[j] = re[o] * s + im[o] * c;
+    }
+    (re, im)
+}
+
+/// Band `b`'s coefficients of `jet` at frame point `p` from the dot products `raw` at
+/// the level pixel `(ci, cj)` nearest it: the phases turned by the sub-pixel remainder.
+#[allow(clippy::too_many_arguments)]
+fn turn_into(
+    pyr: &Pyramid,
+    band: &Band,
+    b: usize,
+    ci: isize,
+    cj: isize,
+    raw: ([f32; ORIENTATIONS], [f32; ORIENTATIONS]),
+    p: Vec2,
+    jet: &mut Jet,
+) {
+    let (fx, fy) = pyr.levels[band.level].to_frame(ci, cj);
+    let d = p - Vec2::new(fx, fy);
+    let (re, im) = raw;
+    for o in 0..ORIENTATIONS {
+        let (s, c) = band.k[o].dot(d).sin_cos();
+        let j = b * ORIENTATIONS + o;
+        jet.re[j] = re[o] * c - im[o] * s;
+        jet.im[j] = re[o] * s + im[o] * c;
+    }
+}
+
+/// The jets at many frame points close together (a search along a line at 1 px steps):
+/// the same as [`compute`] at each, but a coarse band's dot products are taken once per
+/// pyramid pixel, which several neighbouring points share (the π/8 band's level pixel
+/// spans 8 frame pixels), and only the phases differ.
+pub fn compute_many(pyr: &Pyramid, bank: &Bank, points: &[Vec2]) -> Vec<Jet> {
+    let mut out = vec![Jet::default(); points.len()];
+    for (b, band) in bank.bands.iter().enumerate() {
+        let mut cache: Vec<((isize, isize), ([f32; ORIENTATIONS], [f32; ORIENTATIONS]))> = Vec::new();
+        for (p, jet) in points.iter().zip(&mut out) {
+            let key = pyr.levels[band.level].nearest(p.x, p.y);
+            let raw = match cache.iter().find(|(k, _)| *k == key) {
+                Some((_, raw)) => *raw,
+                None => {
+                    let raw = raw_band(pyr, band, key.0, key.1);
+                    cache.push((key, raw));
+                    raw
+                }
+            };
+            turn_into(pyr, band, b, key.0, key.1, raw, *p, jet);
         }
     }
+    out
 }
 
 /// The whole jet at frame point `p`.
@@ -241,6 +289,29 @@ mod tests {
         let mut pyr = Pyramid::default();
         pyr.build(&fields);
         pyr
+    }
+
+    #[test]
+    fn jets_along_a_line_are_the_jets_of_each_point() {
+        let a = Pattern::frontal(320.0, 220.0, 110.0);
+        let pa = pyramid(&a, 1);
+        let bank = Bank::for_ipd(110.0);
+        let along = Vec2::new(0.96, 0.28);
+        let places: Vec<Vec2> = (-11..=11).map(|t| a.points[14] + t as f32 * along).collect();
+        let many = compute_many(&pa, &bank, &places);
+        for (p, j) in places.iter().zip(&many) {
+            let one = compute(&pa, &bank, *p);
+            for k in 0..JET_LEN {
+                assert!(
+                    (one.re[k] - j.re[k]).abs() <= 1e-4 * (1.0 + one.re[k].abs()),
+                    "{p}: {k}"
+                );
+                assert!(
+                    (one.im[k] - j.im[k]).abs() <= 1e-4 * (1.0 + one.im[k].abs()),
+                    "{p}: {k}"
+                );
+            }
+        }
     }
 
     #[test]
