@@ -84,7 +84,7 @@ fn bench(c: &mut Criterion) {
         pitch_deg: -5.0,
         yaw_deg: 20.0,
     });
-    let shape = glam::Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
+    let shape = facecast_track::surface::shape(r, 0);
     g.bench_function("posed_bank", |b| b.iter(|| Bank::posed(110.0, shape)));
     // The 20 jet points' banks of a calibrated face turning (one per surface turn in
     // use, 9 on the learned depth pattern), every one rebuilt: the two poses alternate,

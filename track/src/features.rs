@@ -691,10 +691,12 @@ fn lip_edge(level: &crate::fields::Level, p: Vec2, n: Vec2, range: f32) -> Optio
 const CORNER_BUNCH_REACH: f32 = 0.1;
 
 /// How many of the bunch's best-scoring jets a corner's search locates by phase. Of the
-/// 80, about 19 score within the consensus's window on `default`, and locating them was
-/// most of a tracking frame's cost (`facecast bench`: 1.35 ms a frame with all, 1.09 ms
-/// with the best 8; `default`'s contour 1.73 → 1.76 px and its expression frames 2.21 →
-/// 2.28 px in the survey with the camera known).
+/// 80, 19 on average score within the consensus's window (counted over the survey with a
+/// temporary print), and locating them was three quarters of the search's cost (`perf
+/// record --call-graph dwarf` on `facecast bench`). With the best 8, and the sampled jets sharing their dot products
+/// ([`jet::compute_many`]), `facecast bench` tracks a frame in 1.09 ms instead of 1.35;
+/// `default`'s contour 1.73 → 1.76 px and its expression frames 2.21 → 2.28 px in the
+/// survey with the camera known.
 const CORNER_BUNCH_REFINED: usize = 8;
 
 /// A mouth corner looked for along the lips (the unit vector `along`) from `at` with a
@@ -1323,7 +1325,7 @@ mod tests {
             pitch_deg: 0.0,
             yaw_deg: 30.0,
         });
-        let shape = glam::Mat2::from_cols(r.x_axis.truncate(), r.y_axis.truncate());
+        let shape = crate::surface::shape(r, 0);
         let shift = Vec2::new(2.6, -1.7);
         let turned = posed_texture(shape, shift);
         let posed = Bank::posed(110.0, shape);

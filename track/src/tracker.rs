@@ -191,12 +191,12 @@ const ACQUIRE: [usize; 6] = [6, 7, 8, 9, 12, 13];
 const UNSEEN_CORNER_WEIGHT: f32 = 0.1;
 const STEADY: [usize; 6] = [0, 2, 3, 5, 12, 13];
 
-/// Weight of each point in the pose fit: eye corners and nostrils move only with the
-/// head; brow ends and mouth corners less so; contour points and pupils not at all.
 /// The largest difference between the two eyes' gaze angles, degrees, at which a face's
 /// first frame is taken as looking straight ahead ([`gaze::pupils_ahead`]).
 const CONJUGATE_DEG: f32 = 5.0;
 
+/// Weight of each point in the pose fit: eye corners and nostrils move only with the
+/// head; brow ends and mouth corners less so; contour points and pupils not at all.
 const POSE_WEIGHTS: [f32; NUM_POINTS] = [
     0.5, 0.1, 0.5, 0.5, 0.1, 0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.3, 0.05, 0.05, 0.05, 0.3, 0.05,
     0.05, 0.05,
