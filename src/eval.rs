@@ -189,13 +189,20 @@ pub struct ApSummary {
     pub expressive_per_region: BTreeMap<String, f64>,
     /// The baseline per region over the expressive frames.
     pub expressive_baseline_per_region: BTreeMap<String, f64>,
+    /// Point scores of the points the expression moves, on expressive frames.
+    pub moved_points: usize,
+    /// Mean over those.
+    pub moved_iod_mean: f64,
+    /// The neutral avatar's over those.
+    pub moved_baseline_iod_mean: f64,
 }
 
 impl ApSummary {
     /// Pool reports (epochs, scripts), each weighted by its scored points (the per
     /// region means by the report's points too, as the receiver's report does not
-    /// count per region), its expressive figures by expressive frames and its
-    /// expressive per-region means by expressive points.
+    /// count per region), its expressive figures by expressive frames, its
+    /// expressive per-region means by expressive points and its moved points' means
+    /// by moved points.
     fn pool<'a>(reports: impl IntoIterator<Item = &'a ApErrorReport>) -> ApSummary {
         let mut s = ApSummary::default();
         let mut region = RegionSums::new();
@@ -221,6 +228,10 @@ impl ApSummary {
                 &r.expressive_baseline_per_region,
                 r.expressive_points as f64,
             );
+            let wm = r.moved_points as f64;
+            s.moved_points += r.moved_points;
+            s.moved_iod_mean += r.moved_iod_mean * wm;
+            s.moved_baseline_iod_mean += r.moved_baseline_iod_mean * wm;
         }
         let n = s.points.max(1) as f64;
         s.ap_error_iod_mean /= n;
@@ -228,6 +239,9 @@ impl ApSummary {
         let ne = s.expressive_frames.max(1) as f64;
         s.expressive_iod_mean /= ne;
         s.expressive_baseline_iod_mean /= ne;
+        let nm = s.moved_points.max(1) as f64;
+        s.moved_iod_mean /= nm;
+        s.moved_baseline_iod_mean /= nm;
         (s.per_region, s.baseline_per_region) = region_means(region);
         (s.expressive_per_region, s.expressive_baseline_per_region) = region_means(ex_region);
         s
@@ -373,6 +387,16 @@ pub struct ApExpressive {
     pub true_points_iod_mean: f64,
     /// The neutral avatar on the true points' frames.
     pub true_points_baseline_iod_mean: f64,
+    /// On the same frames, only the points the expression moves (more than 5 % of
+    /// the inter-pupil distance from neutral, as issue 4 scores the tracker against
+    /// its baseline): with the tracked points.
+    pub tracked_moved_iod_mean: f64,
+    /// The neutral avatar on those.
+    pub tracked_moved_baseline_iod_mean: f64,
+    /// The moved points with the simulator's true 2D points.
+    pub true_points_moved_iod_mean: f64,
+    /// The neutral avatar on those.
+    pub true_points_moved_baseline_iod_mean: f64,
 }
 
 /// [`EvalReport`]'s AP figures on each frame's own APs, before the concealment.
@@ -392,6 +416,10 @@ fn expressive_of(tracked: &ApSummary, truep: &ApSummary) -> ApExpressive {
         tracked_baseline_iod_mean: tracked.expressive_baseline_iod_mean,
         true_points_iod_mean: truep.expressive_iod_mean,
         true_points_baseline_iod_mean: truep.expressive_baseline_iod_mean,
+        tracked_moved_iod_mean: tracked.moved_iod_mean,
+        tracked_moved_baseline_iod_mean: tracked.moved_baseline_iod_mean,
+        true_points_moved_iod_mean: truep.moved_iod_mean,
+        true_points_moved_baseline_iod_mean: truep.moved_baseline_iod_mean,
     }
 }
 
@@ -917,6 +945,9 @@ fn pool_summaries<'a>(s: impl Iterator<Item = &'a ApSummary>) -> ApSummary {
             expressive_points: a.expressive_points,
             expressive_per_region: a.expressive_per_region.clone(),
             expressive_baseline_per_region: a.expressive_baseline_per_region.clone(),
+            moved_points: a.moved_points,
+            moved_iod_mean: a.moved_iod_mean,
+            moved_baseline_iod_mean: a.moved_baseline_iod_mean,
         })
         .collect();
     ApSummary::pool(&as_reports)
@@ -927,11 +958,11 @@ impl std::fmt::Display for EvalReport {
         writeln!(
             f,
             "| script | frames | all px (before codec) | fixed px | contour px | p95 px | invalid | expr: tracker / baseline px | \
-             pose rms r/p/y ° | eye-open MAE | gaze rms ° | closures missed | false faces | re-acq max | AP tracked / true / baseline %iod | AP expr: tracked / true / baseline %iod |"
+             pose rms r/p/y ° | eye-open MAE | gaze rms ° | closures missed | false faces | re-acq max | AP tracked / true / baseline %iod | AP expr: tracked / true / baseline %iod | AP expr, moved points: tracked / true / baseline %iod |"
         )?;
         writeln!(
             f,
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         )?;
         for s in &self.scripts {
             let expr = if s.expressive_frames > 0 {
@@ -942,7 +973,7 @@ impl std::fmt::Display for EvalReport {
             let reacq = s.reacquire_frames_max.map_or("–".into(), |k| k.to_string());
             writeln!(
                 f,
-                "| {} | {} | {:.2} ({:.2}) | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} of {} | {} | {}{} | {:.2} / {:.2} / {:.2} | {} |",
+                "| {} | {} | {:.2} ({:.2}) | {:.2} | {:.2} | {:.2} | {:.1} % | {} | {:.2}/{:.2}/{:.2} | {:.3} | {:.2} | {} of {} | {} | {}{} | {:.2} / {:.2} / {:.2} | {} | {} |",
                 s.script,
                 s.frames,
                 s.point_error_px_mean,
@@ -975,6 +1006,16 @@ impl std::fmt::Display for EvalReport {
                         s.ap_tracked.expressive_iod_mean * 100.0,
                         s.ap_true_points.expressive_iod_mean * 100.0,
                         s.ap_tracked.expressive_baseline_iod_mean * 100.0
+                    )
+                } else {
+                    "–".into()
+                },
+                if s.ap_tracked.moved_points > 0 {
+                    format!(
+                        "{:.2} / {:.2} / {:.2}",
+                        s.ap_tracked.moved_iod_mean * 100.0,
+                        s.ap_true_points.moved_iod_mean * 100.0,
+                        s.ap_tracked.moved_baseline_iod_mean * 100.0
                     )
                 } else {
                     "–".into()
@@ -1020,6 +1061,19 @@ impl std::fmt::Display for EvalReport {
             e.true_points_iod_mean,
             e.true_points_baseline_iod_mean,
             ratio(e.true_points_baseline_iod_mean, e.true_points_iod_mean)
+        )?;
+        writeln!(
+            f,
+            "  on the points the expression moves (> 5 % of the ipd): AP tracked {:.4} (neutral avatar {:.4}, {:.2}x), true points {:.4} (neutral avatar {:.4}, {:.2}x)",
+            e.tracked_moved_iod_mean,
+            e.tracked_moved_baseline_iod_mean,
+            ratio(e.tracked_moved_baseline_iod_mean, e.tracked_moved_iod_mean),
+            e.true_points_moved_iod_mean,
+            e.true_points_moved_baseline_iod_mean,
+            ratio(
+                e.true_points_moved_baseline_iod_mean,
+                e.true_points_moved_iod_mean
+            )
         )?;
         let b = &self.ap_before_concealment;
         let be = &b.ap_expressive;

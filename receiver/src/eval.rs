@@ -91,6 +91,16 @@ pub struct ApErrorReport {
     pub expressive_per_region: BTreeMap<String, f64>,
     /// The baseline per region over the expressive frames.
     pub expressive_baseline_per_region: BTreeMap<String, f64>,
+    /// Point scores on the expressive frames of the points the expression moves: more
+    /// than [`EvalConfig::expressive_iod`] from neutral, the rule issue 4 scores the
+    /// tracker's baseline by. The points that stay put are left out here, so that the
+    /// neutral avatar's free score on them does not hide whether the avatar shows the
+    /// expression; [`ApErrorReport::expressive_iod_mean`] keeps every point.
+    pub moved_points: usize,
+    /// Mean error over those point scores.
+    pub moved_iod_mean: f64,
+    /// The neutral avatar's mean over them (each more than `expressive_iod`).
+    pub moved_baseline_iod_mean: f64,
 }
 
 /// The snake_case name of a feature region, as reports spell it.
@@ -411,6 +421,7 @@ pub fn ap_error_of_aps(
     let mut regions: BTreeMap<&'static str, (f64, f64, usize)> = BTreeMap::new();
     let mut ex_regions: BTreeMap<&'static str, (f64, f64, usize)> = BTreeMap::new();
     let (mut ex_sum, mut ex_base, mut ex_n) = (0.0f64, 0.0f64, 0usize);
+    let (mut mv_sum, mut mv_base) = (0.0f64, 0.0f64);
     let mut report = ApErrorReport::default();
     let mut any_face = false;
     for aps in frames {
@@ -434,9 +445,8 @@ pub fn ap_error_of_aps(
         let to_mm = ipd as f32 / aps.calib_ipd;
         let visible = rec.valid.unwrap_or([true; NUM_POINTS]);
         let truth_d: [Vec3; NUM_POINTS] = std::array::from_fn(|i| front[i] - neutral[i]);
-        let expressive = truth_d
-            .iter()
-            .any(|d| d.length() as f64 > cfg.expressive_iod as f64 * ipd);
+        let moves = |d: &Vec3| d.length() as f64 > cfg.expressive_iod as f64 * ipd;
+        let expressive = truth_d.iter().any(moves);
         let (mut f_sum, mut f_base, mut f_n) = (0.0f64, 0.0f64, 0usize);
         for i in 0..NUM_POINTS {
             if !(visible[i] && aps.valid[i]) {
@@ -457,6 +467,11 @@ pub fn ap_error_of_aps(
             add(&mut regions);
             if expressive {
                 add(&mut ex_regions);
+            }
+            if moves(&truth_d[i]) {
+                mv_sum += err;
+                mv_base += b;
+                report.moved_points += 1;
             }
         }
         if f_n == 0 {
@@ -496,6 +511,9 @@ pub fn ap_error_of_aps(
     report.expressive_frames = ex_n;
     report.expressive_iod_mean = ex_sum / ex_n.max(1) as f64;
     report.expressive_baseline_iod_mean = ex_base / ex_n.max(1) as f64;
+    let nm = report.moved_points.max(1) as f64;
+    report.moved_iod_mean = mv_sum / nm;
+    report.moved_baseline_iod_mean = mv_base / nm;
     Ok(report)
 }
 
@@ -592,6 +610,31 @@ mod tests {
         assert!((r.baseline_iod_mean - 0.1 / 22.0).abs() < 1e-5, "{r:?}");
         assert_eq!(r.expressive_frames, 1);
         assert!(r.per_region["mouth"] < 1e-5 && r.baseline_per_region["mouth"] > 0.01);
+        assert_eq!(r.moved_points, 1, "only the lower lip moves");
+        assert!((r.moved_baseline_iod_mean - 0.1).abs() < 1e-5, "{r:?}");
+    }
+
+    #[test]
+    fn the_moved_points_score_leaves_out_the_points_that_stay() {
+        // A tracker that gets the jaw right but puts a resting eye corner 2 mm off:
+        // every point's mean counts the corner, the moved points' does not.
+        let rec = truth(Pose::FRONTAL, 6.3);
+        let calib = calibration_from_truth(&rec, 1).unwrap();
+        let mut frames = params_from_truth(std::slice::from_ref(&rec), &calib).unwrap();
+        let corner = PointId::RightEyeOuter.index();
+        frames[0].points[corner][0] += 2.0 * 1.8;
+        let r = ap_error(&frames, &calib, &[rec], &EvalConfig::default()).unwrap();
+        assert!(r.expressive_iod_mean > 0.02 / 22.0, "{r:?}");
+        assert!(r.moved_iod_mean < 1e-4, "{r:?}");
+        // And a jaw the tracker missed counts in full.
+        let rec = truth(Pose::FRONTAL, 6.3);
+        let still = truth(Pose::FRONTAL, 0.0);
+        let frames = params_from_truth(std::slice::from_ref(&still), &calib).unwrap();
+        let r = ap_error(&frames, &calib, &[rec], &EvalConfig::default()).unwrap();
+        assert!(
+            (r.moved_iod_mean - r.moved_baseline_iod_mean).abs() < 1e-4,
+            "{r:?}"
+        );
     }
 
     #[test]
