@@ -415,7 +415,9 @@ fn expressions() {
 
 #[test]
 fn gaze() {
-    // Every issue threshold: fixed 0.98, contour 1.06, p95 2.17 (0.95, 1.00, 2.08 before a
+    // Every issue threshold: fixed 0.98, contour 0.82, p95 2.13 (1.13, 2.21 before the
+    // brows' middles were calibrated onto their band's middle, `features::brow_middle_on_band`:
+    // the jets put them 2 px off; 0.95, 1.00, 2.08 before a
     // closed mouth's corners were placed along the lips by the corners' bunch: this
     // subject's neutral corners 0.9 px outward of where its own jets put them), pose ≤ 1.01°, eye-open
     // 0.069, gaze 2.78 (2.47 with the 12 mm eyeball, whose overshoot offset the pose's
@@ -524,8 +526,11 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 1.58, contour 2.04, p95 5.04, pitch / yaw rms 2.35 / 2.77 by weak
-    // perspective (0.85 / 0.69 through the pinhole), gaze 2.83; before each point's
+    // CURRENT: fixed 1.57, contour 1.72, p95 4.78, pitch / yaw rms 2.41 / 2.69 by weak
+    // perspective (0.97 / 0.74 through the pinhole), gaze 2.88 (contour 1.99 before the
+    // brows' middles were calibrated along the brow between the fade-moved ends and onto
+    // their band's middle, `features::brow_middle_on_band`: 3 px toward the nose); 1.58,
+    // 2.04, 5.04, 2.35 / 2.77 (0.85 / 0.69), gaze 2.83 before that; before each point's
     // kernels followed its own surface's turn (`surface`: a brow's outer end sits on a
     // surface turned 45° at the frontal pose, foreshortened by cos(θ + φ) / cos φ, not
     // cos θ) 1.72, 2.20, 6.03, 2.38 / 2.72 (0.82 / 0.72), gaze 3.18; before the kernels
@@ -543,7 +548,7 @@ fn head_motion() {
         "head_motion.toml",
         Bounds {
             fixed: 2.05,
-            contour: 2.65,
+            contour: 2.25,
             p95: 6.6,
             pose: 3.5,
             gaze: 3.7,
@@ -554,7 +559,9 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.08, contour 1.82, p95 4.48; gaze 1.42 meets the issue (3.45
+    // CURRENT: fixed 1.04, contour 1.55, p95 3.63 (1.04, 1.87, 4.40 before the brows'
+    // middles were calibrated onto their band's middle between the fade-moved ends,
+    // `features::brow_middle_on_band`: the jets put them 3 px low); gaze 1.44 meets the issue (3.45
     // before the pupils of a face not yet calibrated were taken as looking straight
     // ahead, `gaze::pupils_ahead`: the second entry's 20 frames read 6–9° off through
     // the generic layout's pupils; 4.30 with the 12 mm eyeball); eye-open 0.011 meets the
@@ -570,8 +577,8 @@ fn leave_frame() {
         "leave_frame.toml",
         Bounds {
             fixed: 1.4,
-            contour: 2.3,
-            p95: 5.8,
+            contour: 2.0,
+            p95: 4.7,
             pose: 4.3,
             missed: 8,
             ..ISSUE

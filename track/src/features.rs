@@ -133,6 +133,112 @@ pub fn brow_fade_end(
         .then(|| outer + BROW_FADE_WEIGHT * along * dir)
 }
 
+/// How far across the brow (inter-pupil distances, either side) its band's middle is
+/// looked for: a band 5–11 mm thick with its ramps, from a start up to 4 px off
+/// (`brow_band` test on the training subjects: the same middle from every start).
+const BROW_BAND_REACH: f32 = 0.18;
+
+/// The least depth of a brow band against the skin, grey levels.
+const BROW_BAND_MIN_DEPTH: f32 = 5.0;
+
+/// How far below the true brow middle the band's middle reads on the training subjects,
+/// inter-pupil distances (`cargo test --release -p facecast-sender --test brow_band --
+/// --ignored --nocapture`: +0.0031, sd 0.0028 over their 20 brows).
+const BROW_BAND_BELOW: f32 = 0.0031;
+
+/// How far (inter-pupil distances) the band's middle must be from where the jets put a
+/// brow's middle for it to count: three times its spread on the training subjects
+/// (0.0028, [`BROW_BAND_BELOW`]); nearer, the jets' own place is as good.
+const BROW_BAND_GATE: f32 = 0.0084;
+
+/// A brow's middle `mid` put across the brow (the normal of its ends' line `a` → `b`)
+/// onto its dark band's middle ([`brow_band_centre`]) when the two are further apart
+/// than [`BROW_BAND_GATE`]; along the brow it stays. `None` when the band does not show
+/// or agrees with `mid`.
+///
+/// Why: a brow middle is a contour point whose place across the brow the bunch's jets
+/// give as other faces' brows have it, and brows differ in thickness (5.5–11 mm): on the
+/// shipped scripts the jets put it up to 3 px off at calibration, and the calibrated
+/// layout and jets kept that for the whole script.
+pub fn brow_middle_on_band(pyr: &Pyramid, mid: Vec2, a: Vec2, b: Vec2, ipd: f32) -> Option<Vec2> {
+    let n = (b - a).normalize_or_zero().perp();
+    if n == Vec2::ZERO || !ipd.is_finite() || ipd <= 0.0 {
+        return None;
+    }
+    let t = brow_band_centre(&pyr.levels[0], mid, n, BROW_BAND_REACH * ipd, BROW_BAND_MIN_DEPTH)?
+        - BROW_BAND_BELOW * ipd;
+    (t.abs() > BROW_BAND_GATE * ipd).then(|| mid + t * n)
+}
+
+/// Half the span of the second difference that finds a brow band's knees, frame pixels.
+const BROW_KNEE_SPAN: f32 = 2.0;
+
+/// Where the middle of a brow's dark band is across the brow near `p`, as an offset
+/// along the unit normal `n` (frame pixels): the midpoint of the band's two knees, where
+/// the dark field's profile across the brow (averaged over 9 px along it) turns from a
+/// ramp into the band's flat bottom, each the largest upward bend (second difference
+/// over [`BROW_KNEE_SPAN`]) on its side of the band within `range` frame pixels. `None`
+/// when the band does not show: shallower than `min_depth` grey levels, or a knee at the
+/// range's end.
+///
+/// Why the knees and not the band's half-depth edges: the brow's albedo is flat between
+/// its top and bottom rows, and its landmark is on the middle row, but above it the
+/// albedo blends into the forehead over a long ramp and below into the lid over a short
+/// one, so half-depth edges sit 2–5 px high.
+pub fn brow_band_centre(
+    level: &crate::fields::Level,
+    p: Vec2,
+    n: Vec2,
+    range: f32,
+    min_depth: f32,
+) -> Option<f32> {
+    let u = n.perp();
+    const STEP: f32 = 0.5;
+    let steps = (range / STEP).ceil() as i32;
+    let profile = |t: f32| {
+        (-4..=4)
+            .map(|a| crate::mouth::sample(level, p + t * n + a as f32 * u))
+            .sum::<f32>()
+            / 9.0
+    };
+    let ts: Vec<f32> = (-steps..=steps).map(|k| k as f32 * STEP).collect();
+    let prof: Vec<f32> = ts.iter().map(|&t| profile(t)).collect();
+    let (vmin, vmax) = prof
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    if vmax - vmin < min_depth {
+        return None;
+    }
+    // Split the profile at the middle of its dark part (below half depth) that holds
+    // the darkest point nearest `p`.
+    let half = vmin + 0.5 * (vmax - vmin);
+    let kmin = (0..prof.len())
+        .filter(|&k| prof[k] <= vmin + 0.1 * (vmax - vmin))
+        .min_by(|&a, &b| (a as i32 - steps).abs().cmp(&(b as i32 - steps).abs()))?;
+    let top = (0..kmin).rev().find(|&k| prof[k] > half)?;
+    let bottom = (kmin..prof.len()).find(|&k| prof[k] > half)?;
+    let split = (top + bottom) / 2;
+    let bend = |t: f32| profile(t + BROW_KNEE_SPAN) - 2.0 * profile(t) + profile(t - BROW_KNEE_SPAN);
+    let g: Vec<f32> = ts.iter().map(|&t| bend(t)).collect();
+    let knee = |lo: usize, hi: usize| -> Option<f32> {
+        let (k, &b) = g[lo..=hi].iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+        let k = k + lo;
+        if b <= 0.0 || k == 0 || k == g.len() - 1 {
+            return None;
+        }
+        let (a, c) = (g[k - 1], g[k + 1]);
+        let den = a - 2.0 * b + c;
+        let frac = if den < 0.0 {
+            (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        Some(ts[k] + frac * STEP)
+    };
+    let (upper, lower) = (knee(top, split)?, knee(split, bottom)?);
+    Some(0.5 * (upper + lower))
+}
+
 /// Where the dark line between the lips runs across the mouth near a corner: its
 /// offset (frame pixels, positive down the face) from `corner`, measured at
 /// [`LIP_LINE_AT`] of the way from the corner towards `other` (the other corner), each
@@ -1501,6 +1607,59 @@ mod tests {
         let (p, _) = corner_by_bunch(&drawn_mouth(100, 220, 0), &bank, &bunch, at, along, ipd).unwrap();
         assert!(p.distance(at) < 2.0, "{p}");
         assert_eq!(corner_by_bunch(&smile, &bank, &[], at, along, ipd), None);
+    }
+
+    /// A brow band as the face model shades one: flat (grey 60) over frame rows 96–106,
+    /// blending into the skin (160) over 16 rows above and 4 below.
+    fn shaded_brow() -> Pyramid {
+        pyramid_of(320, 240, |x, y| {
+            let y = y as f32;
+            let g = if !(60..260).contains(&x) {
+                160.0
+            } else if y < 80.0 || y > 110.0 {
+                160.0
+            } else if y < 96.0 {
+                160.0 - 100.0 * (y - 80.0) / 16.0
+            } else if y <= 106.0 {
+                60.0
+            } else {
+                60.0 + 100.0 * (y - 106.0) / 4.0
+            };
+            g as u8
+        })
+    }
+
+    #[test]
+    fn a_brow_middle_goes_onto_its_band_middle_between_the_knees() {
+        let pyr = shaded_brow();
+        let ipd = 110.0;
+        let n = Vec2::Y;
+        // Half-depth edges are at rows 88 and 108, their midpoint 98; the band's flat
+        // part, where the brow's own albedo is, has its middle at 101.
+        for start in [97.0f32, 101.0, 105.0] {
+            let t = brow_band_centre(&pyr.levels[0], Vec2::new(160.0, start), n, 0.18 * ipd, 5.0)
+                .expect("a band in reach");
+            assert!(
+                (start + t - 101.0).abs() < 1.0,
+                "from {start}: the band's middle at {}",
+                start + t
+            );
+        }
+        // A middle the jets put 3 px high moves onto the band; one on it stays.
+        let (a, b) = (Vec2::new(80.0, 101.0), Vec2::new(240.0, 101.0));
+        let moved = brow_middle_on_band(&pyr, Vec2::new(160.0, 98.0), a, b, ipd).expect("moved");
+        assert!((moved.x - 160.0).abs() < 1e-3, "along the brow it stays: {moved}");
+        assert!((moved.y - 101.0 + BROW_BAND_BELOW * ipd).abs() < 1.0, "{moved}");
+        assert_eq!(
+            brow_middle_on_band(&pyr, Vec2::new(160.0, 100.9), a, b, ipd),
+            None
+        );
+        // No band, no move.
+        let flat = pyramid_of(320, 240, |_, _| 150);
+        assert_eq!(
+            brow_band_centre(&flat.levels[0], Vec2::new(160.0, 100.0), n, 20.0, 5.0),
+            None
+        );
     }
 
     #[test]

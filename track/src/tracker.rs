@@ -991,6 +991,18 @@ impl Tracker {
                         points[o] = p;
                     }
                 }
+                // The brows' middles: along the brow at the face's place between its ends
+                // as they now stand (a jet cannot tell where along a brow it is, and the
+                // detection put it between ends the fade has since moved), and across
+                // onto the middle of the dark band (`features::brow_middle_on_band`).
+                for (k, (mid, a, b)) in [(1, 0, 2), (4, 3, 5)].into_iter().enumerate() {
+                    points[mid] = face.features.contour.start(k, &points, points[mid]).0;
+                    if let Some(p) =
+                        features::brow_middle_on_band(&self.pyr, points[mid], points[a], points[b], ipd)
+                    {
+                        points[mid] = p;
+                    }
+                }
                 // The mouth corners, put across the mouth onto the dark line between the
                 // lips when the jets put them well off it (`features::lip_line_corner`).
                 // The lips' thickness stays measured from the jets' corners' line: on the
