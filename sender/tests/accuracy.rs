@@ -559,9 +559,12 @@ fn head_motion() {
 
 #[test]
 fn leave_frame() {
-    // CURRENT: fixed 1.04, contour 1.55, p95 3.63 (1.04, 1.87, 4.40 before the brows'
-    // middles were calibrated onto their band's middle between the fade-moved ends,
-    // `features::brow_middle_on_band`: the jets put them 3 px low); gaze 1.44 meets the issue (3.45
+    // Contour 1.45 meets the issue (1.55 while the points the calibration moved were
+    // tracked on from where the jets had them, their filters and last jets not moved
+    // with them, `CALIBRATION_MOVE_PX`; 1.87 before the brows' middles were calibrated
+    // onto their band's middle between the fade-moved ends, `features::brow_middle_on_band`:
+    // the jets put them 3 px low); CURRENT: fixed 1.04, p95 3.63 (1.04, 4.40 before
+    // those); gaze 1.44 meets the issue (3.45
     // before the pupils of a face not yet calibrated were taken as looking straight
     // ahead, `gaze::pupils_ahead`: the second entry's 20 frames read 6–9° off through
     // the generic layout's pupils; 4.30 with the 12 mm eyeball); eye-open 0.011 meets the
@@ -577,7 +580,6 @@ fn leave_frame() {
         "leave_frame.toml",
         Bounds {
             fixed: 1.4,
-            contour: 2.0,
             p95: 4.7,
             pose: 4.3,
             missed: 8,

@@ -246,6 +246,11 @@ enum State {
 /// turn rather than shut (see `Tracker::step`).
 const FAR_EYE_YAW_DEG: f32 = 20.0;
 
+/// How far (frame pixels) the calibration must have moved a point from where its filter
+/// tracks it for the filter and last jet to restart there: a smaller move is within the
+/// jets' noise, and a restart would only throw the filter's velocity away.
+const CALIBRATION_MOVE_PX: f32 = 0.5;
+
 /// An eye-open reading above which a pupil's blob is taken to have glare joined to it:
 /// the lids do not open a quarter wider than at the neutral calibration.
 const OVERSIZE_OPEN: f32 = 1.25;
@@ -1042,9 +1047,18 @@ impl Tracker {
                     .finish(self.last_epoch, depth, self.cfg.camera.as_ref())
                     .expect("frames collected");
                 // The subject's own jets at the calibrated frame become the references.
+                // The points the calibration moved (the brows' ends and middles, the mouth
+                // corners) are tracked on from where it put them: with their filters and
+                // last jets left where the jets had them, the next frame-to-frame match
+                // finds that place again, in a band or along a line that looks alike for
+                // a few pixels, and the calibrated place is lost.
                 for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
-                    face.features.reference[i] =
-                        crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
+                    let jet = crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
+                    if face.features.filters[i].pos.distance(points[i]) > CALIBRATION_MOVE_PX {
+                        face.features.filters[i].reset_to(points[i]);
+                        face.features.last[i] = jet.clone();
+                    }
+                    face.features.reference[i] = jet;
                 }
                 self.reference = Some(face.features.reference);
                 face.features.measure_lips(&lips_from);
