@@ -808,18 +808,15 @@ impl Tracker {
             );
         }
         let model = fit.project(&layout);
-        // The jump test compares with the last measured deformation. A point that was
-        // inferred last frame has none (its offset is held, and may be wrong): a contour
-        // point (a lip, a brow's middle) is judged by the other tests alone, so that it
-        // can be picked up again where it really is (a jaw opened while it was held). A
-        // corner, a brow's end or a nostril, which expressions move little, is judged
-        // against its held deformation or none, whichever is nearer: at −20° yaw a far
-        // mouth corner's jet match lands 15 px outward, is refused, and the next frame
-        // the same wrong match was accepted for want of a test (`head_motion`, 20–30 px
-        // for 27 frames).
+        // The jump test compares with the last measured deformation; a point that was
+        // inferred last frame has none (its offset is held, and may be wrong), so it is
+        // judged by the other tests alone and can be picked up again where it really is.
         let jump_from: [Vec2; NUM_POINTS] = std::array::from_fn(|i| {
-            let free = features::contour_index(i).is_some() || !features::is_jet_point(i);
-            verify::jump_reference(pts[i] - model[i], face.offsets[i], face.held[i] > 0, free)
+            if face.held[i] > 0 {
+                pts[i] - model[i]
+            } else {
+                face.offsets[i]
+            }
         });
         let mut ok = verify::verify(
             &pts,

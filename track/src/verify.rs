@@ -117,25 +117,6 @@ pub fn verify(
     ok
 }
 
-/// The deformation a point's jump is measured from ([`verify`]'s `last_offset`), given
-/// its measured deformation `d` (against the model), its last or held one `offset`, and
-/// whether it was inferred last frame (`held`). A held point has no measured deformation
-/// to compare with: a point `free` to move far (a contour point: a lip, a brow's middle)
-/// is then not judged by its jump at all (`d` itself), so that it is picked up again
-/// where it really is; any other is judged against its held deformation or none,
-/// whichever is nearer.
-pub fn jump_reference(d: Vec2, offset: Vec2, held: bool, free: bool) -> Vec2 {
-    if !held {
-        offset
-    } else if free {
-        d
-    } else if d.distance(offset) <= d.length() {
-        offset
-    } else {
-        Vec2::ZERO
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -169,32 +150,6 @@ mod tests {
         let mut s = [0.9; NUM_POINTS];
         s[3] = 0.2;
         assert!(!verify(&m, &s, &m, &z, ipd, 0.0, &cfg)[3]);
-    }
-
-    #[test]
-    fn a_held_corner_is_judged_against_its_held_or_no_deformation_and_a_held_lip_is_not() {
-        let m = face();
-        let ipd = m[10].distance(m[11]);
-        let cfg = VerifyConfig::default();
-        let held = Vec2::new(0.02 * ipd, 0.0);
-        // A held mouth corner measured 0.15 IPD outward: refused, as a live one would be.
-        let mut p = m;
-        p[14].x -= 0.15 * ipd;
-        let mut last = [Vec2::ZERO; NUM_POINTS];
-        last[14] = jump_reference(p[14] - m[14], held, true, false);
-        assert!(!verify(&p, &[0.9; NUM_POINTS], &m, &last, ipd, 0.0, &cfg)[14]);
-        // Back near its neutral place, with a held deformation gone wrong: taken.
-        let mut p = m;
-        p[14].x += 0.01 * ipd;
-        last[14] = jump_reference(p[14] - m[14], Vec2::new(-0.2 * ipd, 0.0), true, false);
-        assert!(verify(&p, &[0.9; NUM_POINTS], &m, &last, ipd, 0.0, &cfg)[14]);
-        // A held lower lip found 0.3 IPD down (a jaw opened meanwhile): taken.
-        let mut p = m;
-        p[20].y += 0.3 * ipd;
-        last[20] = jump_reference(p[20] - m[20], Vec2::ZERO, true, true);
-        assert!(verify(&p, &[0.9; NUM_POINTS], &m, &last, ipd, 0.0, &cfg)[20]);
-        // Not held: the last deformation, whatever the point.
-        assert_eq!(jump_reference(Vec2::ONE, held, false, true), held);
     }
 
     #[test]
