@@ -11,7 +11,8 @@
 //! Each script is tracked twice: with the default configuration (weak perspective,
 //! every bound), and with the simulated camera known (`TrackerConfig::camera`, as the
 //! sender announces it for the simulated source), where the pose is asserted against
-//! the issue's 2° on every script (`Bounds::pose_pinhole`).
+//! the issue's 2° on every script (`Bounds::pose_pinhole`), and the gaze against the
+//! issue's 3° (`Bounds::gaze_pinhole`).
 
 use facecast_protocol::points::{FEATURE_POINTS, PointKind};
 use facecast_protocol::{Calibration, NUM_POINTS, Pose};
@@ -92,9 +93,14 @@ impl Score {
 
 /// The tracker's configuration for `sim`: the default (weak perspective), or with the
 /// simulated camera's pinhole known, as `facecast-sender send` announces it for the
-/// simulated source and `facecast eval` runs it.
+/// simulated source and `facecast eval` runs it. `ACCURACY_NO_GLINT=1` leaves the
+/// corneal glints out of the gaze (`TrackerConfig::glint_gaze`), for the diagnostics
+/// and the survey's "before".
 fn config(sim: &Simulator, pinhole: bool) -> TrackerConfig {
-    let mut cfg = TrackerConfig::default();
+    let mut cfg = TrackerConfig {
+        glint_gaze: std::env::var("ACCURACY_NO_GLINT").is_err(),
+        ..TrackerConfig::default()
+    };
     if pinhole {
         let c = *sim.camera();
         cfg.camera = Some(facecast_protocol::Pinhole {
@@ -285,6 +291,8 @@ struct Bounds {
     pose_pinhole: f32,
     eye: f32,
     gaze: f32,
+    /// Gaze RMS with the simulated camera known (the pinhole run).
+    gaze_pinhole: f32,
     /// How many times the tracker must beat the do-nothing baseline on expression
     /// frames (scripts with expressions only).
     beat_baseline: f32,
@@ -303,6 +311,7 @@ const ISSUE: Bounds = Bounds {
     pose_pinhole: 2.0,
     eye: 0.08,
     gaze: 3.0,
+    gaze_pinhole: 3.0,
     beat_baseline: 3.0,
     false_faces: 0,
     missed: 0,
@@ -320,6 +329,12 @@ fn check(name: &str, b: Bounds) {
             b.pose_pinhole
         );
     }
+    assert!(
+        pin.gaze_rms() <= b.gaze_pinhole,
+        "{name}, camera known: gaze rms {:.2} > {}",
+        pin.gaze_rms(),
+        b.gaze_pinhole
+    );
     let s = score(name, false);
     s.report(name);
     assert!(s.face_frames > 0, "{name}: no face frames");
@@ -440,6 +455,9 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
+    // Gaze 2.77 meets the issue (2.50 through the pinhole; 3.19 / 3.06 before the corneal
+    // glints corrected the fitted eyeball's place under a turned head, `crate::glint`,
+    // docs/tracker.md "Gaze from the corneal glint").
     // CURRENT: fixed 1.33, contour 1.84, p95 4.35, expression frames 2.34 px, 4.4-fold the
     // baseline (1.57, 2.35, 5.73, 3.11 px before a closed mouth's corners were placed
     // along the lips by the corners' bunch of expressive training jets,
@@ -466,7 +484,6 @@ fn default_performance() {
             contour: 2.6,
             p95: 6.0,
             pose: 4.0,
-            gaze: 4.0,
             ..ISSUE
         },
     );
@@ -484,7 +501,8 @@ fn fast_motion() {
     // the corners and lower lip; contour 3.56, p95 5.96 before the contour points took
     // their place along their line from the posed model). The pose meets the issue:
     // pitch rms 0.30 (2.42 before the layout was levelled at acquisition), and gaze
-    // 2.53.
+    // 2.50 (2.88 through the pinhole; 2.37 / 2.76 before the corneal glints, which cost
+    // this script 0.1°).
     check(
         "fast_motion.toml",
         Bounds {
@@ -498,7 +516,8 @@ fn fast_motion() {
 
 #[test]
 fn glasses() {
-    // Gaze 2.89 meets the issue (7.87 while a pupil's blob with glare joined to it gave
+    // Gaze 2.83 meets the issue (2.88 through the pinhole; 2.86 / 2.91 before the corneal
+    // glints; 7.87 while a pupil's blob with glare joined to it gave
     // its eye's gaze, 10.9 also with the 12 mm eyeball, 14.9 while an unseen pupil's eye
     // held its last gaze; the held gaze is fragile: 3.07 in a variant of the per-point
     // kernels that started tracking from them, docs/tracker.md "Each point's own
@@ -534,6 +553,9 @@ fn head_motion() {
     // 1.91, 2.46, 6.41, 2.58 / 2.40 (1.07 / 1.05 through the pinhole), gaze 3.83 (4.83
     // with the 12 mm eyeball; the rest is the pose fit's centre, 3–5 px off at ±30°
     // where the features slide, docs/tracker.md "Gaze under head rotation").
+    // Gaze 2.99 meets the issue, narrowly (2.90 through the pinhole; 2.86 / 3.30 before
+    // the corneal glints corrected the fitted eyeball's place, docs/tracker.md "Gaze from
+    // the corneal glint": by weak perspective the correction costs this script 0.13°).
     // Eye-open 0.068 meets the issue (0.093 before it allowed for the pupil's
     // foreshortening under pitch and took the far eye's pupil lost at 30° yaw as open).
     // Fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the brow
@@ -546,7 +568,6 @@ fn head_motion() {
             contour: 2.65,
             p95: 6.6,
             pose: 3.5,
-            gaze: 3.7,
             ..ISSUE
         },
     );
@@ -948,4 +969,118 @@ fn gaze_decomposition() {
         rms(se_anch[1]),
         rms(se_anch[2])
     );
+}
+
+/// Where the cornea's centre of curvature and the pupil centre of each eye project at
+/// time `t` of `sim`'s performance, from the simulator's own eye geometry (the cornea
+/// a 7.8 mm sphere whose apex stands 0.6 mm out of the eyeball, docs/simulator.md
+/// "Corneal glints"): what a glint of an LED on the lens's axis would show.
+fn true_cornea_and_pupil(sim: &Simulator, t: f64) -> [(Vec2, Vec2); 2] {
+    use facecast_sim::script::Channel;
+    let state = sim.script().state_at(t);
+    let gaze = [state.get(Channel::GazeYaw), state.get(Channel::GazePitch)];
+    let expr = facecast_sim::head::Expression {
+        jaw_open: state.get(Channel::JawOpen),
+        smile: state.get(Channel::Smile),
+        lip_stretch: state.get(Channel::LipStretch),
+        pucker: state.get(Channel::Pucker),
+        brow_raise: state.get(Channel::BrowRaise),
+        brow_frown: state.get(Channel::BrowFrown),
+        blink: [state.get(Channel::BlinkRight), state.get(Channel::BlinkLeft)],
+        gaze_deg: [gaze, gaze],
+    };
+    let head = sim.head();
+    let mut deformed = head.neutral.clone();
+    (head.rig)(&expr, &mut deformed);
+    let place = sim.placement(&state);
+    let cam = sim.camera();
+    std::array::from_fn(|e| {
+        let m = &head.eyes[e];
+        let c = place.apply(m.centre);
+        let g = (place.apply(deformed[m.pupil_vertex as usize]) - c).normalize();
+        let cornea = c + g * (m.radius + 0.6 - 7.8);
+        let far = Vec2::splat(-1e4);
+        (
+            cam.project(cornea).unwrap_or(far),
+            cam.project(c + g * m.radius).unwrap_or(far),
+        )
+    })
+}
+
+#[test]
+#[ignore = "diagnostics: the corneal glints against the simulator's eye geometry, and the gaze they give alone; ACCURACY_ONLY=NAME limits the scripts, ACCURACY_PINHOLE=1"]
+fn glint_localisation() {
+    use facecast_track::{gaze, glint};
+    let pinhole = std::env::var("ACCURACY_PINHOLE").is_ok();
+    for n in scripts_to_run() {
+        let mut sim = simulator(&n);
+        let cfg = TrackerConfig {
+            glint_gaze: false,
+            ..config(&sim, pinhole)
+        };
+        let (radius_mm, lever_mm) = (cfg.eyeball_radius_mm, cfg.glint_lever_mm);
+        let mut tracker = Tracker::new(cfg);
+        let mut fields = facecast_track::fields::Fields::default();
+        let (mut ex, mut ey, mut found, mut looked) = (0f64, 0f64, 0usize, 0usize);
+        let (mut se_pupil, mut se_glint, mut se_true, mut n_gaze) = (0f64, 0f64, 0f64, 0usize);
+        let mut zero: [Vec<[f32; 4]>; 2] = [Vec::new(), Vec::new()];
+        let mut k = 0u64;
+        while let Some(f) = sim.next_frame() {
+            let frame_no = k;
+            k += 1;
+            let out = tracker.track(&f.frame).unwrap();
+            let (t, p) = (&f.truth, &out.params);
+            let (Some(calib), Some(fit)) = (tracker.calibration().cloned(), tracker.last_fit()) else {
+                continue;
+            };
+            if !t.face || !p.face {
+                continue;
+            }
+            fields.split(&f.frame).unwrap();
+            let truth = true_cornea_and_pupil(&sim, sim.odd_time(frame_no));
+            let (tv, te, tg) = (t.valid.unwrap(), t.eye_open.unwrap(), t.gaze_deg.unwrap());
+            let per_ipd = calib.ipd / Calibration::generic().ipd;
+            let (radius, lever) = (radius_mm * per_ipd, lever_mm * per_ipd);
+            let ipd_img = calib.ipd * fit.scale;
+            for e in 0..2 {
+                if !(te[e] > 0.5 && tv[10 + e] && p.valid[10 + e]) {
+                    continue;
+                }
+                looked += 1;
+                let pupil = Vec2::from(p.points[10 + e]);
+                let expect = pupil - gaze::glint_offset(e, p.gaze_deg[e], &fit, &calib, radius, lever);
+                let Some(g) = glint::find(&fields, expect, (0.03 * ipd_img).max(3.0)) else {
+                    continue;
+                };
+                found += 1;
+                let d = g.center - truth[e].0;
+                ex += (d.x as f64).powi(2);
+                ey += (d.y as f64).powi(2);
+                let by_glint = gaze::estimate_with_glint(e, pupil, g.center, &fit, &calib, lever);
+                let by_truth = gaze::estimate_with_glint(e, truth[e].1, truth[e].0, &fit, &calib, lever);
+                // The glint gaze's zero: its reading over the first 10 frames after
+                // calibration (the scripts start with a neutral second).
+                if zero[e].len() < 10 {
+                    zero[e].push([by_glint[0], by_glint[1], by_truth[0], by_truth[1]]);
+                    continue;
+                }
+                let z: [f32; 4] =
+                    std::array::from_fn(|i| zero[e].iter().map(|v| v[i]).sum::<f32>() / zero[e].len() as f32);
+                let d2 = |a: f32, b: f32| ((a - tg[e][0]) as f64).powi(2) + ((b - tg[e][1]) as f64).powi(2);
+                se_pupil += d2(p.gaze_deg[e][0], p.gaze_deg[e][1]);
+                se_glint += d2(by_glint[0] - z[0], by_glint[1] - z[1]);
+                se_true += d2(by_truth[0] - z[2], by_truth[1] - z[3]);
+                n_gaze += 1;
+            }
+        }
+        let rms = |s: f64, n: usize| (s / n.max(1) as f64).sqrt();
+        eprintln!(
+            "{n}: glint found in {found} of {looked} eye-frames, error rms x {:.2} y {:.2} px | gaze rms over {n_gaze} eye-frames with a glint: pupil in the fitted eyeball {:.2}, pupil minus glint {:.2}, true pupil minus true corneal centre {:.2}",
+            rms(ex, found),
+            rms(ey, found),
+            rms(se_pupil, n_gaze),
+            rms(se_glint, n_gaze),
+            rms(se_true, n_gaze)
+        );
+    }
 }

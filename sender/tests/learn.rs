@@ -73,3 +73,147 @@ fn the_trackers_eyeball_radius_is_the_training_subjects() {
         mean * generic_ipd
     );
 }
+
+#[test]
+fn the_trackers_glint_lever_is_the_training_subjects() {
+    // `TrackerConfig::glint_lever_mm` (at the generic 63 mm inter-pupil distance) is
+    // the length that makes the training subjects' measured pupil-minus-glint vectors
+    // read their true gaze. Each subject calibrates on a second of neutral frontal
+    // face, then holds a series of head turns (to ±25° of yaw, ±18° of pitch) with the
+    // eyes ahead or turned 10–15°. The pupils are the tracker's, the glints those
+    // `facecast_track::glint::find` locates next to them; the gaze
+    // (`gaze::estimate_with_glint`, less its reading at the neutral hold) is solved for
+    // each candidate length under the subject's true head pose and layout, so that the
+    // length is the images' and not the tracker's pose error (under the tracker's own
+    // pose, which follows the eyes a little, it comes out 8.2 mm). Learned from images,
+    // like the model jets, of subjects no shipped script uses. It is longer than the
+    // simulated eye's geometry (docs/simulator.md, "Corneal glints": 7.2 mm) because the
+    // bright pupil's centroid of a turned eye lies a little beyond its centre's image.
+    use facecast_protocol::{Calibration, Pose};
+    use facecast_track::pose::PoseFit;
+    use facecast_track::{Tracker, TrackerConfig, fields::Fields, gaze, glint};
+    use glam::Vec2;
+    // Each hold (head yaw, pitch; gaze yaw, pitch) is reached by its time and held
+    // 0.45 s; the neutral hold is 0.9–1.5 s.
+    let holds: [[f32; 4]; 8] = [
+        [25.0, 0.0, 0.0, 0.0],
+        [-25.0, 0.0, 0.0, 0.0],
+        [0.0, 18.0, 0.0, 0.0],
+        [0.0, -18.0, 0.0, 0.0],
+        [18.0, -12.0, -10.0, 5.0],
+        [-15.0, 10.0, 12.0, -6.0],
+        [0.0, 0.0, 15.0, 0.0],
+        [0.0, 0.0, -10.0, -10.0],
+    ];
+    let start = |h: usize| 1.75 + 0.7 * h as f32;
+    let levers: Vec<f32> = (0..=80).map(|i| 5.0 + 0.05 * i as f32).collect();
+    let mut se = vec![0f64; levers.len()];
+    let mut n = 0usize;
+    for seed in TRAINING_SEEDS {
+        let mut text = format!(
+            "name = \"glint{seed}\"\nduration_s = {:.2}\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 1.5\nyaw = 0.0\npitch = 0.0\ngaze_yaw = 0.0\ngaze_pitch = 0.0\n",
+            start(holds.len()) - 0.1
+        );
+        for (h, v) in holds.iter().enumerate() {
+            for at in [start(h), start(h) + 0.45] {
+                text += &format!(
+                    "[[key]]\nt = {at:.2}\nyaw = {}\npitch = {}\ngaze_yaw = {}\ngaze_pitch = {}\n",
+                    v[0], v[1], v[2], v[3]
+                );
+            }
+        }
+        let mut sim =
+            facecast_sim::simulator::Simulator::new(facecast_sim::script::Script::parse(&text).unwrap())
+                .unwrap();
+        let fps = sim.fps() as f32;
+        let cfg = TrackerConfig {
+            glint_gaze: false,
+            camera: Some(sim.camera().pinhole()),
+            ..TrackerConfig::default()
+        };
+        let head = sim.head();
+        let layout = Calibration::new(
+            0,
+            std::array::from_fn(|i| head.neutral[head.features[i] as usize].to_array()),
+        );
+        let per_ipd = layout.ipd / Calibration::generic().ipd;
+        let mut tracker = Tracker::new(cfg);
+        let mut fields = Fields::default();
+        let mut zero = vec![[[0f32; 2]; 2]; levers.len()];
+        let mut zero_n = [0usize; 2];
+        let mut k = 0usize;
+        while let Some(f) = sim.next_frame() {
+            k += 1;
+            let out = tracker.track(&f.frame).unwrap();
+            let time = k as f32 / fps;
+            let held = (0..holds.len()).any(|h| time > start(h) + 0.05 && time < start(h) + 0.45);
+            let neutral = time > 0.9 && time < 1.5;
+            if !(held || neutral) || !out.params.face || tracker.calibration().is_none() {
+                continue;
+            }
+            fields.split(&f.frame).unwrap();
+            let (p, t) = (&out.params, &f.truth);
+            // The true pose, its centre where the true eye corners are.
+            let tp = t.points.unwrap();
+            let mut fit = PoseFit {
+                pose: Pose::from_array(t.pose_deg.unwrap()),
+                scale: t.extra["scale"].as_f64().unwrap() as f32,
+                center: Vec2::from(t.translation_px.unwrap()),
+                rms: 0.0,
+                camera: Some(sim.camera().pinhole()),
+            };
+            for _ in 0..5 {
+                let proj = fit.project(&layout);
+                fit.center += (6..10).map(|i| Vec2::from(tp[i]) - proj[i]).sum::<Vec2>() / 4.0;
+            }
+            let truth = t.gaze_deg.unwrap();
+            for e in 0..2 {
+                if !p.valid[10 + e] || !t.valid.unwrap()[10 + e] {
+                    continue;
+                }
+                let pupil = Vec2::from(p.points[10 + e]);
+                let expect = pupil
+                    - gaze::glint_offset(e, p.gaze_deg[e], &fit, &layout, 15.2 * per_ipd, 7.5 * per_ipd);
+                let Some(g) = glint::find(&fields, expect, 4.0) else {
+                    continue;
+                };
+                for (i, &l) in levers.iter().enumerate() {
+                    let read = gaze::estimate_with_glint(e, pupil, g.center, &fit, &layout, l * per_ipd);
+                    if neutral {
+                        zero[i][e][0] += read[0];
+                        zero[i][e][1] += read[1];
+                    } else if zero_n[e] > 0 {
+                        let z = [zero[i][e][0] / zero_n[e] as f32, zero[i][e][1] / zero_n[e] as f32];
+                        se[i] += ((read[0] - z[0] - truth[e][0]) as f64).powi(2)
+                            + ((read[1] - z[1] - truth[e][1]) as f64).powi(2);
+                    }
+                }
+                if neutral {
+                    zero_n[e] += 1;
+                } else if zero_n[e] > 0 {
+                    n += 1;
+                }
+            }
+        }
+    }
+    let best = (0..levers.len())
+        .min_by(|&a, &b| se[a].total_cmp(&se[b]))
+        .unwrap();
+    let rms = |i: usize| (se[i] / n.max(1) as f64).sqrt();
+    let lever = TrackerConfig::default().glint_lever_mm;
+    let at_config = levers.iter().position(|&l| (l - lever).abs() < 0.026);
+    eprintln!(
+        "training subjects: glint lever {:.2} mm (gaze rms {:.2}° over {n} eye-frames; 6.0 mm {:.2}°, 8.5 mm {:.2}°); the tracker's {lever} ({:.2}°)",
+        levers[best],
+        rms(best),
+        rms(20),
+        rms(70),
+        at_config.map_or(f64::NAN, rms)
+    );
+    assert!(n > 500, "only {n} eye-frames with a glint");
+    assert!(
+        (lever - levers[best]).abs() <= 0.15,
+        "TrackerConfig::glint_lever_mm {lever} is not the training subjects' {:.2}",
+        levers[best]
+    );
+}

@@ -47,6 +47,10 @@ pub struct Calibrated {
     /// Mean grey level of the dark field at calibration (the tracker sets it), against
     /// which later frames' light is compared.
     pub light: f32,
+    /// Per eye, the glint gaze less the pupil-based gaze over the calibration frames,
+    /// degrees `[yaw, pitch]` (the tracker sets it; `None` where the glint was not
+    /// seen): what the glint reads while the eyes look straight ahead.
+    pub glint_zero: [Option<[f32; 2]>; 2],
 }
 
 /// Frames collected toward a calibration.
@@ -145,6 +149,7 @@ impl Calibrator {
             pupil_height: avg2(&self.heights),
             pupil_peak: avg2(&self.peaks),
             light: 0.0,
+            glint_zero: [None; 2],
         })
     }
 }

@@ -13,7 +13,12 @@ use crate::pose::PoseFit;
 /// Where pupil `eye` (0 right, 1 left) projects for gaze `[yaw, pitch]` degrees.
 pub fn project_pupil(eye: usize, gaze: [f32; 2], head: &PoseFit, calib: &Calibration, radius: f32) -> Vec2 {
     let p0 = Vec3::from(calib.points[10 + eye]);
-    let centre = p0 + Vec3::new(0.0, 0.0, radius);
+    project_about(p0 + Vec3::new(0.0, 0.0, radius), radius, gaze, head, calib)
+}
+
+/// Where a pupil `radius` in front of `centre` (model frame, calibration units) along
+/// gaze `[yaw, pitch]` (relative to the head) projects under the head's pose.
+fn project_about(centre: Vec3, radius: f32, gaze: [f32; 2], head: &PoseFit, calib: &Calibration) -> Vec2 {
     let g = rotation(Pose {
         roll_deg: 0.0,
         pitch_deg: gaze[1],
@@ -46,16 +51,80 @@ pub fn height_seen(gaze: [f32; 2], head: &PoseFit) -> f32 {
 /// the eyeball's radius in calibration units. Solved by Gauss-Newton from straight
 /// ahead; limited to ±60°.
 pub fn estimate(eye: usize, pupil: Vec2, head: &PoseFit, calib: &Calibration, radius: f32) -> [f32; 2] {
+    let p0 = Vec3::from(calib.points[10 + eye]);
+    solve(pupil, p0 + Vec3::new(0.0, 0.0, radius), radius, head, calib)
+}
+
+/// The gaze `[yaw, pitch]` (relative to the head) of an eye whose pupil is measured at
+/// `pupil` and its corneal glint at `glint` (pixels, the same instant): the pupil lies
+/// `lever` (calibration units) in front of the cornea's centre of curvature along the
+/// eye's axis, and that centre projects at the glint ([`crate::glint`]). The centre is
+/// placed on the glint's line of sight at the depth of the calibrated pupil plus
+/// `lever`, so the head's fitted position enters only through that depth, and its
+/// orientation through the angles being relative to the head. The pupil-based
+/// [`estimate`] instead reads the pupil against an eyeball placed by the whole fit,
+/// whose centre is 3–4 px off at ±30° of yaw (docs/tracker.md, "Gaze under head
+/// rotation"). Limited to ±60°.
+pub fn estimate_with_glint(
+    eye: usize,
+    pupil: Vec2,
+    glint: Vec2,
+    head: &PoseFit,
+    calib: &Calibration,
+    lever: f32,
+) -> [f32; 2] {
+    let p0 = Vec3::from(calib.points[10 + eye]);
+    let centre = on_line_of_sight(calib, head, glint, p0 + Vec3::new(0.0, 0.0, lever));
+    solve(pupil, centre, lever, head, calib)
+}
+
+/// Where the pupil of eye `eye` looking along `gaze` projects, less where its cornea's
+/// centre of curvature does (`lever` behind the pupil on the eye's axis, in the eyeball
+/// of `radius`): the pupil-minus-glint vector the eye model expects, pixels.
+pub fn glint_offset(
+    eye: usize,
+    gaze: [f32; 2],
+    head: &PoseFit,
+    calib: &Calibration,
+    radius: f32,
+    lever: f32,
+) -> Vec2 {
+    let p0 = Vec3::from(calib.points[10 + eye]);
+    let centre = p0 + Vec3::new(0.0, 0.0, radius);
+    project_about(centre, radius, gaze, head, calib)
+        - project_about(centre, radius - lever, gaze, head, calib)
+}
+
+/// `p` moved across the face (model x and y, its depth kept) until `head` projects it at
+/// `target`: Newton on the two image coordinates.
+fn on_line_of_sight(calib: &Calibration, head: &PoseFit, target: Vec2, mut p: Vec3) -> Vec3 {
+    let h = 0.01 * calib.ipd.max(1e-3);
+    for _ in 0..3 {
+        let q = head.project_point(calib, p);
+        let jx = (head.project_point(calib, p + Vec3::X * h) - q) / h;
+        let jy = (head.project_point(calib, p + Vec3::Y * h) - q) / h;
+        let det = jx.perp_dot(jy);
+        if det.abs() < 1e-9 {
+            break;
+        }
+        let r = target - q;
+        p.x += r.perp_dot(jy) / det;
+        p.y += jx.perp_dot(r) / det;
+    }
+    p
+}
+
+/// The gaze that turns a pupil `radius` in front of `centre` onto `pupil`, by
+/// Gauss-Newton from straight ahead, limited to ±60°.
+fn solve(pupil: Vec2, centre: Vec3, radius: f32, head: &PoseFit, calib: &Calibration) -> [f32; 2] {
+    let at = |g: [f32; 2]| project_about(centre, radius, g, head, calib);
     let mut g = [0f32; 2];
     for _ in 0..6 {
-        let r = pupil - project_pupil(eye, g, head, calib, radius);
+        let here = at(g);
+        let r = pupil - here;
         let h = 0.5;
-        let jx = (project_pupil(eye, [g[0] + h, g[1]], head, calib, radius)
-            - project_pupil(eye, g, head, calib, radius))
-            / h;
-        let jy = (project_pupil(eye, [g[0], g[1] + h], head, calib, radius)
-            - project_pupil(eye, g, head, calib, radius))
-            / h;
+        let jx = (at([g[0] + h, g[1]]) - here) / h;
+        let jy = (at([g[0], g[1] + h]) - here) / h;
         let (a, b, d) = (jx.dot(jx), jx.dot(jy), jy.dot(jy));
         let det = a * d - b * b;
         if det.abs() < 1e-9 {
@@ -83,20 +152,7 @@ pub fn estimate(eye: usize, pupil: Vec2, head: &PoseFit, calib: &Calibration, ra
 pub fn pupils_ahead(calib: &Calibration, head: &PoseFit, measured: [Vec2; 2]) -> Calibration {
     let mut points = calib.points;
     for e in 0..2 {
-        let mut p = Vec3::from(points[10 + e]);
-        for _ in 0..3 {
-            let q = head.project_point(calib, p);
-            let h = 0.01 * calib.ipd.max(1e-3);
-            let jx = (head.project_point(calib, p + Vec3::X * h) - q) / h;
-            let jy = (head.project_point(calib, p + Vec3::Y * h) - q) / h;
-            let det = jx.perp_dot(jy);
-            if det.abs() < 1e-9 {
-                break;
-            }
-            let r = measured[e] - q;
-            p.x += r.perp_dot(jy) / det;
-            p.y += jx.perp_dot(r) / det;
-        }
+        let p = on_line_of_sight(calib, head, measured[e], Vec3::from(points[10 + e]));
         let moved = p.distance(Vec3::from(calib.points[10 + e]));
         if p.is_finite() && moved <= 0.1 * calib.ipd {
             points[10 + e] = p.to_array();
@@ -216,6 +272,60 @@ mod tests {
                 (back[0] - g[0]).abs() < 0.05 && (back[1] - g[1]).abs() < 0.05,
                 "{back:?}"
             );
+        }
+    }
+}
+
+#[cfg(test)]
+mod glint_tests {
+    use super::*;
+
+    #[test]
+    fn the_glint_reads_the_gaze_where_the_fitted_eyeball_is_off() {
+        // A head turned 30° whose fitted centre is 3 px off (the fit's error at ±30°,
+        // docs/tracker.md "Gaze under head rotation"): the pupil read against the
+        // fitted eyeball is 6–8° off, the pupil against its glint within 0.3°; by weak
+        // perspective and through the camera.
+        let calib = Calibration::generic();
+        for camera in [
+            None,
+            Some(facecast_protocol::Pinhole {
+                focal_px: 1050.0,
+                principal: [320.0, 240.0],
+            }),
+        ] {
+            let head = PoseFit {
+                pose: Pose {
+                    roll_deg: 4.0,
+                    pitch_deg: -10.0,
+                    yaw_deg: 30.0,
+                },
+                scale: 1.75,
+                center: Vec2::new(350.0, 230.0),
+                rms: 0.0,
+                camera,
+            };
+            let off = PoseFit {
+                center: head.center + Vec2::new(3.0, -1.5),
+                ..head
+            };
+            let (radius, lever) = (15.2, 7.75);
+            for eye in 0..2 {
+                for g in [[0.0, 0.0], [12.0, -6.0], [-15.0, 8.0]] {
+                    let pupil = project_pupil(eye, g, &head, &calib, radius);
+                    let glint = pupil - glint_offset(eye, g, &head, &calib, radius, lever);
+                    let by_ball = estimate(eye, pupil, &off, &calib, radius);
+                    let by_glint = estimate_with_glint(eye, pupil, glint, &off, &calib, lever);
+                    let err = |a: [f32; 2]| (a[0] - g[0]).hypot(a[1] - g[1]);
+                    assert!(err(by_ball) > 5.0, "{camera:?} eye {eye} {g:?}: ball {by_ball:?}");
+                    assert!(
+                        err(by_glint) < 0.3,
+                        "{camera:?} eye {eye} {g:?}: glint {by_glint:?}"
+                    );
+                    // With the fit right, both read the gaze.
+                    assert!(err(estimate_with_glint(eye, pupil, glint, &head, &calib, lever)) < 0.05);
+                }
+            }
         }
     }
 }

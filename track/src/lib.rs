@@ -13,6 +13,7 @@ pub mod features;
 pub mod fields;
 pub mod gabor;
 pub mod gaze;
+pub mod glint;
 pub mod jet;
 pub mod kalman;
 pub mod mouth;

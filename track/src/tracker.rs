@@ -31,6 +31,7 @@ use crate::features::{self, ContourParams, FeatureConfig, FeatureTracks, ModelJe
 use crate::fields::{Fields, Pyramid};
 use crate::gabor::Bank;
 use crate::gaze;
+use crate::glint;
 use crate::jet::Jet;
 use crate::kalman::{Kalman, KalmanConfig};
 use crate::pose::{self, PoseFilter, PoseFit};
@@ -81,6 +82,14 @@ pub struct TrackerConfig {
     /// `sender/tests/learn.rs`). The anatomical 12 mm read every pixel of pose error
     /// as 27 % more degrees of gaze (`docs/tracker.md`, "Gaze under head rotation").
     pub eyeball_radius_mm: f32,
+    /// Whether the corneal glints correct the gaze where the head is turned (see
+    /// [`GLINT_RAMP_DEG`]); off, the gaze is the pupil within the fitted eye alone.
+    pub glint_gaze: bool,
+    /// Distance from the pupil to the cornea's centre of curvature (where the glint
+    /// images), millimetres of a 63 mm inter-pupil distance: the lever of the
+    /// pupil-minus-glint vector, learned from the training subjects' images
+    /// (`sender/tests/learn.rs`, like the eyeball's radius).
+    pub glint_lever_mm: f32,
     /// Time from the bright (even) field to the frame's instant (the odd field), s.
     pub field_lag_s: f32,
     /// The camera, when known: the calibration is then metric (see
@@ -108,6 +117,8 @@ impl Default for TrackerConfig {
             reset_after_s: 3.0,
             no_ir_frames: 30,
             eyeball_radius_mm: 15.2,
+            glint_gaze: true,
+            glint_lever_mm: 7.75,
             field_lag_s: 1.0 / 60.0,
             camera: None,
         }
@@ -233,6 +244,11 @@ struct Face {
     sim_norm: f32,
     /// Running mean of the pose fit's residual while both pupils show, pixels.
     rms_norm: f32,
+    /// Per eye, the running mean of the glint gaze less the pupil-based one (less its
+    /// calibrated zero), degrees `[yaw, pitch]`: what the fitted eyeball's place is off.
+    glint_bias: [[f32; 2]; 2],
+    /// Per eye, the sum and count of that difference over the calibration frames.
+    glint_cal: [([f32; 2], u32); 2],
 }
 
 #[derive(Clone, Debug)]
@@ -245,6 +261,26 @@ enum State {
 /// Head yaw, degrees, from which the far eye's unseen pupil is taken as hidden by the
 /// turn rather than shut (see `Tracker::step`).
 const FAR_EYE_YAW_DEG: f32 = 20.0;
+
+/// The head turn (`√(yaw² + pitch²)` of the fit, degrees) over which the glint's
+/// correction of the gaze comes in, from none to all of it. Near the calibrated frontal
+/// pose the fitted eyeball sits where calibration put it, and the glint gaze, whose
+/// lever is half the eyeball's and which takes the head's orientation error whole,
+/// only adds noise (`gaze`, `expressions`, `occlusion` worse at full weight); the fit's
+/// centre slides off as the features do at ±30° (docs/tracker.md, "Gaze from the
+/// corneal glint").
+pub const GLINT_RAMP_DEG: [f32; 2] = [10.0, 25.0];
+
+/// The weight of a frame's glint reading in the running glint bias (a time constant of
+/// five frames: each reading is 0.2–0.3 px of pupil and glint error, 1–1.5°).
+const GLINT_ALPHA: f32 = 0.2;
+
+/// Per frame without a glint reading, the factor the glint bias shrinks by.
+const GLINT_DECAY: f32 = 0.9;
+
+/// A glint gaze further than this from the pupil-based one (degrees, after its
+/// calibrated zero) is not a glint of this eye: glare, a lid's edge.
+const GLINT_GATE_DEG: f32 = 10.0;
 
 /// An eye-open reading above which a pupil's blob is taken to have glare joined to it:
 /// the lids do not open a quarter wider than at the neutral calibration.
@@ -486,6 +522,8 @@ impl Tracker {
             held: [0; NUM_POINTS],
             eye_open: [1.0; 2],
             gaze: [[0.0; 2]; 2],
+            glint_bias: [[0.0; 2]; 2],
+            glint_cal: [([0.0; 2], 0); 2],
             both_missing_since: None,
             calibrator: self.calibrated.is_none().then(Calibrator::default),
             corner_mean: [(points[6] + points[7]) / 2.0, (points[8] + points[9]) / 2.0],
@@ -846,6 +884,43 @@ impl Tracker {
         let gazes: [Option<[f32; 2]>; 2] = std::array::from_fn(|e| {
             measured[e].map(|_| gaze::estimate(e, pts[10 + e], &fit, &layout, radius))
         });
+        // The corneal glints (pupil centre / corneal reflection): the pupil-minus-glint
+        // vector is the eye's direction seen from the camera without the fitted eyeball's
+        // place, which slides with the features at ±30°. Each eye's glint gaze less its
+        // pupil-based one, less that difference at calibration, is averaged over a few
+        // frames (a glint reading carries 1–1.5° of pupil and glint error) and added to
+        // the pupil-based gaze in proportion to the head's turn (`GLINT_RAMP_DEG`).
+        let lever = self.cfg.glint_lever_mm * layout.ipd / Calibration::generic().ipd;
+        let glint_diff: [Option<[f32; 2]>; 2] = std::array::from_fn(|e| {
+            let g = gazes[e].filter(|_| self.cfg.glint_gaze && !handed[e])?;
+            let expect = pts[10 + e] - gaze::glint_offset(e, g, &fit, &layout, radius, lever);
+            let found = glint::find(&self.fields, expect, (0.03 * ipd_img).max(3.0))?;
+            let gg = gaze::estimate_with_glint(e, pts[10 + e], found.center, &fit, &layout, lever);
+            Some([gg[0] - g[0], gg[1] - g[1]])
+        });
+        let glint_zero = self.calibrated.as_ref().map(|c| c.glint_zero);
+        let turn = fit.pose.yaw_deg.hypot(fit.pose.pitch_deg);
+        let weight = ((turn - GLINT_RAMP_DEG[0]) / (GLINT_RAMP_DEG[1] - GLINT_RAMP_DEG[0])).clamp(0.0, 1.0);
+        for e in 0..2 {
+            let reading = match (glint_diff[e], glint_zero.and_then(|z| z[e])) {
+                (Some(d), Some(z)) => Some([d[0] - z[0], d[1] - z[1]]),
+                _ => None,
+            }
+            .filter(|d| d[0].hypot(d[1]) <= GLINT_GATE_DEG);
+            let b = &mut face.glint_bias[e];
+            for k in 0..2 {
+                match reading {
+                    Some(d) => b[k] += GLINT_ALPHA * (d[k] - b[k]),
+                    None => b[k] *= GLINT_DECAY,
+                }
+            }
+        }
+        let gazes: [Option<[f32; 2]>; 2] = std::array::from_fn(|e| {
+            gazes[e].map(|g| {
+                let b = face.glint_bias[e];
+                [g[0] + weight * b[0], g[1] + weight * b[1]]
+            })
+        });
         for e in 0..2 {
             if let (None, Some(g)) = (gazes[e], gazes[1 - e]) {
                 face.gaze[e] = g;
@@ -1005,6 +1080,14 @@ impl Tracker {
                 }
                 let m = [measured[0].expect("both"), measured[1].expect("both")];
                 cal.push(points, [m[0].height, m[1].height], [m[0].peak, m[1].peak]);
+                // The glint gaze's reading while the eyes look straight ahead: its zero.
+                for e in 0..2 {
+                    if let Some(d) = glint_diff[e] {
+                        let (sum, n) = &mut face.glint_cal[e];
+                        *sum = [sum[0] + d[0], sum[1] + d[1]];
+                        *n += 1;
+                    }
+                }
                 // Until the calibration is issued, gaze is read against the first
                 // calibration frame's pupils, taken as looking straight ahead.
                 if cal.len() == 1
@@ -1014,6 +1097,7 @@ impl Tracker {
                 }
             } else {
                 cal.clear();
+                face.glint_cal = [([0.0; 2], 0); 2];
             }
             status = Status::Calibrating {
                 frames: cal.len(),
@@ -1046,7 +1130,17 @@ impl Tracker {
                 face.held = [0; NUM_POINTS];
                 face.calibrator = None;
                 issued = Some(new_layout);
-                self.calibrated = Some(Calibrated { light, ..c });
+                // An eye whose glint showed in fewer than half the calibration frames
+                // gets no glint correction.
+                let glint_zero = face.glint_cal.map(|(sum, n)| {
+                    (2 * n as usize >= self.cfg.calib.frames).then(|| sum.map(|s| s / n as f32))
+                });
+                face.glint_bias = [[0.0; 2]; 2];
+                self.calibrated = Some(Calibrated {
+                    light,
+                    glint_zero,
+                    ..c
+                });
                 self.provisional = None;
                 eye_open = [1.0; 2];
                 status = Status::Tracking;
