@@ -95,12 +95,18 @@ impl Score {
 /// simulated camera's pinhole known, as `facecast-sender send` announces it for the
 /// simulated source and `facecast eval` runs it. `ACCURACY_NO_GLINT=1` leaves the
 /// corneal glints out of the gaze (`TrackerConfig::glint_gaze`), for the diagnostics
-/// and the survey's "before".
+/// and the survey's "before"; `ACCURACY_GLINT_RAMP=LO,HI` sets the head turn over which
+/// their correction comes in (`TrackerConfig::glint_ramp_deg`).
 fn config(sim: &Simulator, pinhole: bool) -> TrackerConfig {
     let mut cfg = TrackerConfig {
         glint_gaze: std::env::var("ACCURACY_NO_GLINT").is_err(),
         ..TrackerConfig::default()
     };
+    if let Ok(v) = std::env::var("ACCURACY_GLINT_RAMP") {
+        let r: Vec<f32> = v.split(',').filter_map(|x| x.trim().parse().ok()).collect();
+        assert_eq!(r.len(), 2, "ACCURACY_GLINT_RAMP=LO,HI (degrees of head turn)");
+        cfg.glint_ramp_deg = [r[0], r[1]];
+    }
     if pinhole {
         let c = *sim.camera();
         cfg.camera = Some(facecast_protocol::Pinhole {

@@ -41,9 +41,11 @@ pub const MIN_CONTRAST: f32 = 60.0;
 pub const MAX_AREA: usize = 12;
 
 /// The blur of a glint in the image, frame pixels: the model spot fitted to it is a
-/// Gaussian of this standard deviation, clipped where the sensor saturates. 0.9–1.1
-/// locate the simulated glints best (0.10 px rms across, 0.15 px down), a half-height
-/// centroid 0.19 / 0.23 px (`sender/tests/accuracy.rs`, `glint_localisation`).
+/// Gaussian of this standard deviation, clipped where the sensor saturates (the ring's
+/// glints are points spread by the optics and by the ring's size). Tried 0.7–1.1 on the
+/// shipped scripts' glints, 0.9–1.1 located them best; `sender/tests/accuracy.rs`'s
+/// `glint_localisation` gives the error of this one against the simulator's corneal
+/// centre (docs/tracker.md, "Gaze from the corneal glint").
 pub const SIGMA_PX: f32 = 1.0;
 
 /// The glint within `reach` frame pixels of `expected` (frame pixels, at the dark

@@ -83,8 +83,17 @@ pub struct TrackerConfig {
     /// as 27 % more degrees of gaze (`docs/tracker.md`, "Gaze under head rotation").
     pub eyeball_radius_mm: f32,
     /// Whether the corneal glints correct the gaze where the head is turned (see
-    /// [`GLINT_RAMP_DEG`]); off, the gaze is the pupil within the fitted eye alone.
+    /// [`TrackerConfig::glint_ramp_deg`]); off, the gaze is the pupil within the
+    /// fitted eye alone.
     pub glint_gaze: bool,
+    /// The head turn (`√(yaw² + pitch²)` of the fit, degrees) over which the glint's
+    /// correction of the gaze comes in, from none to all of it. Near the calibrated
+    /// frontal pose the fitted eyeball sits where calibration put it, and the glint
+    /// gaze, whose lever is half the eyeball's and which takes the head's orientation
+    /// error whole, only adds noise (`gaze`, `glasses`, `occlusion` worse at full
+    /// weight); the fit's centre slides off as the features do at ±30° (docs/tracker.md,
+    /// "Gaze from the corneal glint").
+    pub glint_ramp_deg: [f32; 2],
     /// Distance from the pupil to the cornea's centre of curvature (where the glint
     /// images), millimetres of a 63 mm inter-pupil distance: the lever of the
     /// pupil-minus-glint vector, learned from the training subjects' images
@@ -118,6 +127,7 @@ impl Default for TrackerConfig {
             no_ir_frames: 30,
             eyeball_radius_mm: 15.2,
             glint_gaze: true,
+            glint_ramp_deg: [10.0, 25.0],
             glint_lever_mm: 7.75,
             field_lag_s: 1.0 / 60.0,
             camera: None,
@@ -261,15 +271,6 @@ enum State {
 /// Head yaw, degrees, from which the far eye's unseen pupil is taken as hidden by the
 /// turn rather than shut (see `Tracker::step`).
 const FAR_EYE_YAW_DEG: f32 = 20.0;
-
-/// The head turn (`√(yaw² + pitch²)` of the fit, degrees) over which the glint's
-/// correction of the gaze comes in, from none to all of it. Near the calibrated frontal
-/// pose the fitted eyeball sits where calibration put it, and the glint gaze, whose
-/// lever is half the eyeball's and which takes the head's orientation error whole,
-/// only adds noise (`gaze`, `expressions`, `occlusion` worse at full weight); the fit's
-/// centre slides off as the features do at ±30° (docs/tracker.md, "Gaze from the
-/// corneal glint").
-pub const GLINT_RAMP_DEG: [f32; 2] = [10.0, 25.0];
 
 /// The weight of a frame's glint reading in the running glint bias (a time constant of
 /// five frames: each reading is 0.2–0.3 px of pupil and glint error, 1–1.5°).
@@ -889,7 +890,7 @@ impl Tracker {
         // place, which slides with the features at ±30°. Each eye's glint gaze less its
         // pupil-based one, less that difference at calibration, is averaged over a few
         // frames (a glint reading carries 1–1.5° of pupil and glint error) and added to
-        // the pupil-based gaze in proportion to the head's turn (`GLINT_RAMP_DEG`).
+        // the pupil-based gaze in proportion to the head's turn (`glint_ramp_deg`).
         let lever = self.cfg.glint_lever_mm * layout.ipd / Calibration::generic().ipd;
         let glint_diff: [Option<[f32; 2]>; 2] = std::array::from_fn(|e| {
             let g = gazes[e].filter(|_| self.cfg.glint_gaze && !handed[e])?;
@@ -900,7 +901,8 @@ impl Tracker {
         });
         let glint_zero = self.calibrated.as_ref().map(|c| c.glint_zero);
         let turn = fit.pose.yaw_deg.hypot(fit.pose.pitch_deg);
-        let weight = ((turn - GLINT_RAMP_DEG[0]) / (GLINT_RAMP_DEG[1] - GLINT_RAMP_DEG[0])).clamp(0.0, 1.0);
+        let [lo, hi] = self.cfg.glint_ramp_deg;
+        let weight = ((turn - lo) / (hi - lo).max(1e-3)).clamp(0.0, 1.0);
         for e in 0..2 {
             let reading = match (glint_diff[e], glint_zero.and_then(|z| z[e])) {
                 (Some(d), Some(z)) => Some([d[0] - z[0], d[1] - z[1]]),
