@@ -1099,6 +1099,19 @@ impl Tracker {
                 }
                 let m = [measured[0].expect("both"), measured[1].expect("both")];
                 cal.push(points, [m[0].height, m[1].height], [m[0].peak, m[1].peak]);
+                // The points the calibration moved (the brows' ends and middles, the mouth
+                // corners) are tracked on from where it put them, at every calibration
+                // frame: with their filters and last jets left where the jets had them,
+                // the next frame's match finds that place again, in a band or along a
+                // line that looks alike for a few pixels, and the calibrated place is
+                // lost; and a correction made halfway (the brow's fade) adds up over the
+                // calibration's frames instead of starting again from the same place.
+                for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
+                    if face.features.filters[i].pos.distance(points[i]) > CALIBRATION_MOVE_PX {
+                        face.features.filters[i].reset_to(points[i]);
+                        face.features.last[i] = crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
+                    }
+                }
                 // The glint gaze's reading while the eyes look straight ahead: its zero.
                 for e in 0..2 {
                     if let Some(d) = glint_diff[e] {
@@ -1133,18 +1146,9 @@ impl Tracker {
                     .finish(self.last_epoch, depth, self.cfg.camera.as_ref())
                     .expect("frames collected");
                 // The subject's own jets at the calibrated frame become the references.
-                // The points the calibration moved (the brows' ends and middles, the mouth
-                // corners) are tracked on from where it put them: with their filters and
-                // last jets left where the jets had them, the next frame-to-frame match
-                // finds that place again, in a band or along a line that looks alike for
-                // a few pixels, and the calibrated place is lost.
                 for i in (0..NUM_POINTS).filter(|&i| features::is_jet_point(i)) {
-                    let jet = crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
-                    if face.features.filters[i].pos.distance(points[i]) > CALIBRATION_MOVE_PX {
-                        face.features.filters[i].reset_to(points[i]);
-                        face.features.last[i] = jet.clone();
-                    }
-                    face.features.reference[i] = jet;
+                    face.features.reference[i] =
+                        crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
                 }
                 self.reference = Some(face.features.reference);
                 face.features.measure_lips(&lips_from);
