@@ -953,6 +953,15 @@ fn pool_summaries<'a>(s: impl Iterator<Item = &'a ApSummary>) -> ApSummary {
     ApSummary::pool(&as_reports)
 }
 
+/// Three fractions as "a / b / c" percentages, or "–" when there is nothing to score.
+fn percents(any: bool, v: [f64; 3]) -> String {
+    if any {
+        format!("{:.2} / {:.2} / {:.2}", v[0] * 100.0, v[1] * 100.0, v[2] * 100.0)
+    } else {
+        "–".into()
+    }
+}
+
 impl std::fmt::Display for EvalReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
@@ -1000,26 +1009,22 @@ impl std::fmt::Display for EvalReport {
                 s.ap_tracked.ap_error_iod_mean * 100.0,
                 s.ap_true_points.ap_error_iod_mean * 100.0,
                 s.ap_tracked.baseline_iod_mean * 100.0,
-                if s.ap_tracked.expressive_frames > 0 {
-                    format!(
-                        "{:.2} / {:.2} / {:.2}",
-                        s.ap_tracked.expressive_iod_mean * 100.0,
-                        s.ap_true_points.expressive_iod_mean * 100.0,
-                        s.ap_tracked.expressive_baseline_iod_mean * 100.0
-                    )
-                } else {
-                    "–".into()
-                },
-                if s.ap_tracked.moved_points > 0 {
-                    format!(
-                        "{:.2} / {:.2} / {:.2}",
-                        s.ap_tracked.moved_iod_mean * 100.0,
-                        s.ap_true_points.moved_iod_mean * 100.0,
-                        s.ap_tracked.moved_baseline_iod_mean * 100.0
-                    )
-                } else {
-                    "–".into()
-                },
+                percents(
+                    s.ap_tracked.expressive_frames > 0,
+                    [
+                        s.ap_tracked.expressive_iod_mean,
+                        s.ap_true_points.expressive_iod_mean,
+                        s.ap_tracked.expressive_baseline_iod_mean
+                    ]
+                ),
+                percents(
+                    s.ap_tracked.moved_points > 0,
+                    [
+                        s.ap_tracked.moved_iod_mean,
+                        s.ap_true_points.moved_iod_mean,
+                        s.ap_tracked.moved_baseline_iod_mean
+                    ]
+                ),
             )?;
         }
         writeln!(f)?;

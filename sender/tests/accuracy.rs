@@ -995,19 +995,8 @@ fn gaze_decomposition() {
 /// a 7.8 mm sphere whose apex stands 0.6 mm out of the eyeball, docs/simulator.md
 /// "Corneal glints"): what a glint of an LED on the lens's axis would show.
 fn true_cornea_and_pupil(sim: &Simulator, t: f64) -> [(Vec2, Vec2); 2] {
-    use facecast_sim::script::Channel;
     let state = sim.script().state_at(t);
-    let gaze = [state.get(Channel::GazeYaw), state.get(Channel::GazePitch)];
-    let expr = facecast_sim::head::Expression {
-        jaw_open: state.get(Channel::JawOpen),
-        smile: state.get(Channel::Smile),
-        lip_stretch: state.get(Channel::LipStretch),
-        pucker: state.get(Channel::Pucker),
-        brow_raise: state.get(Channel::BrowRaise),
-        brow_frown: state.get(Channel::BrowFrown),
-        blink: [state.get(Channel::BlinkRight), state.get(Channel::BlinkLeft)],
-        gaze_deg: [gaze, gaze],
-    };
+    let expr = Simulator::expression(&state);
     let head = sim.head();
     let mut deformed = head.neutral.clone();
     (head.rig)(&expr, &mut deformed);

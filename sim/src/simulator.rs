@@ -309,8 +309,8 @@ impl Simulator {
         )
     }
 
-    /// The expression of a state.
-    fn expression(state: &State) -> Expression {
+    /// The expression of a state (what the face rig is driven with).
+    pub fn expression(state: &State) -> Expression {
         let gaze = [state.get(Channel::GazeYaw), state.get(Channel::GazePitch)];
         Expression {
             jaw_open: state.get(Channel::JawOpen),

@@ -182,7 +182,7 @@ fn fit_spot(px: &[(f32, f32, f32)], start: Vec2, height: f32, background: f32) -
         for (a, row) in h.iter_mut().enumerate() {
             row[a] += 1e-3 * (1.0 + row[a]);
         }
-        let step = solve6(h, g)?;
+        let step = crate::pose::solve6(h.map(|row| row.map(f64::from)), g.map(f64::from))?.map(|v| v as f32);
         for a in 0..6 {
             th[a] += step[a];
         }
@@ -194,31 +194,6 @@ fn fit_spot(px: &[(f32, f32, f32)], start: Vec2, height: f32, background: f32) -
         }
     }
     Some(Vec2::new(th[0], th[1]))
-}
-
-/// `h · x = g` by Gaussian elimination with partial pivoting.
-fn solve6(mut h: [[f32; 6]; 6], mut g: [f32; 6]) -> Option<[f32; 6]> {
-    for c in 0..6 {
-        let p = (c..6).max_by(|&a, &b| h[a][c].abs().total_cmp(&h[b][c].abs()))?;
-        if h[p][c].abs() < 1e-12 {
-            return None;
-        }
-        h.swap(c, p);
-        g.swap(c, p);
-        for r in c + 1..6 {
-            let f = h[r][c] / h[c][c];
-            for k in c..6 {
-                h[r][k] -= f * h[c][k];
-            }
-            g[r] -= f * g[c];
-        }
-    }
-    let mut x = [0f32; 6];
-    for c in (0..6).rev() {
-        let s: f32 = (c + 1..6).map(|k| h[c][k] * x[k]).sum();
-        x[c] = (g[c] - s) / h[c][c];
-    }
-    Some(x)
 }
 
 #[cfg(test)]
