@@ -564,12 +564,13 @@ fn head_motion() {
     // 1.91, 2.46, 6.41, 2.58 / 2.40 (1.07 / 1.05 through the pinhole), gaze 3.83 (4.83
     // with the 12 mm eyeball; the rest is the pose fit's centre, 3–5 px off at ±30°
     // where the features slide, docs/tracker.md "Gaze under head rotation").
-    // Gaze 2.84 through the pinhole meets the issue (3.30 before the corneal glints
-    // corrected the fitted eyeball's place, docs/tracker.md "Gaze from the corneal
-    // glint"); CURRENT: 3.04 by weak perspective, where the glints' correction costs this
-    // script 0.1° (2.86 before them; 2.98 before the points the calibration moves
-    // restarted their filters at every calibration frame, which took the points from
-    // 1.57 / 1.71 / 4.78 to 1.52 / 1.65 / 4.56).
+    // Gaze 2.92 meets the issue (2.80 through the pinhole; 3.04 / 2.84 while a point's
+    // recovery from its neutral place could land further from it, docs/tracker.md "A
+    // recovery that moves away"; 2.86 / 3.30 before the corneal glints corrected the
+    // fitted eyeball's place, docs/tracker.md "Gaze from the corneal glint"). CURRENT:
+    // fixed 1.52, contour 1.68, p95 4.61 (1.52, 1.65, 4.56 before that; 1.57, 1.71, 4.78
+    // before the points the calibration moves restarted their filters at every
+    // calibration frame).
     // Eye-open 0.068 meets the issue (0.093 before it allowed for the pupil's
     // foreshortening under pitch and took the far eye's pupil lost at 30° yaw as open).
     // Fixed 2.22, p95 7.30 before the brows' outer ends were calibrated where the brow
@@ -582,7 +583,6 @@ fn head_motion() {
             contour: 2.25,
             p95: 6.6,
             pose: 3.5,
-            gaze: 3.3,
             ..ISSUE
         },
     );

@@ -932,7 +932,9 @@ pub struct FeatureConfig {
     /// How far (inter-pupil distances) a mouth point may sit from where the neutral model
     /// puts it before a tie with the neutral model's match counts against it: about the
     /// model's own error there (the generic depth pattern's, ~5 px at ±27° yaw on
-    /// `head_motion`), within which the neutral model is no better a guess.
+    /// `head_motion`), within which the neutral model is no better a guess. Also how much
+    /// further from its neutral place than its frame-to-frame match a point's recovery
+    /// (its calibrated jet located from the neutral place) may land and still count.
     pub mouth_slide: f32,
     /// Whether each point's posed kernels follow its own surface's turn
     /// ([`crate::surface`]) rather than the face's plane alone ([`Bank::posed`]).
@@ -1209,7 +1211,15 @@ impl FeatureTracks {
             };
             if s_ref < recover_below {
                 let (r, sr) = jet::locate_across(pyr, bank, &self.reference[i], fallback, normal);
-                if sr > s_ref + margin && sr >= cfg.min_ref_similarity {
+                // A recovery brings a point back towards its neutral place: one that lands
+                // further from it than the point already was, beyond the neutral model's
+                // own error (`mouth_slide`), matched another structure. At −19° yaw the
+                // far mouth corner's calibrated jet matches best 16 px outward from its
+                // frame-to-frame place, which was right (`head_motion`: the corner then
+                // stayed 20–30 px off for 27 frames).
+                let nearer = r.distance(fallback)
+                    <= q.distance(fallback) + cfg.mouth_slide * crate::gabor::NORM_IPD * bank.scale;
+                if sr > s_ref + margin && sr >= cfg.min_ref_similarity && nearer {
                     return Measured {
                         pos: r,
                         similarity: sr,
