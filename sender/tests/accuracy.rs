@@ -436,7 +436,7 @@ fn expressions() {
 
 #[test]
 fn gaze() {
-    // Every issue threshold: fixed 0.98, contour 0.82, p95 2.13 (1.13, 2.21 before the
+    // Every issue threshold: fixed 0.99, contour 0.82, p95 2.13 (1.13, 2.21 before the
     // brows' middles were calibrated onto their band's middle, `features::brow_middle_on_band`:
     // the jets put them 2 px off; 0.95, 1.00, 2.08 before a
     // closed mouth's corners were placed along the lips by the corners' bunch: this
@@ -448,8 +448,8 @@ fn gaze() {
 
 #[test]
 fn noise_low_light() {
-    // Fixed 0.66, contour 1.01, p95 1.95, pose, eye-open and gaze meet the issue;
-    // CURRENT: the baseline is beaten 2.8-fold (1.59 against 4.42 px), not 3-fold (2.3-fold,
+    // Fixed 0.65, contour 0.94, p95 1.64, pose, eye-open and gaze meet the issue;
+    // CURRENT: the baseline is beaten 2.7-fold (1.66 against 4.42 px), not 3-fold (2.3-fold,
     // 1.89 px, before a closed mouth's corners were placed along the lips by the corners'
     // bunch, `features::corner_by_bunch`; fixed 0.66, contour 1.02, p95 1.95 then).
     check(
@@ -463,10 +463,13 @@ fn noise_low_light() {
 
 #[test]
 fn default_performance() {
-    // Gaze 2.77 meets the issue (2.50 through the pinhole; 3.19 / 3.06 before the corneal
+    // Gaze 2.44 meets the issue (2.36 through the pinhole; 3.19 / 3.06 before the corneal
     // glints corrected the fitted eyeball's place under a turned head, `crate::glint`,
-    // docs/tracker.md "Gaze from the corneal glint").
-    // CURRENT: fixed 1.33, contour 1.84, p95 4.35, expression frames 2.34 px, 4.4-fold the
+    // docs/tracker.md "Gaze from the corneal glint"; 2.77 / 2.50 before a recovery that
+    // moves a point away from its neutral place was refused).
+    // CURRENT (13 Dec 23:05): fixed 1.29, contour 1.89, p95 4.28, expression frames
+    // 2.43 px, 4.3-fold the baseline (1.23, 1.74, 3.95, 2.21 through the pinhole).
+    // Earlier: fixed 1.33, contour 1.84, p95 4.35, expression frames 2.34 px, 4.4-fold the
     // baseline (1.57, 2.35, 5.73, 3.11 px before a closed mouth's corners were placed
     // along the lips by the corners' bunch of expressive training jets,
     // `features::corner_by_bunch`); gaze 3.13 (1.57, 2.45, 5.89, 3.38
@@ -499,7 +502,8 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // Fixed 0.95 meets the issue; CURRENT: contour 1.77, p95 3.49 (1.01, 1.93, 3.72 before
+    // Fixed 0.92 meets the issue; CURRENT (13 Dec 23:05): contour 1.74, p95 3.24 (0.95, 1.76,
+    // 3.41 through the pinhole); earlier contour 1.77, p95 3.49 (1.01, 1.93, 3.72 before
     // a closed mouth's corners were placed along the lips by the corners' bunch,
     // `features::corner_by_bunch`; 1.04, 1.99, 4.09 and gaze 3.07 before
     // the kernels were posed with the head, `Bank::posed`; gaze 3.86 with the 12 mm
@@ -508,9 +512,9 @@ fn fast_motion() {
     // this subject's faint, thin upper lip 5.5-6.4 px high; it is now 1-2 px low, after
     // the corners and lower lip; contour 3.56, p95 5.96 before the contour points took
     // their place along their line from the posed model). The pose meets the issue:
-    // pitch rms 0.30 (2.42 before the layout was levelled at acquisition), and gaze
-    // 2.50 (2.88 through the pinhole; 2.37 / 2.76 before the corneal glints, which cost
-    // this script 0.1°).
+    // pitch rms 0.32 (2.42 before the layout was levelled at acquisition), and gaze
+    // 2.28 (2.49 through the pinhole; 2.50 / 2.88 before a recovery that moves a point
+    // away from its neutral place was refused; 2.37 / 2.76 before the corneal glints).
     check(
         "fast_motion.toml",
         Bounds {
