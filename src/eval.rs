@@ -162,90 +162,57 @@ fn stem(p: &Path) -> String {
         .to_string()
 }
 
-/// The AP error of one source of 2D points, with its neutral-avatar baseline.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct ApSummary {
-    /// Frames scored.
-    pub frames: usize,
-    /// Point scores.
-    pub points: usize,
-    /// Mean front-view AP error, inter-pupil distances.
-    pub ap_error_iod_mean: f64,
-    /// The neutral avatar's.
-    pub baseline_iod_mean: f64,
-    /// Expressive frames among the scored.
-    pub expressive_frames: usize,
-    /// Mean over expressive frames.
-    pub expressive_iod_mean: f64,
-    /// The neutral avatar's over expressive frames.
-    pub expressive_baseline_iod_mean: f64,
-    /// Per region (`right_brow` … `mouth`).
-    pub per_region: BTreeMap<String, f64>,
-    /// The baseline per region.
-    pub baseline_per_region: BTreeMap<String, f64>,
-    /// Point scores on expressive frames.
-    pub expressive_points: usize,
-    /// Per region over the expressive frames' point scores.
-    pub expressive_per_region: BTreeMap<String, f64>,
-    /// The baseline per region over the expressive frames.
-    pub expressive_baseline_per_region: BTreeMap<String, f64>,
-    /// Point scores of the points the expression moves, on expressive frames.
-    pub moved_points: usize,
-    /// Mean over those.
-    pub moved_iod_mean: f64,
-    /// The neutral avatar's over those.
-    pub moved_baseline_iod_mean: f64,
-}
+/// The AP error of one source of 2D points, with its neutral-avatar baseline, pooled
+/// over epochs or scripts: the receiver's report of one run, whose keys it keeps.
+pub type ApSummary = ApErrorReport;
 
-impl ApSummary {
-    /// Pool reports (epochs, scripts), each weighted by its scored points (the per
-    /// region means by the report's points too, as the receiver's report does not
-    /// count per region), its expressive figures by expressive frames, its
-    /// expressive per-region means by expressive points and its moved points' means
-    /// by moved points.
-    fn pool<'a>(reports: impl IntoIterator<Item = &'a ApErrorReport>) -> ApSummary {
-        let mut s = ApSummary::default();
-        let mut region = RegionSums::new();
-        let mut ex_region = RegionSums::new();
-        for r in reports {
-            if r.points == 0 {
-                continue;
-            }
-            let w = r.points as f64;
-            s.frames += r.frames;
-            s.points += r.points;
-            s.ap_error_iod_mean += r.ap_error_iod_mean * w;
-            s.baseline_iod_mean += r.baseline_iod_mean * w;
-            let we = r.expressive_frames as f64;
-            s.expressive_frames += r.expressive_frames;
-            s.expressive_iod_mean += r.expressive_iod_mean * we;
-            s.expressive_baseline_iod_mean += r.expressive_baseline_iod_mean * we;
-            add_regions(&mut region, &r.per_region, &r.baseline_per_region, w);
-            s.expressive_points += r.expressive_points;
-            add_regions(
-                &mut ex_region,
-                &r.expressive_per_region,
-                &r.expressive_baseline_per_region,
-                r.expressive_points as f64,
-            );
-            let wm = r.moved_points as f64;
-            s.moved_points += r.moved_points;
-            s.moved_iod_mean += r.moved_iod_mean * wm;
-            s.moved_baseline_iod_mean += r.moved_baseline_iod_mean * wm;
+/// Pool reports (epochs, scripts), each weighted by its scored points (the per
+/// region means by the report's points too, as the receiver's report does not
+/// count per region), its expressive figures by expressive frames, its
+/// expressive per-region means by expressive points and its moved points' means
+/// by moved points.
+fn pool<'a>(reports: impl IntoIterator<Item = &'a ApErrorReport>) -> ApSummary {
+    let mut s = ApSummary::default();
+    let mut region = RegionSums::new();
+    let mut ex_region = RegionSums::new();
+    for r in reports {
+        if r.points == 0 {
+            continue;
         }
-        let n = s.points.max(1) as f64;
-        s.ap_error_iod_mean /= n;
-        s.baseline_iod_mean /= n;
-        let ne = s.expressive_frames.max(1) as f64;
-        s.expressive_iod_mean /= ne;
-        s.expressive_baseline_iod_mean /= ne;
-        let nm = s.moved_points.max(1) as f64;
-        s.moved_iod_mean /= nm;
-        s.moved_baseline_iod_mean /= nm;
-        (s.per_region, s.baseline_per_region) = region_means(region);
-        (s.expressive_per_region, s.expressive_baseline_per_region) = region_means(ex_region);
-        s
+        let w = r.points as f64;
+        s.frames += r.frames;
+        s.points += r.points;
+        s.ap_error_iod_mean += r.ap_error_iod_mean * w;
+        s.baseline_iod_mean += r.baseline_iod_mean * w;
+        let we = r.expressive_frames as f64;
+        s.expressive_frames += r.expressive_frames;
+        s.expressive_iod_mean += r.expressive_iod_mean * we;
+        s.expressive_baseline_iod_mean += r.expressive_baseline_iod_mean * we;
+        add_regions(&mut region, &r.per_region, &r.baseline_per_region, w);
+        s.expressive_points += r.expressive_points;
+        add_regions(
+            &mut ex_region,
+            &r.expressive_per_region,
+            &r.expressive_baseline_per_region,
+            r.expressive_points as f64,
+        );
+        let wm = r.moved_points as f64;
+        s.moved_points += r.moved_points;
+        s.moved_iod_mean += r.moved_iod_mean * wm;
+        s.moved_baseline_iod_mean += r.moved_baseline_iod_mean * wm;
     }
+    let n = s.points.max(1) as f64;
+    s.ap_error_iod_mean /= n;
+    s.baseline_iod_mean /= n;
+    let ne = s.expressive_frames.max(1) as f64;
+    s.expressive_iod_mean /= ne;
+    s.expressive_baseline_iod_mean /= ne;
+    let nm = s.moved_points.max(1) as f64;
+    s.moved_iod_mean /= nm;
+    s.moved_baseline_iod_mean /= nm;
+    (s.per_region, s.baseline_per_region) = region_means(region);
+    (s.expressive_per_region, s.expressive_baseline_per_region) = region_means(ex_region);
+    s
 }
 
 /// Per-region sums of (error, baseline, weight).
@@ -854,11 +821,11 @@ impl Scorer {
                 }
             }
         }
-        rep.ap_tracked = ApSummary::pool(&tracked);
-        rep.ap_tracked_raw = ApSummary::pool(&tracked_raw);
+        rep.ap_tracked = pool(&tracked);
+        rep.ap_tracked_raw = pool(&tracked_raw);
         rep.ap_error_iod_mean = rep.ap_tracked.ap_error_iod_mean;
         let true_points = |r: Result<ApErrorReport, EvalError>| match r {
-            Ok(r) => Ok(ApSummary::pool([&r])),
+            Ok(r) => Ok(pool([&r])),
             Err(EvalError::NoFace) => Ok(ApSummary::default()),
             Err(e) => Err(e).with_context(|| format!("AP error of `{}`'s true points", named_name)),
         };
@@ -876,10 +843,10 @@ pub fn summarize(scripts: Vec<ScriptReport>, avatar: &str) -> EvalReport {
         .iter()
         .map(|s| s.point_error_px_mean * s.points as f64)
         .sum();
-    let tracked = pool_summaries(scripts.iter().map(|s| &s.ap_tracked));
-    let truep = pool_summaries(scripts.iter().map(|s| &s.ap_true_points));
-    let tracked_raw = pool_summaries(scripts.iter().map(|s| &s.ap_tracked_raw));
-    let truep_raw = pool_summaries(scripts.iter().map(|s| &s.ap_true_points_raw));
+    let tracked = pool(scripts.iter().map(|s| &s.ap_tracked));
+    let truep = pool(scripts.iter().map(|s| &s.ap_true_points));
+    let tracked_raw = pool(scripts.iter().map(|s| &s.ap_tracked_raw));
+    let truep_raw = pool(scripts.iter().map(|s| &s.ap_true_points_raw));
     let mut per_region: BTreeMap<String, BTreeMap<String, f64>> = BTreeMap::new();
     for (name, e) in &tracked.per_region {
         let r = per_region.entry(name.clone()).or_default();
@@ -928,29 +895,6 @@ pub fn summarize(scripts: Vec<ScriptReport>, avatar: &str) -> EvalReport {
         per_region,
         scripts,
     }
-}
-
-fn pool_summaries<'a>(s: impl Iterator<Item = &'a ApSummary>) -> ApSummary {
-    let as_reports: Vec<ApErrorReport> = s
-        .map(|a| ApErrorReport {
-            frames: a.frames,
-            points: a.points,
-            ap_error_iod_mean: a.ap_error_iod_mean,
-            baseline_iod_mean: a.baseline_iod_mean,
-            per_region: a.per_region.clone(),
-            baseline_per_region: a.baseline_per_region.clone(),
-            expressive_frames: a.expressive_frames,
-            expressive_iod_mean: a.expressive_iod_mean,
-            expressive_baseline_iod_mean: a.expressive_baseline_iod_mean,
-            expressive_points: a.expressive_points,
-            expressive_per_region: a.expressive_per_region.clone(),
-            expressive_baseline_per_region: a.expressive_baseline_per_region.clone(),
-            moved_points: a.moved_points,
-            moved_iod_mean: a.moved_iod_mean,
-            moved_baseline_iod_mean: a.moved_baseline_iod_mean,
-        })
-        .collect();
-    ApSummary::pool(&as_reports)
 }
 
 /// Three fractions as "a / b / c" percentages, or "–" when there is nothing to score.
