@@ -545,6 +545,8 @@ pub struct Setup {
     pub geometry: Geometry,
     /// The receiver's dead zone ([`ConcealConfig::dead_zone_iod`]).
     pub dead_zone_iod: f32,
+    /// The dead zone's hysteresis ([`ConcealConfig::dead_zone_open`]).
+    pub dead_zone_open: f32,
     /// The receiver's 1€ filter ([`ConcealConfig::smooth_min_cutoff_hz`]).
     pub smooth_min_cutoff_hz: f32,
 }
@@ -554,6 +556,7 @@ impl Default for Setup {
         Setup {
             geometry: Geometry::default(),
             dead_zone_iod: ConcealConfig::default().dead_zone_iod,
+            dead_zone_open: ConcealConfig::default().dead_zone_open,
             smooth_min_cutoff_hz: ConcealConfig::default().smooth_min_cutoff_hz,
         }
     }
@@ -594,7 +597,7 @@ pub fn evaluate_with(
     });
     let mut scorer = Scorer::new(&named.name)
         .with_camera(camera)
-        .with_dead_zone(setup.dead_zone_iod)
+        .with_dead_zone(setup.dead_zone_iod, setup.dead_zone_open)
         .with_smoothing(setup.smooth_min_cutoff_hz);
     for n in 0..frames {
         let sf = sim.render(n);
@@ -654,9 +657,11 @@ impl Scorer {
         }
     }
 
-    /// Score with the receiver's dead zone at `iod` inter-pupil distances (0: off).
-    pub fn with_dead_zone(mut self, iod: f32) -> Scorer {
+    /// Score with the receiver's dead zone at `iod` inter-pupil distances (0: off) and
+    /// its hysteresis opening at `open` widths (0: off).
+    pub fn with_dead_zone(mut self, iod: f32, open: f32) -> Scorer {
         self.conceal.dead_zone_iod = iod;
+        self.conceal.dead_zone_open = open;
         self
     }
 

@@ -73,6 +73,12 @@ enum Command {
         #[arg(long, value_name = "IOD", default_value_t = facecast_receiver::conceal::ConcealConfig::default().dead_zone_iod,
               value_parser = parse_dead_zone)]
         dead_zone: f32,
+        /// The dead zone's hysteresis, in widths: an AP beyond this many widths opens
+        /// its zone, so that the garrote stops shortening it, until it is back within
+        /// one width (0 turns the hysteresis off).
+        #[arg(long, value_name = "WIDTHS", default_value_t = facecast_receiver::conceal::ConcealConfig::default().dead_zone_open,
+              value_parser = parse_dead_zone_open)]
+        dead_zone_open: f32,
         /// The receiver's 1€ filter on the APs: its cutoff for a point at rest, hertz
         /// (0 turns it off).
         #[arg(long, value_name = "HZ", default_value_t = facecast_receiver::conceal::ConcealConfig::default().smooth_min_cutoff_hz,
@@ -373,6 +379,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             frames,
             weak_perspective,
             dead_zone,
+            dead_zone_open,
             smooth,
         } => {
             let geometry = if weak_perspective {
@@ -383,6 +390,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let setup = facecast::eval::Setup {
                 geometry,
                 dead_zone_iod: dead_zone,
+                dead_zone_open,
                 smooth_min_cutoff_hz: smooth,
             };
             eval(&scripts, &avatar, report.as_deref(), frames, setup)?
@@ -444,6 +452,16 @@ fn parse_dead_zone(s: &str) -> Result<f32, String> {
         0.0..=0.1,
         "a fraction of the inter-pupil distance, e.g. 0.01",
         "inter-pupil distances (0 turns the dead zone off)",
+    )
+}
+
+/// `--dead-zone-open`: 0 (no hysteresis) to 10 widths (beyond, no expression opens it).
+fn parse_dead_zone_open(s: &str) -> Result<f32, String> {
+    parse_within(
+        s,
+        0.0..=10.0,
+        "a number of dead-zone widths, e.g. 2",
+        "widths (0 turns the hysteresis off)",
     )
 }
 

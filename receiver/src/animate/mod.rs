@@ -2,6 +2,7 @@
 //! the dynamic inference of non-feature vertices ([`inference`]).
 
 pub mod adapt;
+pub mod depth;
 pub mod eyelid;
 pub mod inference;
 pub mod mp_to_ap;

@@ -18,11 +18,20 @@
 //! under ±30° (`tests/fidelity_rig.rs`) it beats the alternative assumption of motion
 //! in the face plane (`δz = 0`, a 2×2 solve): jaw and pucker move in depth.
 //!
+//! Beyond the paper, [`frame_aps_with`] does not leave that depth at zero: the
+//! expression the points show together (a jaw opening also drops the corners, a pucker
+//! draws them in) is fitted to the face model's expression channels, which say how far
+//! each point moves along the camera's axis ([`crate::animate::depth`]), and each point
+//! is taken back along its pixel's ray to its neutral depth plus that. Its image
+//! position is still exactly the measured one.
+//!
 //! Translation and scale are the packet's: the tracker judges translation from the
 //! displacement of the eye-corner centre and scale from the inter-pupil distance, as
 //! the paper's section 3.1 ends by suggesting.
 
 use facecast_protocol::{Calibration, FrameParams, NUM_POINTS, Pose, rotation};
+
+use crate::animate::depth::ExpressionDepth;
 use glam::{Mat3, Vec2, Vec3};
 
 /// Why a frame gives no animation parameters.
@@ -120,7 +129,13 @@ impl ViewTransform {
     /// `v_o`: equation 17, with the depth approximated from `v_o` (equations 15–16,
     /// `T_z = 0`).
     pub fn to_front_view(&self, p: Vec2, v_o: Vec3) -> Vec3 {
-        let w_r = self.r.row(2).dot(v_o - self.c);
+        self.to_front_view_at(p, v_o, 0.0)
+    }
+
+    /// As [`Self::to_front_view`], with the point `dz` further from the camera than its
+    /// neutral depth (the expression's own depth, [`crate::animate::depth`]).
+    pub fn to_front_view_at(&self, p: Vec2, v_o: Vec3, dz: f32) -> Vec3 {
+        let w_r = self.r.row(2).dot(v_o - self.c) + dz;
         let q = match self.pinhole() {
             // Back along the pixel's ray to the point's approximate depth.
             Some((c, pp, f)) => (p - pp) * (c.z + w_r) / f - c.truncate(),
@@ -196,6 +211,18 @@ pub fn frame_aps_with(
         let v_o = Vec3::from(calib.points[i]);
         deltas[i] = view.to_front_view(p, v_o) - v_o;
         valid[i] = params.valid[i];
+    }
+    // The depth the image lost, from the expression the points show together
+    // (`depth`): each point is taken back along its pixel's ray to its neutral depth
+    // plus that, instead of to the neutral depth alone.
+    let motion: [Vec3; NUM_POINTS] = std::array::from_fn(|i| view.r * deltas[i]);
+    let measured: [bool; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(params.points[i]).is_finite());
+    // The sender's invalid points are its model's guesses: they take no part in the fit.
+    let fit: [bool; NUM_POINTS] = std::array::from_fn(|i| measured[i] && valid[i]);
+    let dz = ExpressionDepth::generic().depths(&motion, &fit, view.r, calib.ipd);
+    for i in (0..NUM_POINTS).filter(|&i| measured[i]) {
+        let v_o = Vec3::from(calib.points[i]);
+        deltas[i] = view.to_front_view_at(Vec2::from(params.points[i]), v_o, dz[i]) - v_o;
     }
     Ok(FrameAps { deltas, valid, view })
 }
@@ -296,18 +323,17 @@ mod tests {
     }
 
     #[test]
-    fn an_in_plane_expression_is_recovered_frontally_and_turned() {
+    fn an_expression_is_recovered_frontally_and_under_roll() {
         let calib = Calibration::generic();
         let mut p = frame(&calib, Pose::FRONTAL, [300.0, 200.0], 2.0);
         // Jaw drops 8 mm at the lower lip centre: 16 px at scale 2.
         p.points[20][1] += 16.0;
         let aps = frame_aps(&p, &calib).unwrap();
-        assert!(
-            aps.deltas[20].abs_diff_eq(Vec3::new(0.0, 8.0, 0.0), 1e-3),
-            "{}",
-            aps.deltas[20]
-        );
-        assert!(aps.deltas[16].length() < 1e-3);
+        let lip = aps.deltas[20];
+        assert!(lip.truncate().abs_diff_eq(Vec2::new(0.0, 8.0), 1e-3), "{lip}");
+        // The depth the image cannot show is the jaw's: the lip also moves back.
+        assert!(lip.z > 1.0 && lip.z < 8.0, "{lip}");
+        assert!(aps.deltas[16].truncate().length() < 1e-3);
         // The same deformation seen under a roll of 30° is the same AP: roll keeps
         // the image plane, so equation 17 is exact for it.
         let pose = Pose {
@@ -320,8 +346,8 @@ mod tests {
         q.points[20] = view.to_image(v).to_array();
         let aps = frame_aps(&q, &calib).unwrap();
         assert!(
-            aps.deltas[20].abs_diff_eq(Vec3::new(0.0, 8.0, 0.0), 1e-3),
-            "{}",
+            aps.deltas[20].abs_diff_eq(lip, 1e-3),
+            "{} vs {lip}",
             aps.deltas[20]
         );
     }

@@ -83,6 +83,13 @@ pub struct ConcealConfig {
     /// shortened by the non-negative garrote (default 0.015, 0.9 mm of a 63 mm IPD:
     /// 1.5 times the tracker's noise; 0 turns the dead zone off).
     pub dead_zone_iod: f32,
+    /// The dead zone's hysteresis, in widths (default 2; 0 turns it off): a point whose
+    /// AP grows beyond this many widths is showing an expression, and its zone opens
+    /// (over 0.1 s), so that the garrote stops shortening it; the zone closes again
+    /// (as fast) once the AP is back within one width. A resting point's noise seldom
+    /// reaches two widths, three times the tracker's noise; an expression passes it
+    /// within a few frames.
+    pub dead_zone_open: f32,
     /// The 1€ filter's cutoff for a still AP, hertz (default 1; 0 turns the filter
     /// off). See [`OneEuro`].
     pub smooth_min_cutoff_hz: f32,
@@ -111,6 +118,7 @@ impl Default for ConcealConfig {
             max_dt: 1.0 / 15.0,
             camera: None,
             dead_zone_iod: 0.015,
+            dead_zone_open: 2.0,
             smooth_min_cutoff_hz: 1.0,
             smooth_beta: 10.0,
         }
@@ -291,6 +299,9 @@ pub struct Concealer {
     confident: [bool; NUM_POINTS],
     /// The 1€ filter of each point's accepted APs.
     smooth: [OneEuro; NUM_POINTS],
+    /// How much of its dead zone each point has, 1 at rest, 0 while it shows an
+    /// expression (see [`ConcealConfig::dead_zone_open`]).
+    zone: [f32; NUM_POINTS],
     /// Whether any face frame has been used since construction.
     started: bool,
     stats: MonitorStats,
@@ -299,7 +310,7 @@ pub struct Concealer {
 /// The non-negative garrote (Breiman 1995) on an AP's length: `d` scaled by
 /// `1 − (t / |d|)²`, zero when it is not longer than `t`. Continuous like soft
 /// thresholding, but what it takes off a long AP fades (`t² / |d|`): at `t` = 1.5 % of
-/// the IPD a 5 % smile keeps 95.5 % of its length, where soft thresholding would
+/// the IPD a 5 % smile keeps 91 % of its length, where soft thresholding would
 /// take the full 1.5 % off every moving point.
 fn shrink(d: Vec3, t: f32) -> Vec3 {
     let len2 = d.length_squared();
@@ -308,6 +319,27 @@ fn shrink(d: Vec3, t: f32) -> Vec3 {
     } else {
         d * (1.0 - t * t / len2)
     }
+}
+
+/// How long a point's dead zone takes to open or close, seconds: over a few frames,
+/// so that what is shown changes smoothly (the garrote's cut fades in or out instead of
+/// appearing in one frame).
+const ZONE_SWING_S: f32 = 0.1;
+
+/// One frame of a point's dead-zone hysteresis: `zone` (the fraction of the width in
+/// force) swings toward 0 once the AP is longer than `open` widths, back toward 1 once
+/// it is shorter than one width, and stays between. `open` 0 keeps the zone closed.
+fn zone_step(zone: f32, len: f32, width: f32, open: f32, dt: f32) -> f32 {
+    let goal = if open <= 0.0 || len < width {
+        1.0
+    } else if len > open * width {
+        0.0
+    } else {
+        // Between the two: keep going where it was going.
+        zone.round()
+    };
+    let step = dt / ZONE_SWING_S;
+    (zone + (goal - zone).clamp(-step, step)).clamp(0.0, 1.0)
 }
 
 fn clamp_step(from: Vec3, to: Vec3, max: f32) -> Vec3 {
@@ -341,6 +373,7 @@ impl Concealer {
             place: Channel::default(),
             confident: [false; NUM_POINTS],
             smooth: [OneEuro::default(); NUM_POINTS],
+            zone: [1.0; NUM_POINTS],
             started: false,
             stats: MonitorStats::default(),
         }
@@ -357,6 +390,7 @@ impl Concealer {
     pub fn reset(&mut self) {
         self.points = Default::default();
         self.smooth = [OneEuro::default(); NUM_POINTS];
+        self.zone = [1.0; NUM_POINTS];
         self.pose = Channel::default();
         self.place = Channel::default();
         self.last_capture_us = None;
@@ -481,7 +515,9 @@ impl Concealer {
                     } else {
                         target
                     };
-                    let target = shrink(target, cfg.dead_zone_iod * ipd);
+                    let width = cfg.dead_zone_iod * ipd;
+                    self.zone[i] = zone_step(self.zone[i], target.length(), width, cfg.dead_zone_open, dt);
+                    let target = shrink(target, width * self.zone[i]);
                     next.deltas[i] = clamp_step(shown, target, max_step);
                     self.confident[i] = true;
                 }
@@ -754,8 +790,6 @@ mod tests {
         let mut c = Concealer::new(ConcealConfig::default());
         let t0 = Instant::now();
         let amplitude = 0.4 * calib.ipd;
-        // The dead zone takes `width² / length` off a long AP.
-        let width = ConcealConfig::default().dead_zone_iod * calib.ipd;
         let jaw = |n: u64| {
             // Opens over 100 ms (3 frames) from frame 30, smoothstep in time.
             let f = ((n as f32 - 30.0) / 3.0).clamp(0.0, 1.0);
@@ -796,8 +830,8 @@ mod tests {
         assert!(lag_ok);
         assert!(held <= 1, "the opening waited {held} frames for confirmation");
         let s = c.state_at(t0 + Duration::from_millis(2000 - 1000));
-        let expect = amplitude * (1.0 - (width / amplitude).powi(2));
-        assert!((s.deltas[PointId::LowerLipCenter.index()].y - expect).abs() < 0.01 * amplitude);
+        // The opening, far beyond two dead-zone widths, opened the zone: shown whole.
+        assert!((s.deltas[PointId::LowerLipCenter.index()].y - amplitude).abs() < 0.01 * amplitude);
     }
 
     #[test]
@@ -846,13 +880,81 @@ mod tests {
         );
         let end = |c: &mut Concealer| c.state_at(t0 + Duration::from_secs(4)).deltas[corner].x;
         let (a, b) = (end(&mut with), end(&mut without));
-        // The garrote takes about width² / smile off (0.19 % of the IPD here), give or
-        // take the noise on that frame.
-        let taken = b - a;
+        // The smile, beyond two widths, opened the corner's zone: it is shown whole.
         assert!(
-            taken > 0.0 && taken < 2.0 * width * width / smile,
-            "shortened by {taken} (width {width}, smile {smile})"
+            (b - a).abs() < 1e-4 * calib.ipd,
+            "shortened by {} (smile {smile})",
+            b - a
         );
+    }
+
+    #[test]
+    fn without_hysteresis_the_garrote_shortens_a_held_expression() {
+        let calib = Calibration::generic();
+        let cfg = ConcealConfig {
+            smooth_min_cutoff_hz: 0.0,
+            dead_zone_open: 0.0,
+            ..ConcealConfig::default()
+        };
+        let width = cfg.dead_zone_iod * calib.ipd;
+        let smile = 0.08 * calib.ipd;
+        let corner = PointId::MouthLeftCorner.index();
+        let t0 = Instant::now();
+        let (mut with, mut without) = (
+            Concealer::new(cfg),
+            Concealer::new(ConcealConfig {
+                dead_zone_iod: 0.0,
+                ..cfg
+            }),
+        );
+        let mut d = [Vec3::ZERO; NUM_POINTS];
+        for n in 0..60u64 {
+            d[corner].x = if n >= 10 { smile } else { 0.0 };
+            let p = frame(n, Pose::FRONTAL, &d);
+            with.push(&p, &calib, at(t0, &p));
+            without.push(&p, &calib, at(t0, &p));
+        }
+        // At the last frame (a second later the long-loss reset would begin).
+        let last = t0 + Duration::from_micros(frame(59, Pose::FRONTAL, &d).capture_time_us);
+        let end = |c: &mut Concealer| c.state_at(last).deltas[corner];
+        let (a, b) = (end(&mut with), end(&mut without));
+        // The garrote takes width² / |AP| off the AP's length (0.28 % of the IPD here).
+        let taken = b.length() - a.length();
+        let expect = width * width / b.length();
+        assert!(
+            (taken - expect).abs() < 0.05 * expect,
+            "shortened by {taken}, garrote {expect}"
+        );
+    }
+
+    #[test]
+    fn the_dead_zone_opens_beyond_two_widths_and_closes_within_one() {
+        let width = 1.0;
+        let dt = 1.0 / 30.0;
+        let mut zone = 1.0;
+        // Noise up to two widths keeps it closed.
+        for len in [0.5, 1.5, 1.9, 0.2, 1.99] {
+            zone = zone_step(zone, len, width, 2.0, dt);
+            assert_eq!(zone, 1.0);
+        }
+        // An expression beyond two widths opens it over 0.1 s (three frames at 30 fps),
+        // and it stays open while the expression eases back down to one width...
+        let mut opened = Vec::new();
+        for len in [2.5, 3.0, 2.0, 1.5, 1.2] {
+            zone = zone_step(zone, len, width, 2.0, dt);
+            opened.push(zone);
+        }
+        assert!(opened[0] > 0.0 && opened[0] < 1.0, "{opened:?}");
+        assert!(opened[2..].iter().all(|&z| z == 0.0), "{opened:?}");
+        // ... and closes again over 0.1 s once it is within one width.
+        zone = zone_step(zone, 0.5, width, 2.0, dt);
+        assert!(zone > 0.0 && zone < 1.0);
+        for _ in 0..3 {
+            zone = zone_step(zone, 0.5, width, 2.0, dt);
+        }
+        assert_eq!(zone, 1.0);
+        // Off: always closed.
+        assert_eq!(zone_step(1.0, 5.0, width, 0.0, dt), 1.0);
     }
 
     #[test]
