@@ -112,6 +112,45 @@ fn eval_of_the_expressions_script_reports_the_brief_keys_and_beats_the_baseline(
     assert_eq!(s["epochs"], 1);
 }
 
+/// Issue 5's figures over every shipped script, pooled as `facecast eval` reports them,
+/// in both geometries: the AP goals (true points ≤ 3 %, tracked ≤ 5 % of the IPD) and,
+/// on the points the expression moves more than 5 % of the IPD from neutral, a neutral
+/// avatar beaten threefold by both. (Over every point of an expressive frame, most of
+/// which do not move, the tracked points beat it 1.8-fold: `docs/eval.md`.)
+#[test]
+fn eval_over_every_script_beats_the_neutral_avatar_threefold_where_the_expression_moves() {
+    for geometry in [None, Some("--weak-perspective")] {
+        let report = temp(&format!("all-{}.json", geometry.is_some()));
+        let mut args = vec!["eval", "--report", report.to_str().unwrap()];
+        args.extend(geometry);
+        let out = facecast(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        assert!(
+            v["scripts"].as_array().unwrap().len() >= 10,
+            "every shipped script"
+        );
+        assert!(
+            num(&v, "ap_error_true_points_iod_mean") <= 0.03,
+            "{geometry:?}: {v}"
+        );
+        assert!(num(&v, "ap_error_iod_mean") <= 0.05, "{geometry:?}: {v}");
+        let e = &v["ap_expressive"];
+        let baseline = num(e, "tracked_moved_baseline_iod_mean");
+        assert!(baseline > 0.05, "the expressions move the points: {e}");
+        let tracked = num(e, "tracked_moved_iod_mean");
+        let truep = num(e, "true_points_moved_iod_mean");
+        assert!(
+            3.0 * tracked <= baseline,
+            "{geometry:?}: tracked {tracked:.4} against the neutral avatar's {baseline:.4}"
+        );
+        assert!(
+            3.0 * truep <= num(e, "true_points_moved_baseline_iod_mean"),
+            "{geometry:?}: true points {truep:.4} against {baseline:.4}"
+        );
+    }
+}
+
 #[test]
 fn a_missing_script_is_a_clear_error() {
     let out = facecast(&["eval", "--script", "no/such/script.toml", "--frames", "2"]);
