@@ -26,6 +26,9 @@ struct Score {
     frames: usize,
     face_frames: usize,
     fixed: Vec<f32>,
+    /// The fixed points' errors split by whether the truth hides an open eye's pupil
+    /// (glare on a lens, a hand) on the frame: `[pupils seen, a pupil covered]`.
+    fixed_by_cover: [Vec<f32>; 2],
     contour: Vec<f32>,
     all: Vec<f32>,
     invalid: usize,
@@ -73,7 +76,8 @@ impl Score {
         let [r, p, y] = self.pose_rms();
         eprintln!(
             "{name}: fixed {:.2} contour {:.2} p95 {:.2} | expr tracker {:.2} baseline {:.2} | pose rms {r:.2}/{p:.2}/{y:.2} | \
-             eye-open mae {:.3} closures {}/{} | gaze rms {:.2} | false faces {} missed {} reacquire {} | invalid {:.3}",
+             eye-open mae {:.3} closures {}/{} | gaze rms {:.2} | false faces {} missed {} reacquire {} | invalid {:.3} | \
+             fixed with pupils seen {:.2}, with one covered {:.2} ({} scores)",
             mean(&self.fixed),
             mean(&self.contour),
             p95(&self.all),
@@ -86,7 +90,10 @@ impl Score {
             self.false_faces,
             self.missed,
             self.worst_reacquire,
-            self.invalid_fraction()
+            self.invalid_fraction(),
+            mean(&self.fixed_by_cover[0]),
+            mean(&self.fixed_by_cover[1]),
+            self.fixed_by_cover[1].len()
         );
     }
 }
@@ -184,6 +191,8 @@ fn score(script_file: &str, pinhole: bool) -> Score {
         let pose = Pose::from_array(t.pose_deg.unwrap());
         let baseline = neutral.project(pose, t.translation_px.unwrap(), scale);
         let ipd = neutral.ipd * scale;
+        let eyes_open = t.eye_open.unwrap();
+        let covered = (0..2).any(|e| eyes_open[e] > 0.3 && !tv[10 + e]);
         let front: Vec<[f32; 3]> = serde_json::from_value(t.extra["points3d_front"].clone()).unwrap();
         for i in 0..NUM_POINTS {
             if !tv[i] {
@@ -197,7 +206,10 @@ fn score(script_file: &str, pinhole: bool) -> Score {
             }
             match FEATURE_POINTS[i].kind {
                 PointKind::Contour => s.contour.push(e),
-                _ => s.fixed.push(e),
+                _ => {
+                    s.fixed.push(e);
+                    s.fixed_by_cover[covered as usize].push(e);
+                }
             }
             // Expression frames: the point moved more than 5 % of the IPD from neutral.
             let moved = (glam::Vec3::from(front[i]) - glam::Vec3::from(neutral.points[i])).length();
@@ -302,6 +314,10 @@ struct Bounds {
     /// How many times the tracker must beat the do-nothing baseline on expression
     /// frames (scripts with expressions only).
     beat_baseline: f32,
+    /// Where a script covers a pupil (glare on glasses), the fixed points' mean bound on
+    /// the frames that cover one (issue 4: "Glasses with glare may relax the point
+    /// thresholds while a pupil is covered"); `fixed` then bounds the other frames.
+    fixed_while_covered: Option<f32>,
     /// Frames with a face reported where the truth has none.
     false_faces: usize,
     /// Frames with a face in the truth that the tracker reports faceless: none where
@@ -319,6 +335,7 @@ const ISSUE: Bounds = Bounds {
     gaze: 3.0,
     gaze_pinhole: 3.0,
     beat_baseline: 3.0,
+    fixed_while_covered: None,
     false_faces: 0,
     missed: 0,
 };
@@ -355,12 +372,29 @@ fn check(name: &str, b: Bounds) {
         s.missed,
         b.missed
     );
-    assert!(
-        mean(&s.fixed) <= b.fixed,
-        "{name}: fixed-point mean {:.2} > {}",
-        mean(&s.fixed),
-        b.fixed
-    );
+    match b.fixed_while_covered {
+        None => assert!(
+            mean(&s.fixed) <= b.fixed,
+            "{name}: fixed-point mean {:.2} > {}",
+            mean(&s.fixed),
+            b.fixed
+        ),
+        Some(relaxed) => {
+            let [seen, covered] = &s.fixed_by_cover;
+            assert!(covered.len() > 100, "{name}: no pupil was covered");
+            assert!(
+                mean(seen) <= b.fixed,
+                "{name}: fixed-point mean with both pupils seen {:.2} > {}",
+                mean(seen),
+                b.fixed
+            );
+            assert!(
+                mean(covered) <= relaxed,
+                "{name}: fixed-point mean while a pupil is covered {:.2} > {relaxed}",
+                mean(covered)
+            );
+        }
+    }
     assert!(
         mean(&s.contour) <= b.contour,
         "{name}: contour mean {:.2} > {}",
@@ -543,11 +577,18 @@ fn glasses() {
     // mouth point that slid along the lips was taken back (see
     // `FeatureConfig::mouth_recover_margin`); before the pupils were tracked on their
     // own blob and the mouth on its opening: fixed 3.19, contour 7.73, p95 19.8, gaze 33.
+    //
+    // The issue lets glasses relax the point thresholds while glare covers a pupil: the
+    // fixed points meet 1.0 px on the frames with both pupils seen (0.93; 0.92 through
+    // the pinhole) and are relaxed to 1.7 px on the 83 frames (911 point scores) where
+    // the truth hides an open eye's pupil under glare (1.57 by either camera model): the
+    // covered pupil is inferred from the face model, and the corners of that eye and
+    // the brows above it are measured through the glare. Contour and p95 meet the issue
+    // over every frame.
     check(
         "glasses.toml",
         Bounds {
-            fixed: 1.4,
-            eye: 0.10,
+            fixed_while_covered: Some(1.7),
             ..ISSUE
         },
     );
