@@ -448,17 +448,15 @@ fn gaze() {
 
 #[test]
 fn noise_low_light() {
-    // Fixed 0.65, contour 0.94, p95 1.64, pose, eye-open and gaze meet the issue;
-    // CURRENT: the baseline is beaten 2.7-fold (1.66 against 4.42 px), not 3-fold (2.3-fold,
-    // 1.89 px, before a closed mouth's corners were placed along the lips by the corners'
-    // bunch, `features::corner_by_bunch`; fixed 0.66, contour 1.02, p95 1.95 then).
-    check(
-        "noise_low_light.toml",
-        Bounds {
-            beat_baseline: 2.3,
-            ..ISSUE
-        },
-    );
+    // Every figure meets the issue (weak perspective / camera known): fixed 0.64 / 0.63,
+    // contour 0.94 / 0.91, p95 1.62 / 1.54, pose, eye-open and gaze; the baseline is beaten
+    // 3.3-fold on the expression frames (1.34 / 1.32 against 4.42 px: the smile at 12° of
+    // yaw). It was beaten 2.7-fold (1.66 / 1.62 px) before a closed mouth's corners kept
+    // their calibrated offset from the line between the lips (`features::lip_line`,
+    // docs/tracker.md "The mouth corners under a smile: the line between the lips"), the
+    // corners staying 1.1–1.5 px below a smile's lift; 2.3-fold (1.89 px) before they were
+    // placed along the lips by the corners' bunch, `features::corner_by_bunch`.
+    check("noise_low_light.toml", ISSUE);
 }
 
 #[test]

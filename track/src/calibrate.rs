@@ -51,6 +51,10 @@ pub struct Calibrated {
     /// degrees `[yaw, pitch]` (the tracker sets it; `None` where the glint was not
     /// seen): what the glint reads while the eyes look straight ahead.
     pub glint_zero: [Option<[f32; 2]>; 2],
+    /// The dark line between the lips beside each calibrated mouth corner (the tracker
+    /// sets it; [`crate::features::FeatureTracks::lip_line`]), kept for the tracks of a
+    /// face re-acquired under this calibration.
+    pub lip_line: [Option<crate::features::LipLine>; 2],
 }
 
 /// Frames collected toward a calibration.
@@ -150,6 +154,7 @@ impl Calibrator {
             pupil_peak: avg2(&self.peaks),
             light: 0.0,
             glint_zero: [None; 2],
+            lip_line: [None; 2],
         })
     }
 }

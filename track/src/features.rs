@@ -247,6 +247,22 @@ pub fn brow_band_centre(
 /// of those. `None` where fewer than four profiles show a line darker than the lips on
 /// both sides by [`LIP_LINE_MIN_CONTRAST`] grey levels.
 pub fn lip_line_offset(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Option<f32> {
+    lip_line(pyr, corner, other, ipd).map(|l| l.offset)
+}
+
+/// The dark line between the lips near a corner ([`lip_line_offset`]): its offset and
+/// its width.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LipLine {
+    /// Offset across the mouth from the corner, frame pixels, positive down the face.
+    pub offset: f32,
+    /// Width at half its depth below the lips on either side, frame pixels (the median
+    /// over the profiles).
+    pub width: f32,
+}
+
+/// [`lip_line_offset`] with the line's width.
+pub fn lip_line(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Option<LipLine> {
     let level = &pyr.levels[0];
     let u = (other - corner).normalize_or_zero();
     if u == Vec2::ZERO || !ipd.is_finite() || ipd <= 0.0 {
@@ -262,6 +278,7 @@ pub fn lip_line_offset(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Op
     // The line is 1–2 px wide: within this many samples either side it must rise.
     let side = (LIP_LINE_SIDE * ipd / STEP).ceil() as usize;
     let mut found: Vec<f32> = Vec::new();
+    let mut widths: Vec<f32> = Vec::new();
     for &f in &LIP_LINE_AT {
         let base = corner + f * ipd * u;
         let prof: Vec<f32> = (-steps..=steps)
@@ -293,6 +310,37 @@ pub fn lip_line_offset(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Op
             continue;
         };
         let dark = prof[kmin];
+        // Half-depth width: where the profile climbs half way from the line's bottom to
+        // the lower of the lips' levels either side.
+        let rim = {
+            let above = prof[kmin.saturating_sub(side)..kmin]
+                .iter()
+                .copied()
+                .fold(f32::MIN, f32::max);
+            let below = prof[kmin + 1..(kmin + 1 + side).min(prof.len())]
+                .iter()
+                .copied()
+                .fold(f32::MIN, f32::max);
+            above.min(below)
+        };
+        let half = dark + 0.5 * (rim - dark);
+        let edge = |dir: i32| -> f32 {
+            let mut k = kmin as i32;
+            while k + dir >= 0 && ((k + dir) as usize) < prof.len() && prof[(k + dir) as usize] < half {
+                k += dir;
+            }
+            let (a, b) = (
+                prof[k as usize],
+                prof.get((k + dir).max(0) as usize).copied().unwrap_or(half),
+            );
+            let frac = if b > a {
+                ((half - a) / (b - a)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (k - kmin as i32) as f32 + dir as f32 * frac
+        };
+        widths.push((edge(1) - edge(-1)) * STEP);
         let (a, b, c) = (prof[kmin - 1], dark, prof[kmin + 1]);
         let den = a - 2.0 * b + c;
         let frac = if den > 1e-6 {
@@ -305,12 +353,18 @@ pub fn lip_line_offset(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Op
     if found.len() < 4 {
         return None;
     }
-    found.sort_by(f32::total_cmp);
-    let m = found.len() / 2;
-    Some(if found.len() % 2 == 0 {
-        0.5 * (found[m - 1] + found[m])
-    } else {
-        found[m]
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        let m = v.len() / 2;
+        if v.len() % 2 == 0 {
+            0.5 * (v[m - 1] + v[m])
+        } else {
+            v[m]
+        }
+    };
+    Some(LipLine {
+        offset: median(&mut found),
+        width: median(&mut widths),
     })
 }
 
@@ -334,6 +388,18 @@ pub fn lip_line_corner(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Op
     };
     (d.abs() >= LIP_LINE_GATE * ipd && d.abs() < LIP_LINE_REACH * ipd).then(|| corner + d * n)
 }
+
+/// How much wider than at calibration the lip line may be for [`FeatureTracks::measure`]
+/// to place a closed mouth's corners by it. At half depth a closed line is about 2.05 px
+/// wide (the dark field's row pitch; 99 % of `expressions`' closed frames within 2.25,
+/// ×1.1), a jaw opening 2.6–4 px from its first frames (×1.27 and more); the gate lies
+/// between. (Single frames of `noise_low_light`'s σ = 4 noise read a closed line up to
+/// 3.3 px wide; they are left to the jets.)
+pub const LIP_LINE_WIDER: f32 = 1.2;
+
+/// The weight of the lip line's measurement of a closed corner across the lips against
+/// the jets' (see [`FeatureTracks::measure`]): the two, about equally good, averaged.
+pub const LIP_LINE_WEIGHT: f32 = 0.5;
 
 /// The least offset (inter-pupil distances) of a corner from the lip line for
 /// [`lip_line_corner`] to move it: three times the line's spread about the true corners
@@ -992,6 +1058,12 @@ pub struct FeatureTracks {
     /// The mouth corners' bunch (right, left): the training faces' neutral and
     /// expressive corner jets ([`ModelJets::corner_bunch`]); empty, none is used.
     pub corner_bunch: std::sync::Arc<[Vec<Jet>; 2]>,
+    /// The dark line between the lips beside each calibrated mouth corner (right, left;
+    /// [`lip_line`] at the calibrated corners, offset and width in inter-pupil
+    /// distances): a closed corner keeps that offset from the line while tracked (see
+    /// [`FeatureTracks::measure`]). `None` before calibration, or where no line was
+    /// seen then.
+    pub lip_line: [Option<LipLine>; 2],
 }
 
 /// Where the slit is looked for across the mouth, and how wide the lips' tissue is, in
@@ -1123,6 +1195,7 @@ impl FeatureTracks {
             brow_ends_from_model: false,
             lips: [None; 8],
             corner_bunch: Default::default(),
+            lip_line: [None; 2],
         }
         .with_lips(points)
     }
@@ -1322,6 +1395,28 @@ impl FeatureTracks {
                     && let Some((p, _)) = corner_by_bunch(pyr, banks.bank(i), bunch, m.pos, u, ipd)
                 {
                     m.pos = p;
+                }
+            }
+            // Across the lips, the dark line between them is a second measurement of a
+            // closed corner: the corner keeps its calibrated offset from the line, and the
+            // two measurements are averaged ([`LIP_LINE_WEIGHT`]). The neutral jets see
+            // the corner's neighbourhood, which an expression moves less than the corner
+            // itself (a smile lifts the corner most), so under a smile they stay low; the
+            // line, measured beside the corner, follows it more closely. A line wider than
+            // at calibration ([`LIP_LINE_WIDER`]) is a mouth opening, whose dark middle
+            // drops with the jaw faster than the corners: the jets alone measure then.
+            let at: [Option<Vec2>; 2] = [out[14].map(|m| m.pos), out[18].map(|m| m.pos)];
+            for (side, i) in [14usize, 18].into_iter().enumerate() {
+                if let (Some(cal), Some(c), Some(o)) = (self.lip_line[side], at[side], at[1 - side])
+                    && let Some(l) = lip_line(pyr, c, o, ipd)
+                {
+                    if l.width <= LIP_LINE_WIDER * cal.width * ipd {
+                        let v = (o - c).normalize_or_zero().perp();
+                        let n = if v.y >= 0.0 { v } else { -v };
+                        if let Some(m) = out[i].as_mut() {
+                            m.pos += LIP_LINE_WEIGHT * (l.offset - cal.offset * ipd) * n;
+                        }
+                    }
                 }
             }
         }
@@ -1567,6 +1662,60 @@ mod tests {
         // No line at all (bare skin): no correction.
         assert_eq!(
             lip_line_corner(&pyr, Vec2::new(40.0, 60.0), Vec2::new(160.0, 60.0), ipd),
+            None
+        );
+    }
+
+    /// A mouth whose dark line or opening covers rows `rows` between lips on rows
+    /// 190–211, from x 100 to 220.
+    fn mouth_rows(rows: std::ops::Range<usize>) -> Pyramid {
+        pyramid_of(320, 300, move |x, y| {
+            if (100..220).contains(&x) && rows.contains(&y) {
+                60
+            } else if (100..220).contains(&x) && (190..212).contains(&y) {
+                130
+            } else {
+                160
+            }
+        })
+    }
+
+    #[test]
+    fn the_lip_line_gives_its_offset_and_width_and_an_opening_reads_wider() {
+        let ipd = 110.0;
+        let (right, left) = (Vec2::new(100.0, 201.0), Vec2::new(220.0, 201.0));
+        let closed = lip_line(&mouth_rows(200..202), right, left, ipd).expect("a line");
+        assert!(closed.offset.abs() <= 1.0, "{closed:?}");
+        // The dark field sees the 2-px line on one of its rows: about that pitch wide.
+        assert!((1.0..3.0).contains(&closed.width), "{closed:?}");
+        // The same line 2 px higher (a smile lifting the mouth's line beside the
+        // corner): the offset follows, the width stays.
+        let raised = lip_line(&mouth_rows(198..200), right, left, ipd).expect("a line");
+        assert!(
+            (raised.offset - (closed.offset - 2.0)).abs() < 0.5,
+            "{raised:?} vs {closed:?}"
+        );
+        assert!(
+            (raised.width - closed.width).abs() < 0.5,
+            "{raised:?} vs {closed:?}"
+        );
+        // A mouth starting to open reads wider than the gate lets a closed line be, so a
+        // closed corner is not placed by it (`FeatureTracks::measure`); a wider opening
+        // is no line at all.
+        let opening = lip_line(&mouth_rows(199..204), right, left, ipd).expect("a dark band");
+        assert!(
+            opening.width > LIP_LINE_WIDER * closed.width,
+            "{opening:?} vs {closed:?}"
+        );
+        assert_eq!(lip_line(&mouth_rows(196..208), right, left, ipd), None);
+        // Bare skin: no line.
+        assert_eq!(
+            lip_line(
+                &mouth_rows(0..0),
+                Vec2::new(40.0, 60.0),
+                Vec2::new(160.0, 60.0),
+                ipd
+            ),
             None
         );
     }

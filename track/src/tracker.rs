@@ -489,6 +489,7 @@ impl Tracker {
         if let Some(r) = &self.reference {
             tracks.reference = *r;
         }
+        tracks.lip_line = self.calibrated.as_ref().map_or([None; 2], |c| c.lip_line);
         tracks.brow_ends_from_model = self.calibrated.is_some();
         let init = PoseFit::from_corners(&points, &layout).through(self.cfg.camera);
         let mut fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
@@ -1151,6 +1152,14 @@ impl Tracker {
                         crate::jet::compute(&self.pyr, self.banks.bank(i), points[i]);
                 }
                 self.reference = Some(face.features.reference);
+                // The line between the lips beside each corner, which a closed corner
+                // keeps its offset from while tracked (`FeatureTracks::measure`).
+                face.features.lip_line = [(14usize, 18usize), (18, 14)].map(|(c, o)| {
+                    features::lip_line(&self.pyr, points[c], points[o], ipd_now).map(|l| features::LipLine {
+                        offset: l.offset / ipd_now,
+                        width: l.width / ipd_now,
+                    })
+                });
                 face.features.measure_lips(&lips_from);
                 face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
@@ -1171,6 +1180,7 @@ impl Tracker {
                 self.calibrated = Some(Calibrated {
                     light,
                     glint_zero,
+                    lip_line: face.features.lip_line,
                     ..c
                 });
                 self.provisional = None;
