@@ -138,7 +138,11 @@ fn scripts_to_run() -> Vec<String> {
 }
 
 fn score(script_file: &str, pinhole: bool) -> Score {
-    let mut sim = simulator(script_file);
+    score_sim(simulator(script_file), pinhole)
+}
+
+/// [`score`] of any simulated performance.
+fn score_sim(mut sim: Simulator, pinhole: bool) -> Score {
     let mut tracker = Tracker::new(config(&sim, pinhole));
     let mut s = Score::default();
     let mut absent_since_face: Option<usize> = None;
@@ -699,6 +703,39 @@ fn first_frame_detection() {
             guess[i].distance(Vec2::from(tp[i])),
             found[i].distance(Vec2::from(tp[i])),
             sims[i]
+        );
+    }
+}
+
+#[test]
+#[ignore = "diagnostics: noise_low_light's expression frames with its noise and low light left out, and with its yaw 0 or mirrored; run with --ignored --nocapture (ACCURACY_PINHOLE=1 as the survey)"]
+fn smile_variants() {
+    // What the smile's corner error comes from (docs/tracker.md, "The mouth corners under
+    // a smile: the line between the lips"): the image's noise and light, or the smile and
+    // the head's turn.
+    let path = format!(
+        "{}/../sim/scripts/noise_low_light.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let clean = &text[..text.find("[[condition]]").expect("the script's conditions")];
+    let variants = [
+        ("as shipped", text.clone()),
+        ("no noise, no low light", clean.to_string()),
+        ("no conditions, yaw 0", clean.replace("yaw = 12.0", "yaw = 0.0")),
+        (
+            "no conditions, yaw -12",
+            clean.replace("yaw = 12.0", "yaw = -12.0"),
+        ),
+    ];
+    let pinhole = std::env::var("ACCURACY_PINHOLE").is_ok();
+    for (name, t) in variants {
+        let s = score_sim(Simulator::new(Script::parse(&t).unwrap()).unwrap(), pinhole);
+        let (t, b) = (mean(&s.expr_tracker), mean(&s.expr_baseline));
+        eprintln!(
+            "{name}: expression frames tracker {t:.2} px, baseline {b:.2} px ({:.2}-fold, {} point scores)",
+            b / t.max(1e-6),
+            s.expr_tracker.len()
         );
     }
 }
