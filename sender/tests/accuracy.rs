@@ -145,7 +145,11 @@ fn scripts_to_run() -> Vec<String> {
 }
 
 fn score(script_file: &str, pinhole: bool) -> Score {
-    let mut sim = simulator(script_file);
+    score_sim(simulator(script_file), pinhole)
+}
+
+/// [`score`] of any simulated performance.
+fn score_sim(mut sim: Simulator, pinhole: bool) -> Score {
     let mut tracker = Tracker::new(config(&sim, pinhole));
     let mut s = Score::default();
     let mut absent_since_face: Option<usize> = None;
@@ -482,17 +486,15 @@ fn gaze() {
 
 #[test]
 fn noise_low_light() {
-    // Fixed 0.65, contour 0.94, p95 1.64, pose, eye-open and gaze meet the issue;
-    // CURRENT: the baseline is beaten 2.7-fold (1.66 against 4.42 px), not 3-fold (2.3-fold,
-    // 1.89 px, before a closed mouth's corners were placed along the lips by the corners'
-    // bunch, `features::corner_by_bunch`; fixed 0.66, contour 1.02, p95 1.95 then).
-    check(
-        "noise_low_light.toml",
-        Bounds {
-            beat_baseline: 2.3,
-            ..ISSUE
-        },
-    );
+    // Every figure meets the issue (weak perspective / camera known): fixed 0.64 / 0.63,
+    // contour 0.94 / 0.91, p95 1.62 / 1.54, pose, eye-open and gaze; the baseline is beaten
+    // 3.3-fold on the expression frames (1.34 / 1.32 against 4.42 px: the smile at 12° of
+    // yaw). It was beaten 2.7-fold (1.66 / 1.62 px) before a closed mouth's corners kept
+    // their calibrated offset from the line between the lips (`features::lip_line`,
+    // docs/tracker.md "The mouth corners under a smile: the line between the lips"), the
+    // corners staying 1.1–1.5 px below a smile's lift; 2.3-fold (1.89 px) before they were
+    // placed along the lips by the corners' bunch, `features::corner_by_bunch`.
+    check("noise_low_light.toml", ISSUE);
 }
 
 #[test]
@@ -742,6 +744,39 @@ fn first_frame_detection() {
             guess[i].distance(Vec2::from(tp[i])),
             found[i].distance(Vec2::from(tp[i])),
             sims[i]
+        );
+    }
+}
+
+#[test]
+#[ignore = "diagnostics: noise_low_light's expression frames with its noise and low light left out, and with its yaw 0 or mirrored; run with --ignored --nocapture (ACCURACY_PINHOLE=1 as the survey)"]
+fn smile_variants() {
+    // What the smile's corner error comes from (docs/tracker.md, "The mouth corners under
+    // a smile: the line between the lips"): the image's noise and light, or the smile and
+    // the head's turn.
+    let path = format!(
+        "{}/../sim/scripts/noise_low_light.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let clean = &text[..text.find("[[condition]]").expect("the script's conditions")];
+    let variants = [
+        ("as shipped", text.clone()),
+        ("no noise, no low light", clean.to_string()),
+        ("no conditions, yaw 0", clean.replace("yaw = 12.0", "yaw = 0.0")),
+        (
+            "no conditions, yaw -12",
+            clean.replace("yaw = 12.0", "yaw = -12.0"),
+        ),
+    ];
+    let pinhole = std::env::var("ACCURACY_PINHOLE").is_ok();
+    for (name, t) in variants {
+        let s = score_sim(Simulator::new(Script::parse(&t).unwrap()).unwrap(), pinhole);
+        let (t, b) = (mean(&s.expr_tracker), mean(&s.expr_baseline));
+        eprintln!(
+            "{name}: expression frames tracker {t:.2} px, baseline {b:.2} px ({:.2}-fold, {} point scores)",
+            b / t.max(1e-6),
+            s.expr_tracker.len()
         );
     }
 }
