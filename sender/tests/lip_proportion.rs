@@ -7,7 +7,7 @@
 use facecast_protocol::NUM_POINTS;
 use facecast_sim::simulator::Simulator;
 use facecast_track::ModelJets;
-use facecast_track::features::{CONTOUR, contour_index, detect, layout_guess};
+use facecast_track::features::{CONTOUR, contour_index, detect, layout_guess, lip_line_ends};
 use facecast_track::gabor::Bank;
 use glam::Vec2;
 
@@ -38,6 +38,7 @@ fn lip_proportions_on_training_subjects() {
     let lay: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(model.layout[i]));
     let params = model.contour.0;
     let (mut by_ratio, mut by_bunch, mut lower) = (Vec::new(), Vec::new(), Vec::new());
+    let mut by_detected = Vec::new();
     for (seed, pyr, truth, ipd) in training_common::frames() {
         let guess = layout_guess([truth[10], truth[11]], &model.mean_layout());
         let (found, _) = detect(&pyr, &Bank::for_ipd(ipd), &guess, &model, 0.15 * ipd);
@@ -52,7 +53,21 @@ fn lip_proportions_on_training_subjects() {
             // past the gate; its error is the tracker's at the start.
             let e_found = (offset(&found, &params, up) - offset(&truth, &params, up)) / ipd;
             by_bunch.push(e_found);
-            line += &format!("  {up}: proportion {e_ratio:+.4} detected {e_found:+.4} ipd");
+            // The proportion as the detection applies it: from the detected corners moved
+            // onto the lips' dark line and the detected lower lip.
+            let ends = lip_line_ends(&pyr, &found, ipd);
+            let want_found = offset(&ends, &params, low) * ratio;
+            let mut t = ends;
+            t[up] = truth[up];
+            let e_det = (want_found - offset(&t, &params, up)) / ipd;
+            let rel = offset(&ends, &params, low) / ipd / offset(&lay, &params, low);
+            let (lo, hi) = facecast_track::features::LIP_LOWER_RANGE;
+            if (lo..=hi).contains(&rel) {
+                by_detected.push(e_det);
+            }
+            line += &format!(
+                "  {up}: proportion {e_ratio:+.4} (from the detection {e_det:+.4}) detected {e_found:+.4} ipd"
+            );
         }
         println!("{line}");
     }
@@ -60,6 +75,12 @@ fn lip_proportions_on_training_subjects() {
     println!(
         "upper lip by the proportion: mean {m:+.4} ipd, sd {s:.4} over {} points",
         by_ratio.len()
+    );
+    let (md, sdd) = sd(&by_detected);
+    let worst = by_detected.iter().fold(0.0f32, |a, &v| a.max(v.abs()));
+    println!(
+        "upper lip by the proportion from the detection (lower lips within LIP_LOWER_RANGE, {} points): mean {md:+.4} ipd, sd {sdd:.4}, worst {worst:.4}",
+        by_detected.len()
     );
     let (mb, sb) = sd(&by_bunch);
     println!("upper lip as detected: mean {mb:+.4} ipd, sd {sb:.4}");
@@ -71,6 +92,11 @@ fn lip_proportions_on_training_subjects() {
     assert!(
         s < sb,
         "the proportion ({s:.4}) is no tighter than the detection ({sb:.4})"
+    );
+    // The gate is more than twice the proportion's worst error as the detection takes it.
+    assert!(
+        2.0 * worst < facecast_track::features::LIP_PROPORTION_GATE,
+        "the proportion from the detection strays {worst:.4} ipd: LIP_PROPORTION_GATE is too tight"
     );
     assert!(
         facecast_track::features::LIP_LOWER_RANGE.0 <= lo

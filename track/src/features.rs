@@ -655,14 +655,9 @@ pub fn detect(
         }
     }
     // The lips' proportions are taken from the corners' line where the dark line between
-    // the lips runs (the jets' corners can sit 2–3 px off it, `lip_line_corner`).
+    // the lips runs (the jets' corners can sit 2–3 px off it), wherever the line is seen.
     let ipd = guess[10].distance(guess[11]);
-    let mut ends = out;
-    for (c, other) in [(14, 18), (18, 14)] {
-        if let Some(p) = lip_line_corner(pyr, out[c], out[other], ipd) {
-            ends[c] = p;
-        }
-    }
+    let ends = lip_line_ends(pyr, &out, ipd);
     for (k_up, k_low) in [(2usize, 7usize), (3, 6), (4, 5)] {
         if let Some(p) = upper_lip_by_proportion(&ends, &model.contour, &model.layout, k_up, k_low, ipd) {
             out[CONTOUR[k_up].0] = p;
@@ -679,6 +674,34 @@ fn lip_offset(points: &[Vec2; NUM_POINTS], contour: &ContourParams, k: usize) ->
     let n = (ab / ab.length().max(1e-6)).perp();
     let on = points[a] + contour.0[k] * ab;
     ((points[c] - on).dot(n), on, n)
+}
+
+/// `points` with both mouth corners moved across the mouth onto the dark line between the
+/// lips wherever [`lip_line_offset`] sees it (within its reach), however near: the line
+/// the lips' proportion ([`upper_lip_by_proportion`]) measures from. The corners
+/// themselves are not moved here (that is [`lip_line_corner`]'s, gated, at calibration).
+///
+/// Why: on the training subjects the line runs through the true corners to 0.3 px (spread
+/// 0.5 px, `sender/tests/lip_line.rs`), where the jets' corners stray 1–2 px across; the
+/// proportion carries that error into the upper lip, 1.6-fold (the upper lip's offset
+/// from the line is 0.6 of the lower lip's). On `fast_motion` the left corner was found
+/// 1.9 px low and the line 0.6 px low, under [`LIP_LINE_GATE`] from the corner, so the
+/// gated corner stayed and the upper lip's middle was put 2.3 px low for good.
+pub fn lip_line_ends(pyr: &Pyramid, points: &[Vec2; NUM_POINTS], ipd: f32) -> [Vec2; NUM_POINTS] {
+    let mut ends = *points;
+    for (c, other) in [(14, 18), (18, 14)] {
+        let u = (points[other] - points[c]).normalize_or_zero();
+        let n = {
+            let p = u.perp();
+            if p.y >= 0.0 { p } else { -p }
+        };
+        if let Some(d) =
+            lip_line_offset(pyr, points[c], points[other], ipd).filter(|d| d.abs() < LIP_LINE_REACH * ipd)
+        {
+            ends[c] = points[c] + d * n;
+        }
+    }
+    ends
 }
 
 /// An upper mid-lip point (`k_up`, a [`CONTOUR`] index) placed across the mouth by the
@@ -731,13 +754,17 @@ pub fn upper_lip_by_proportion(
 pub const LIP_LOWER_RANGE: (f32, f32) = (0.6, 1.4);
 
 /// How far (inter-pupil distances) an upper mid-lip point may be from where the lips'
-/// proportions put it before [`upper_lip_by_proportion`] moves it there. The proportion
-/// is tight, but it inherits the detected corners' and lower lip's errors (the corners
-/// sit up to 0.022 off the lips' line on the shipped subjects): beyond the bunch's worst
-/// on the training subjects (0.035), so that only a match on another structure moves. At
-/// 0.03 `gaze`'s right upper lip, right where the bunch put it, went 3.5 px down after
-/// its corners, found 1.8 px low (contour 1.01 → 1.31 px in the survey).
-pub const LIP_PROPORTION_GATE: f32 = 0.05;
+/// proportions put it before [`upper_lip_by_proportion`] moves it there: more than twice
+/// the proportion's worst error on the training subjects when it is taken, as in
+/// [`detect`], from the detected corners moved onto the lips' line
+/// ([`lip_line_ends`]) and the detected lower lip (0.013; sd 0.007, where the bunch's own
+/// upper lip scatters 0.011: `cargo test --release -p facecast-sender --test
+/// lip_proportion -- --ignored --nocapture`). Nearer, the two agree within their errors
+/// and the bunch's point stands. It was 0.05 while the proportion was taken from the
+/// jets' corners, which carried their 1–2 px across into it: at 0.03 then `gaze`'s right
+/// upper lip, right where the bunch put it, went 3.5 px down after its corners, found
+/// 1.8 px low (contour 1.01 → 1.31 px in the survey); from the lips' line it stays.
+pub const LIP_PROPORTION_GATE: f32 = 0.03;
 
 /// The mid-lip points, whose place across the lip is taken from the lip's own edge
 /// after the bunch match ([`lip_edge`]).
@@ -1569,6 +1596,35 @@ mod tests {
             lip_line_corner(&pyr, Vec2::new(40.0, 60.0), Vec2::new(160.0, 60.0), ipd),
             None
         );
+    }
+
+    #[test]
+    fn the_proportions_line_is_the_lip_line_however_near_the_corners_are() {
+        let pyr = closed_mouth();
+        let ipd = 110.0;
+        let line =
+            201.0 + lip_line_offset(&pyr, Vec2::new(100.0, 201.0), Vec2::new(220.0, 201.0), ipd).unwrap();
+        // Corners 1.2 px below and 0.8 px above the line: within `LIP_LINE_GATE` (1.43 px
+        // here), so the calibration leaves them, but the proportion's line is the lips'.
+        let mut points = [Vec2::new(160.0, 100.0); NUM_POINTS];
+        points[14] = Vec2::new(100.0, 202.2);
+        points[18] = Vec2::new(220.0, 200.2);
+        assert_eq!(lip_line_corner(&pyr, points[14], points[18], ipd), None);
+        let ends = lip_line_ends(&pyr, &points, ipd);
+        for c in [14, 18] {
+            assert!(
+                (ends[c].y - line).abs() < 0.3,
+                "{c}: {} vs the line's {line}",
+                ends[c]
+            );
+            assert!((ends[c].x - points[c].x).abs() < 0.1, "along the mouth it stays");
+        }
+        assert_eq!(ends[16], points[16], "nothing else moves");
+        // No line (bare skin): the corners stand.
+        let mut bare = points;
+        bare[14] = Vec2::new(40.0, 60.0);
+        bare[18] = Vec2::new(160.0, 60.0);
+        assert_eq!(lip_line_ends(&pyr, &bare, ipd), bare);
     }
 
     /// A closed mouth whose dark line runs from `x0` to `x1` on rows 200–201 between
