@@ -413,9 +413,12 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.61, contour 1.24, p95 2.67, pose ≤ 0.03°, gaze 0.07
-    // (0.71, 1.19, 2.57 before a closed mouth's corners were placed along the lips by the
-    // corners' bunch, `features::corner_by_bunch`).
+    // Every issue threshold: fixed 0.61, contour 0.95, p95 1.65, pose ≤ 0.05°, gaze 0.07
+    // (contour 1.24, p95 2.68 before the lips' proportion was measured from the lips'
+    // dark line with its gate at 0.03 ipd, `features::lip_line_ends`: the upper lip's
+    // left point went from 3.1 px high to 0.6 px low; 0.71, 1.19, 2.57 before a closed
+    // mouth's corners were placed along the lips by the corners' bunch,
+    // `features::corner_by_bunch`).
     check("neutral.toml", ISSUE);
 }
 
@@ -502,28 +505,27 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // Fixed 0.92 meets the issue; CURRENT (13 Dec 23:05): contour 1.74, p95 3.24 (0.95, 1.76,
-    // 3.41 through the pinhole); earlier contour 1.77, p95 3.49 (1.01, 1.93, 3.72 before
+    // Fixed 0.92 and contour 1.45 meet the issue (0.95, 1.46 through the pinhole);
+    // CURRENT (14 Dec 00:30): p95 3.02 (3.07 through the pinhole). Contour 1.74, p95 3.24
+    // (1.76, 3.41) before the lips' proportion was measured from the lips' dark line near
+    // the corners, `features::lip_line_ends`, with its gate at 0.03 ipd: the left corner
+    // found 1.9 px low had put the upper lip's middle 2.3 px low for good. Earlier
+    // contour 1.77, p95 3.49 (1.01, 1.93, 3.72 before
     // a closed mouth's corners were placed along the lips by the corners' bunch,
     // `features::corner_by_bunch`; 1.04, 1.99, 4.09 and gaze 3.07 before
     // the kernels were posed with the head, `Bank::posed`; gaze 3.86 with the 12 mm
     // eyeball; contour 3.19, p95 6.39 before an upper lip found far off the lips'
     // proportion was put onto it, `features::upper_lip_by_proportion`: the bunch found
-    // this subject's faint, thin upper lip 5.5-6.4 px high; it is now 1-2 px low, after
-    // the corners and lower lip; contour 3.56, p95 5.96 before the contour points took
-    // their place along their line from the posed model). The pose meets the issue:
+    // this subject's faint, thin upper lip 5.5-6.4 px high; contour 3.56, p95 5.96
+    // before the contour points took their place along their line from the posed model).
+    // What is left of the p95 is the fast motion: the upper lip 1.5 px further low at
+    // ±25° yaw (a held turn does the same) and 6 px high at 15-20° of chin-up pitch, the
+    // mouth corners and the brows' outer ends at the swings' reversals (docs/tracker.md,
+    // "The lips' proportion from the lips' line"). The pose meets the issue:
     // pitch rms 0.32 (2.42 before the layout was levelled at acquisition), and gaze
     // 2.28 (2.49 through the pinhole; 2.50 / 2.88 before a recovery that moves a point
     // away from its neutral place was refused; 2.37 / 2.76 before the corneal glints).
-    check(
-        "fast_motion.toml",
-        Bounds {
-            fixed: 1.25,
-            contour: 2.3,
-            p95: 4.5,
-            ..ISSUE
-        },
-    );
+    check("fast_motion.toml", Bounds { p95: 3.9, ..ISSUE });
 }
 
 #[test]
