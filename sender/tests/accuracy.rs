@@ -1098,3 +1098,104 @@ fn glint_localisation() {
         );
     }
 }
+
+#[test]
+#[ignore = "diagnostics: crops of the dark field around points with the true (green +) and tracked (red x) places, 8x, to /tmp/crop_SCRIPT_FRAME.png, and each frame's signed errors of those points; ACCURACY_ONLY=NAME (default fast_motion) or ACCURACY_SCRIPT=PATH (any script file), CROP_FRAMES=1,40,..., CROP_POINTS=14,15,... (default the mouth), CROP_GAIN=3 (contrast), ACCURACY_PINHOLE=1"]
+fn crops() {
+    use facecast_sender::overlay::RgbImage;
+    let list = |var: &str, default: &str| -> Vec<usize> {
+        std::env::var(var)
+            .unwrap_or_else(|_| default.into())
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect()
+    };
+    let (frames, idx) = (
+        list("CROP_FRAMES", ""),
+        list("CROP_POINTS", "14,15,16,17,18,19,20,21"),
+    );
+    let gain: f32 = std::env::var("CROP_GAIN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1.0);
+    let (mut sim, name) = match std::env::var("ACCURACY_SCRIPT") {
+        Ok(path) => (
+            Simulator::new(Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap()).unwrap(),
+            "script".to_string(),
+        ),
+        Err(_) => {
+            let n = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "fast_motion".into());
+            (simulator(&format!("{n}.toml")), n)
+        }
+    };
+    let mut tracker = Tracker::new(config(&sim, std::env::var("ACCURACY_PINHOLE").is_ok()));
+    let mut k = 0;
+    while let Some(f) = sim.next_frame() {
+        k += 1;
+        let out = tracker.track(&f.frame).unwrap();
+        if !f.truth.face || !out.params.face {
+            continue;
+        }
+        let (tp, p) = (f.truth.points.unwrap(), &out.params);
+        let mut line = format!(
+            "{k:3} pose {:?} fit {:.1}/{:.1}/{:.1}:",
+            f.truth.pose_deg.unwrap(),
+            p.pose.roll_deg,
+            p.pose.pitch_deg,
+            p.pose.yaw_deg
+        );
+        for &i in &idx {
+            line += &format!(
+                " {i} ({:+.1},{:+.1})",
+                p.points[i][0] - tp[i][0],
+                p.points[i][1] - tp[i][1]
+            );
+        }
+        eprintln!("{line}");
+        if !frames.contains(&k) {
+            continue;
+        }
+        // The dark (odd) field: an even row is the mean of its neighbours.
+        let fr = &f.frame;
+        let at = |x: i32, y: i32| {
+            let (x, y) = (x.clamp(0, fr.width as i32 - 1), y.clamp(0, fr.height as i32 - 1));
+            fr.data[y as usize * fr.width + x as usize] as f32
+        };
+        let c = idx.iter().map(|&i| Vec2::from(tp[i])).sum::<Vec2>() / idx.len() as f32;
+        let (w, h, s) = (124i32, 64i32, 8i32);
+        let (x0, y0) = (c.x as i32 - w / 2, c.y as i32 - h / 2);
+        let mut img = RgbImage::new((w * s) as usize, (h * s) as usize, [0, 0, 0]);
+        for yy in 0..h * s {
+            for xx in 0..w * s {
+                let (x, y) = (x0 + xx / s, y0 + yy / s);
+                let v = if y.rem_euclid(2) == 1 {
+                    at(x, y)
+                } else {
+                    (at(x, y - 1) + at(x, y + 1)) / 2.0
+                };
+                let v = ((v - 128.0) * gain + 128.0).clamp(0.0, 255.0) as u8;
+                img.put(xx, yy, [v, v, v]);
+            }
+        }
+        for &i in &idx {
+            for (q, col, plus) in [(tp[i], [0, 255, 0], true), (p.points[i], [255, 0, 0], false)] {
+                let (px, py) = (
+                    ((q[0] - x0 as f32 + 0.5) * s as f32) as i32,
+                    ((q[1] - y0 as f32 + 0.5) * s as f32) as i32,
+                );
+                for d in -6..=6 {
+                    if plus {
+                        img.put(px + d, py, col);
+                        img.put(px, py + d, col);
+                    } else {
+                        img.put(px + d, py + d, col);
+                        img.put(px + d, py - d, col);
+                    }
+                }
+            }
+        }
+        let path = format!("/tmp/crop_{name}_{k}.png");
+        img.write_png(std::fs::File::create(&path).unwrap()).unwrap();
+        eprintln!("{path}: origin ({x0}, {y0}), {s}x");
+    }
+}
