@@ -451,9 +451,12 @@ fn check(name: &str, b: Bounds) {
 
 #[test]
 fn neutral() {
-    // Every issue threshold: fixed 0.61, contour 1.24, p95 2.67, pose ≤ 0.03°, gaze 0.07
-    // (0.71, 1.19, 2.57 before a closed mouth's corners were placed along the lips by the
-    // corners' bunch, `features::corner_by_bunch`).
+    // Every issue threshold: fixed 0.61, contour 0.95, p95 1.65, pose ≤ 0.05°, gaze 0.07
+    // (contour 1.24, p95 2.68 before the lips' proportion was measured from the lips'
+    // dark line with its gate at 0.03 ipd, `features::lip_line_ends`: the upper lip's
+    // left point went from 3.1 px high to 0.6 px low; 0.71, 1.19, 2.57 before a closed
+    // mouth's corners were placed along the lips by the corners' bunch,
+    // `features::corner_by_bunch`).
     check("neutral.toml", ISSUE);
 }
 
@@ -538,28 +541,29 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // Fixed 0.92 meets the issue; CURRENT (13 Dec 23:05): contour 1.74, p95 3.24 (0.95, 1.76,
-    // 3.41 through the pinhole); earlier contour 1.77, p95 3.49 (1.01, 1.93, 3.72 before
+    // Every issue threshold (14 Dec 00:50, branches `fast` and `smile` merged): fixed
+    // 0.91, contour 1.44, p95 2.94 (0.94, 1.46, 3.00 through the pinhole; p95 3.02 / 3.07
+    // with the lips' proportion alone, before the closed corners kept to the line between
+    // the lips, `smile`). Contour 1.74, p95 3.24
+    // (1.76, 3.41) before the lips' proportion was measured from the lips' dark line near
+    // the corners, `features::lip_line_ends`, with its gate at 0.03 ipd: the left corner
+    // found 1.9 px low had put the upper lip's middle 2.3 px low for good. Earlier
+    // contour 1.77, p95 3.49 (1.01, 1.93, 3.72 before
     // a closed mouth's corners were placed along the lips by the corners' bunch,
     // `features::corner_by_bunch`; 1.04, 1.99, 4.09 and gaze 3.07 before
     // the kernels were posed with the head, `Bank::posed`; gaze 3.86 with the 12 mm
     // eyeball; contour 3.19, p95 6.39 before an upper lip found far off the lips'
     // proportion was put onto it, `features::upper_lip_by_proportion`: the bunch found
-    // this subject's faint, thin upper lip 5.5-6.4 px high; it is now 1-2 px low, after
-    // the corners and lower lip; contour 3.56, p95 5.96 before the contour points took
-    // their place along their line from the posed model). The pose meets the issue:
+    // this subject's faint, thin upper lip 5.5-6.4 px high; contour 3.56, p95 5.96
+    // before the contour points took their place along their line from the posed model).
+    // What is left of the p95 is the fast motion: the upper lip 1.5 px further low at
+    // ±25° yaw (a held turn does the same) and 6 px high at 15-20° of chin-up pitch, the
+    // mouth corners and the brows' outer ends at the swings' reversals (docs/tracker.md,
+    // "The lips' proportion from the lips' line"). The pose meets the issue:
     // pitch rms 0.32 (2.42 before the layout was levelled at acquisition), and gaze
     // 2.28 (2.49 through the pinhole; 2.50 / 2.88 before a recovery that moves a point
     // away from its neutral place was refused; 2.37 / 2.76 before the corneal glints).
-    check(
-        "fast_motion.toml",
-        Bounds {
-            fixed: 1.25,
-            contour: 2.3,
-            p95: 4.5,
-            ..ISSUE
-        },
-    );
+    check("fast_motion.toml", ISSUE);
 }
 
 #[test]
@@ -583,7 +587,7 @@ fn glasses() {
     // The issue lets glasses relax the point thresholds while glare covers a pupil: the
     // fixed points meet 1.0 px on the frames with both pupils seen (0.93; 0.92 through
     // the pinhole) and are relaxed to 1.7 px on the 83 frames (911 point scores) where
-    // the truth hides an open eye's pupil under glare (1.57 by either camera model): the
+    // the truth hides an open eye's pupil under glare (1.55 by either camera model): the
     // covered pupil is inferred from the face model, and the corners of that eye and
     // the brows above it are measured through the glare. Contour and p95 meet the issue
     // over every frame.
@@ -1170,5 +1174,106 @@ fn glint_localisation() {
             rms(se_glint, n_gaze),
             rms(se_true, n_gaze)
         );
+    }
+}
+
+#[test]
+#[ignore = "diagnostics: crops of the dark field around points with the true (green +) and tracked (red x) places, 8x, to /tmp/crop_SCRIPT_FRAME.png, and each frame's signed errors of those points; ACCURACY_ONLY=NAME (default fast_motion) or ACCURACY_SCRIPT=PATH (any script file), CROP_FRAMES=1,40,..., CROP_POINTS=14,15,... (default the mouth), CROP_GAIN=3 (contrast), ACCURACY_PINHOLE=1"]
+fn crops() {
+    use facecast_sender::overlay::RgbImage;
+    let list = |var: &str, default: &str| -> Vec<usize> {
+        std::env::var(var)
+            .unwrap_or_else(|_| default.into())
+            .split(',')
+            .filter_map(|x| x.trim().parse().ok())
+            .collect()
+    };
+    let (frames, idx) = (
+        list("CROP_FRAMES", ""),
+        list("CROP_POINTS", "14,15,16,17,18,19,20,21"),
+    );
+    let gain: f32 = std::env::var("CROP_GAIN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1.0);
+    let (mut sim, name) = match std::env::var("ACCURACY_SCRIPT") {
+        Ok(path) => (
+            Simulator::new(Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap()).unwrap(),
+            "script".to_string(),
+        ),
+        Err(_) => {
+            let n = std::env::var("ACCURACY_ONLY").unwrap_or_else(|_| "fast_motion".into());
+            (simulator(&format!("{n}.toml")), n)
+        }
+    };
+    let mut tracker = Tracker::new(config(&sim, std::env::var("ACCURACY_PINHOLE").is_ok()));
+    let mut k = 0;
+    while let Some(f) = sim.next_frame() {
+        k += 1;
+        let out = tracker.track(&f.frame).unwrap();
+        if !f.truth.face || !out.params.face {
+            continue;
+        }
+        let (tp, p) = (f.truth.points.unwrap(), &out.params);
+        let mut line = format!(
+            "{k:3} pose {:?} fit {:.1}/{:.1}/{:.1}:",
+            f.truth.pose_deg.unwrap(),
+            p.pose.roll_deg,
+            p.pose.pitch_deg,
+            p.pose.yaw_deg
+        );
+        for &i in &idx {
+            line += &format!(
+                " {i} ({:+.1},{:+.1})",
+                p.points[i][0] - tp[i][0],
+                p.points[i][1] - tp[i][1]
+            );
+        }
+        eprintln!("{line}");
+        if !frames.contains(&k) {
+            continue;
+        }
+        // The dark (odd) field: an even row is the mean of its neighbours.
+        let fr = &f.frame;
+        let at = |x: i32, y: i32| {
+            let (x, y) = (x.clamp(0, fr.width as i32 - 1), y.clamp(0, fr.height as i32 - 1));
+            fr.data[y as usize * fr.width + x as usize] as f32
+        };
+        let c = idx.iter().map(|&i| Vec2::from(tp[i])).sum::<Vec2>() / idx.len() as f32;
+        let (w, h, s) = (124i32, 64i32, 8i32);
+        let (x0, y0) = (c.x as i32 - w / 2, c.y as i32 - h / 2);
+        let mut img = RgbImage::new((w * s) as usize, (h * s) as usize, [0, 0, 0]);
+        for yy in 0..h * s {
+            for xx in 0..w * s {
+                let (x, y) = (x0 + xx / s, y0 + yy / s);
+                let v = if y.rem_euclid(2) == 1 {
+                    at(x, y)
+                } else {
+                    (at(x, y - 1) + at(x, y + 1)) / 2.0
+                };
+                let v = ((v - 128.0) * gain + 128.0).clamp(0.0, 255.0) as u8;
+                img.put(xx, yy, [v, v, v]);
+            }
+        }
+        for &i in &idx {
+            for (q, col, plus) in [(tp[i], [0, 255, 0], true), (p.points[i], [255, 0, 0], false)] {
+                let (px, py) = (
+                    ((q[0] - x0 as f32 + 0.5) * s as f32) as i32,
+                    ((q[1] - y0 as f32 + 0.5) * s as f32) as i32,
+                );
+                for d in -6..=6 {
+                    if plus {
+                        img.put(px + d, py, col);
+                        img.put(px, py + d, col);
+                    } else {
+                        img.put(px + d, py + d, col);
+                        img.put(px + d, py - d, col);
+                    }
+                }
+            }
+        }
+        let path = format!("/tmp/crop_{name}_{k}.png");
+        img.write_png(std::fs::File::create(&path).unwrap()).unwrap();
+        eprintln!("{path}: origin ({x0}, {y0}), {s}x");
     }
 }
