@@ -541,7 +541,7 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // Every issue threshold (14 Dec 00:50, branches `fast` and `smile` merged): fixed
+    // Every issue threshold (14 Dec 00:40, branches `fast` and `smile` merged): fixed
     // 0.91, contour 1.44, p95 2.94 (0.94, 1.46, 3.00 through the pinhole; p95 3.02 / 3.07
     // with the lips' proportion alone, before the closed corners kept to the line between
     // the lips, `smile`). Contour 1.74, p95 3.24
