@@ -458,6 +458,31 @@ impl Similarity {
         }
     }
 
+    /// The least-squares similarity taking points `a` onto `b` (Procrustes, without
+    /// reflection): centroids matched, then `scale·e^{i·angle} = Σ conj(a′)·b′ / Σ |a′|²`
+    /// over the centred points. `None` for fewer than two points or points all at one
+    /// place.
+    pub fn fit(a: &[Vec2], b: &[Vec2]) -> Option<Similarity> {
+        if a.len() != b.len() || a.len() < 2 {
+            return None;
+        }
+        let n = a.len() as f32;
+        let (ma, mb) = (a.iter().sum::<Vec2>() / n, b.iter().sum::<Vec2>() / n);
+        let (mut re, mut im, mut norm) = (0.0f32, 0.0f32, 0.0f32);
+        for (p, q) in a.iter().zip(b) {
+            let (p, q) = (*p - ma, *q - mb);
+            re += p.x * q.x + p.y * q.y;
+            im += p.x * q.y - p.y * q.x;
+            norm += p.length_squared();
+        }
+        (norm > 1e-6).then(|| Similarity {
+            from: ma,
+            to: mb,
+            scale: re.hypot(im) / norm,
+            angle: im.atan2(re),
+        })
+    }
+
     /// Apply to a point.
     pub fn apply(&self, p: Vec2) -> Vec2 {
         self.to + self.scale * Vec2::from_angle(self.angle).rotate(p - self.from)

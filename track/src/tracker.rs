@@ -212,6 +212,12 @@ const ACQUIRE: [usize; 6] = [6, 7, 8, 9, 12, 13];
 const UNSEEN_CORNER_WEIGHT: f32 = 0.1;
 const STEADY: [usize; 6] = [0, 2, 3, 5, 12, 13];
 
+/// The points whose jets give the head's motion while neither pupil is seen: the brows'
+/// inner ends and the nostrils, which a blink leaves alone and which are measured from
+/// their own tracks (the brows' outer ends take their place along the brow from the
+/// face model, and closing lids change the eye corners' patches).
+const BLINK_RIGID: [usize; 4] = [2, 3, 12, 13];
+
 /// The largest difference between the two eyes' gaze angles, degrees, at which a face's
 /// first frame is taken as looking straight ahead ([`gaze::pupils_ahead`]).
 const CONJUGATE_DEG: f32 = 5.0;
@@ -656,6 +662,35 @@ impl Tracker {
 
     // The eyes are indexed in step with several per-eye arrays at once.
     #[allow(clippy::needless_range_loop)]
+    /// The head's motion since last frame as the similarity that takes the
+    /// [`BLINK_RIGID`] points from their last places onto where their jets measure them
+    /// now (from their own predictions, the face model left where it was). `None`
+    /// when too few of them match their jets or the motion is implausible for a frame.
+    fn head_from_rigid(&mut self, face: &Face, dt: f32, layout: &Calibration) -> Option<Similarity> {
+        let before = face.features.positions();
+        let mut tracks = face.features.clone();
+        tracks.predict(dt, &Similarity::IDENTITY);
+        let ipd_img = layout.ipd * face.fit.scale;
+        let turned = self.cfg.features.surface_turns && self.calibrated.is_some();
+        let turns = surface::turns(layout);
+        self.banks.pose(ipd_img, rotation(face.fit.pose), &turns, turned);
+        let neutral = face.fit.project(layout);
+        let meas = tracks.measure(&self.pyr, &self.banks, &neutral, &self.cfg.features);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for &i in &BLINK_RIGID {
+            if let Some(m) = meas[i].filter(|m| m.similarity >= self.cfg.verify.min_similarity) {
+                a.push(before[i]);
+                b.push(m.pos);
+            }
+        }
+        if a.len() < 3 {
+            return None;
+        }
+        let s = Similarity::fit(&a, &b)?;
+        // No head changes its size by a tenth, or rolls by 10°, in one frame.
+        ((s.scale - 1.0).abs() < 0.1 && s.angle.abs() < 10f32.to_radians()).then_some(s)
+    }
+
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
@@ -741,13 +776,26 @@ impl Tracker {
             }
             (None, None) => Similarity::IDENTITY,
         };
+        // With neither pupil seen (a blink) the pupils say nothing of the head's motion,
+        // and with the identity the face model — which places the brows' outer ends
+        // along the brow and starts the others' recovery — stays where the head was
+        // last frame: the outer ends lag by the head's motion and pull the pose fit,
+        // whose lag the next frame's model carries on (`default`, a blink during a
+        // turn: the fit's yaw 3–10° off within four frames). The head's motion is then
+        // read from the rigid points a blink leaves alone, measured by their jets from
+        // where they were (a first measurement whose other points are dropped).
+        self.pyr.build(&self.fields);
+        let head = if moved.iter().all(|m| m.is_none()) {
+            self.head_from_rigid(&face, dt, &layout).unwrap_or(head)
+        } else {
+            head
+        };
         for e in 0..2 {
             if let Some(m) = measured[e] {
                 face.pupils[e].update(m.center, 1.0);
             }
         }
         // Features: predicted with the head motion, measured by their jets.
-        self.pyr.build(&self.fields);
         // The kernels follow the head's orientation (last frame's fit), so that a
         // turned or tilted face's jets stay comparable with its frontal calibration.
         // Once the subject is calibrated, each point's kernels also follow its own
