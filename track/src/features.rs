@@ -1962,6 +1962,43 @@ mod tests {
     }
 
     #[test]
+    fn similarity_fit_recovers_a_known_motion_and_averages_noise() {
+        // Four points (a brow's inner ends and nostrils, roughly) moved by a known
+        // rotation, scale and shift come back exactly; with one point pushed 2 px, the
+        // fit spreads it rather than following it.
+        let a = [
+            Vec2::new(300.0, 200.0),
+            Vec2::new(340.0, 200.0),
+            Vec2::new(310.0, 260.0),
+            Vec2::new(332.0, 261.0),
+        ];
+        let truth = Similarity {
+            from: Vec2::new(320.0, 230.0),
+            to: Vec2::new(327.0, 226.0),
+            scale: 1.03,
+            angle: 4f32.to_radians(),
+        };
+        let b = a.map(|p| truth.apply(p));
+        let t = Similarity::fit(&a, &b).expect("four points");
+        for (p, q) in a.iter().zip(&b) {
+            assert!(t.apply(*p).distance(*q) < 1e-3, "{} vs {q}", t.apply(*p));
+        }
+        assert!((t.scale - 1.03).abs() < 1e-4 && (t.angle - truth.angle).abs() < 1e-4);
+        let mut off = b;
+        off[0].x += 2.0;
+        let t = Similarity::fit(&a, &off).unwrap();
+        assert!(
+            t.apply(a[0]).distance(off[0]) > 0.5,
+            "one point does not carry the fit"
+        );
+        for k in 1..4 {
+            assert!(t.apply(a[k]).distance(b[k]) < 1.0);
+        }
+        assert!(Similarity::fit(&a[..1], &b[..1]).is_none());
+        assert!(Similarity::fit(&[a[0]; 3], &b[..3]).is_none());
+    }
+
+    #[test]
     fn the_generic_layout_guess_puts_the_pupils_where_asked() {
         let g = layout_guess(
             [Vec2::new(280.0, 200.0), Vec2::new(390.0, 210.0)],

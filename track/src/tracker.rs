@@ -212,6 +212,11 @@ const ACQUIRE: [usize; 6] = [6, 7, 8, 9, 12, 13];
 const UNSEEN_CORNER_WEIGHT: f32 = 0.1;
 const STEADY: [usize; 6] = [0, 2, 3, 5, 12, 13];
 
+/// Widest a tracked pupil's blob may be, in calibrated pupil radii, while it shows less
+/// height than at calibration: wider, it is a moving lid's edge (see [`Tracker::step`];
+/// tracked pupils on the shipped scripts measure at most 1.16 radii, a lid's edge 2.5–3.3).
+const LID_EDGE_WIDTH: f32 = 1.5;
+
 /// The points whose jets give the head's motion while neither pupil is seen: the brows'
 /// inner ends and the nostrils, which a blink leaves alone and which are measured from
 /// their own tracks (the brows' outer ends take their place along the brow from the
@@ -662,10 +667,11 @@ impl Tracker {
 
     // The eyes are indexed in step with several per-eye arrays at once.
     #[allow(clippy::needless_range_loop)]
-    /// The head's motion since last frame as the similarity that takes the
-    /// [`BLINK_RIGID`] points from their last places onto where their jets measure them
-    /// now (from their own predictions, the face model left where it was). `None`
-    /// when too few of them match their jets or the motion is implausible for a frame.
+    /// The head's motion since last frame as the rotation and translation (the
+    /// similarity at scale 1) that take the [`BLINK_RIGID`] points from their last
+    /// places onto where their jets measure them now (from their own predictions, the
+    /// face model left where it was). `None` when too few of them match their jets or
+    /// the roll is implausible for a frame.
     fn head_from_rigid(&mut self, face: &Face, dt: f32, layout: &Calibration) -> Option<Similarity> {
         let before = face.features.positions();
         let mut tracks = face.features.clone();
@@ -687,8 +693,12 @@ impl Tracker {
             return None;
         }
         let s = Similarity::fit(&a, &b)?;
-        // No head changes its size by a tenth, or rolls by 10°, in one frame.
-        ((s.scale - 1.0).abs() < 0.1 && s.angle.abs() < 10f32.to_radians()).then_some(s)
+        // Its scale is left at 1: these four points lie above and below one another, so
+        // a nod, which foreshortens them vertically, reads as a change of size, which
+        // would spread the model's brows' outer ends sideways (`head_motion`, a blink
+        // during a nod: those ends 2–4 px further off); a head's distance barely changes
+        // within a blink. No head rolls by 10° in one frame.
+        (s.angle.abs() < 10f32.to_radians()).then_some(Similarity { scale: 1.0, ..s })
     }
 
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
@@ -757,6 +767,27 @@ impl Tracker {
             }) {
                 measured[e] = None;
                 glare[e] = true;
+            }
+            // A moving lid's edge moves between the fields, and the difference image
+            // shows it as a bright streak across the eye, brighter than the pupil it
+            // half covers: mean shift then leaves the pupil for it (`default`, a blink
+            // at −13° yaw: the right pupil 11 px off, a blob 3.3 pupil radii wide and
+            // half a pupil tall, and every point predicted by the pupils' motion with
+            // it). A pupil is never wider than its disc, and glare joined to it
+            // (`glasses`, up to 2.2 radii wide) makes it taller than at calibration: a
+            // blob wider than [`LID_EDGE_WIDTH`] calibrated radii that shows less height
+            // than the calibrated pupil is the lid's edge, and the eye counts as shut;
+            // so is one a field row tall (semi-minor axis under the detection's
+            // `min_minor`), as a detection candidate would be: the streak's last sliver
+            // (16 px off on the next frame there) or the lid's last cut of the pupil.
+            if let (Some(m), Some(c)) = (measured[e], &self.calibrated) {
+                let height = c.pupil_height[e] * face.fit.scale;
+                // The visible height of a disc of radius R is πR/2 (`Pupil::height`).
+                let r = height * 2.0 / std::f32::consts::PI;
+                let edge = m.ellipse.minor < self.cfg.pupil.min_minor;
+                if edge || (m.ellipse.major > LID_EDGE_WIDTH * r && m.height < height) {
+                    measured[e] = None;
+                }
             }
             if measured[e].is_none() && !glare[e] {
                 glare[e] = pupil::glare_at(&self.fields, pred, radius);
