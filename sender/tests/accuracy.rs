@@ -506,7 +506,13 @@ fn default_performance() {
     // glints corrected the fitted eyeball's place under a turned head, `crate::glint`,
     // docs/tracker.md "Gaze from the corneal glint"; 2.77 / 2.50 before a recovery that
     // moves a point away from its neutral place was refused).
-    // CURRENT (13 Dec 23:05): fixed 1.29, contour 1.89, p95 4.28, expression frames
+    // CURRENT (14 Dec 01:00, branch `blink`): fixed 1.21, contour 1.81, p95 3.97,
+    // expression frames 2.25 px, 4.6-fold the baseline, yaw rms 2.78 (1.13, 1.69, 3.64,
+    // 2.14 px and yaw 0.85 through the pinhole), bounds at about 30 % above. Before a
+    // blink's head motion was read from the brows' inner ends and nostrils, and a lid's
+    // edge refused as a pupil (docs/tracker.md "Blinks that threw the pose"): 1.27, 1.87,
+    // 4.21, 2.33 px, yaw 3.04 (1.20, 1.75, 3.85, 2.23, yaw 1.31). Earlier (13 Dec 23:05):
+    // fixed 1.29, contour 1.89, p95 4.28, expression frames
     // 2.43 px, 4.3-fold the baseline (1.23, 1.74, 3.95, 2.21 through the pinhole).
     // Earlier: fixed 1.33, contour 1.84, p95 4.35, expression frames 2.34 px, 4.4-fold the
     // baseline (1.57, 2.35, 5.73, 3.11 px before a closed mouth's corners were placed
@@ -530,10 +536,10 @@ fn default_performance() {
     check(
         "default.toml",
         Bounds {
-            fixed: 1.8,
-            contour: 2.6,
-            p95: 6.0,
-            pose: 4.0,
+            fixed: 1.6,
+            contour: 2.4,
+            p95: 5.2,
+            pose: 3.6,
             ..ISSUE
         },
     );
@@ -541,7 +547,9 @@ fn default_performance() {
 
 #[test]
 fn fast_motion() {
-    // Every issue threshold (14 Dec 00:40, branches `fast` and `smile` merged): fixed
+    // Every issue threshold (14 Dec 01:00, branch `blink`): fixed 0.90, contour 1.41,
+    // p95 2.89 (0.92, 1.46, 2.94 through the pinhole), since a lid's edge is no longer
+    // taken for a pupil. Before (14 Dec 00:40, branches `fast` and `smile` merged): fixed
     // 0.91, contour 1.44, p95 2.94 (0.94, 1.46, 3.00 through the pinhole; p95 3.02 / 3.07
     // with the lips' proportion alone, before the closed corners kept to the line between
     // the lips, `smile`). Contour 1.74, p95 3.24
