@@ -458,6 +458,31 @@ impl Similarity {
         }
     }
 
+    /// The least-squares similarity taking points `a` onto `b` (Procrustes, without
+    /// reflection): centroids matched, then `scale·e^{i·angle} = Σ conj(a′)·b′ / Σ |a′|²`
+    /// over the centred points. `None` for fewer than two points or points all at one
+    /// place.
+    pub fn fit(a: &[Vec2], b: &[Vec2]) -> Option<Similarity> {
+        if a.len() != b.len() || a.len() < 2 {
+            return None;
+        }
+        let n = a.len() as f32;
+        let (ma, mb) = (a.iter().sum::<Vec2>() / n, b.iter().sum::<Vec2>() / n);
+        let (mut re, mut im, mut norm) = (0.0f32, 0.0f32, 0.0f32);
+        for (p, q) in a.iter().zip(b) {
+            let (p, q) = (*p - ma, *q - mb);
+            re += p.x * q.x + p.y * q.y;
+            im += p.x * q.y - p.y * q.x;
+            norm += p.length_squared();
+        }
+        (norm > 1e-6).then(|| Similarity {
+            from: ma,
+            to: mb,
+            scale: re.hypot(im) / norm,
+            angle: im.atan2(re),
+        })
+    }
+
     /// Apply to a point.
     pub fn apply(&self, p: Vec2) -> Vec2 {
         self.to + self.scale * Vec2::from_angle(self.angle).rotate(p - self.from)
@@ -1934,6 +1959,43 @@ mod tests {
         assert!(t.apply(a[0]).distance(b[0]) < 1e-4);
         assert!(t.apply(a[1]).distance(b[1]) < 1e-4);
         assert!((t.scale - 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn similarity_fit_recovers_a_known_motion_and_averages_noise() {
+        // Four points (a brow's inner ends and nostrils, roughly) moved by a known
+        // rotation, scale and shift come back exactly; with one point pushed 2 px, the
+        // fit spreads it rather than following it.
+        let a = [
+            Vec2::new(300.0, 200.0),
+            Vec2::new(340.0, 200.0),
+            Vec2::new(310.0, 260.0),
+            Vec2::new(332.0, 261.0),
+        ];
+        let truth = Similarity {
+            from: Vec2::new(320.0, 230.0),
+            to: Vec2::new(327.0, 226.0),
+            scale: 1.03,
+            angle: 4f32.to_radians(),
+        };
+        let b = a.map(|p| truth.apply(p));
+        let t = Similarity::fit(&a, &b).expect("four points");
+        for (p, q) in a.iter().zip(&b) {
+            assert!(t.apply(*p).distance(*q) < 1e-3, "{} vs {q}", t.apply(*p));
+        }
+        assert!((t.scale - 1.03).abs() < 1e-4 && (t.angle - truth.angle).abs() < 1e-4);
+        let mut off = b;
+        off[0].x += 2.0;
+        let t = Similarity::fit(&a, &off).unwrap();
+        assert!(
+            t.apply(a[0]).distance(off[0]) > 0.5,
+            "one point does not carry the fit"
+        );
+        for k in 1..4 {
+            assert!(t.apply(a[k]).distance(b[k]) < 1.0);
+        }
+        assert!(Similarity::fit(&a[..1], &b[..1]).is_none());
+        assert!(Similarity::fit(&[a[0]; 3], &b[..3]).is_none());
     }
 
     #[test]
