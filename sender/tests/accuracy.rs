@@ -315,6 +315,9 @@ struct Bounds {
     gaze: f32,
     /// Gaze RMS with the simulated camera known (the pinhole run).
     gaze_pinhole: f32,
+    /// The contour points' mean with the simulated camera known, where that run meets a
+    /// bound the weak-perspective one does not yet (`head_motion`).
+    contour_pinhole: Option<f32>,
     /// How many times the tracker must beat the do-nothing baseline on expression
     /// frames (scripts with expressions only).
     beat_baseline: f32,
@@ -338,6 +341,7 @@ const ISSUE: Bounds = Bounds {
     eye: 0.08,
     gaze: 3.0,
     gaze_pinhole: 3.0,
+    contour_pinhole: None,
     beat_baseline: 3.0,
     fixed_while_covered: None,
     false_faces: 0,
@@ -362,6 +366,13 @@ fn check(name: &str, b: Bounds) {
         pin.gaze_rms(),
         b.gaze_pinhole
     );
+    if let Some(c) = b.contour_pinhole {
+        assert!(
+            mean(&pin.contour) <= c,
+            "{name}, camera known: contour mean {:.2} > {c}",
+            mean(&pin.contour)
+        );
+    }
     let s = score(name, false);
     s.report(name);
     assert!(s.face_frames > 0, "{name}: no face frames");
@@ -602,7 +613,15 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // CURRENT: fixed 1.57, contour 1.72, p95 4.78, pitch / yaw rms 2.41 / 2.69 by weak
+    // With the camera known the contour points' mean, 1.43, meets the issue (1.68 before a
+    // closed mouth's corner was kept inside the lit face along the lips,
+    // `features::face_edge_along`: at 23–30° of yaw the far corner's jets and the corners'
+    // bunch went 8–32 px outward onto the cheek's fall into the outline), asserted; fixed
+    // 1.34, p95 3.65 (1.43, 4.29 before). CURRENT by weak perspective: fixed 1.41, contour
+    // 1.55, p95 4.18, gaze 2.67 (1.48, 1.66, 4.53, 2.89 before that). What is left: the
+    // brows' ends (half the fixed mean) and every point under ±30° of pitch (365 of the 786
+    // scores above 3 px), docs/tracker.md "The far mouth corner at the face's outline".
+    // Earlier CURRENT: fixed 1.57, contour 1.72, p95 4.78, pitch / yaw rms 2.41 / 2.69 by weak
     // perspective (0.97 / 0.74 through the pinhole), gaze 2.88 (contour 1.99 before the
     // brows' middles were calibrated along the brow between the fade-moved ends and onto
     // their band's middle, `features::brow_middle_on_band`: 3 px toward the nose); 1.58,
@@ -630,10 +649,11 @@ fn head_motion() {
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 2.05,
-            contour: 2.25,
-            p95: 6.6,
+            fixed: 1.85,
+            contour: 2.0,
+            p95: 5.45,
             pose: 3.5,
+            contour_pinhole: Some(ISSUE.contour),
             ..ISSUE
         },
     );

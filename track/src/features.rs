@@ -889,6 +889,53 @@ fn lip_edge(level: &crate::fields::Level, p: Vec2, n: Vec2, range: f32) -> Optio
 /// bunch search looks.
 const CORNER_BUNCH_REACH: f32 = 0.1;
 
+/// How far along the lips (`dir`, a unit vector, outward from `from`) the face is still
+/// lit as a face, frame pixels, within `max_len`: the first place beyond half the way
+/// where the dark field beside the lips' line ([`FACE_EDGE_SIDE`] above and below it, the
+/// brighter of the two: the line itself and the slit's dots are dark) falls below
+/// [`FACE_EDGE_FRACTION`] of its median over the inner half (the lips and the skin round
+/// them). Under the on-axis light a surface's brightness goes with the cosine of its turn
+/// from the camera, so past that place the cheek is turned steeply away towards the face's
+/// outline, or the background has begun. `None` when no such place lies within reach.
+pub fn face_edge_along(
+    level: &crate::fields::Level,
+    from: Vec2,
+    dir: Vec2,
+    max_len: f32,
+    ipd: f32,
+) -> Option<f32> {
+    let n = dir.perp();
+    let side = FACE_EDGE_SIDE * ipd;
+    let steps = (max_len / 0.5).ceil().max(2.0) as usize;
+    let v: Vec<f32> = (0..=steps)
+        .map(|k| {
+            let p = from + (0.5 * k as f32) * dir;
+            crate::mouth::sample(level, p + side * n).max(crate::mouth::sample(level, p - side * n))
+        })
+        .collect();
+    let half = (steps / 2).max(1);
+    let mut inner: Vec<f32> = v[..half].to_vec();
+    inner.sort_by(f32::total_cmp);
+    let skin = inner[inner.len() / 2];
+    if skin <= 0.0 {
+        return None;
+    }
+    let off = (half..v.len()).find(|&k| v[k] < FACE_EDGE_FRACTION * skin)?;
+    Some(0.5 * off as f32)
+}
+
+/// How far above and below the lips' line (inter-pupil distances) [`face_edge_along`]
+/// reads the face: beside the line, on the lips and the skin round them.
+const FACE_EDGE_SIDE: f32 = 0.04;
+
+/// The fraction of the lips' skin level below which [`face_edge_along`] is off the lit
+/// face. With the lips' skin turned 30° (cos 0.87), 0.4 is a surface turned about 70° from
+/// the camera, well beyond a mouth corner's own turn (22.5° in the learned depth pattern,
+/// `surface`) plus the head's. On `head_motion` any level from 0.3 to 0.45 gives about the
+/// same (docs/tracker.md, "The far mouth corner at the face's outline"); at 0.5 it reaches
+/// into the shading of a corner at 18–21° of yaw.
+const FACE_EDGE_FRACTION: f32 = 0.4;
+
 /// How many of the bunch's best-scoring jets a corner's search locates by phase. Of the
 /// 80, 19 on average score within the consensus's window (counted over the survey with a
 /// temporary print), and locating them was three quarters of the search's cost (`perf
@@ -1424,6 +1471,26 @@ impl FeatureTracks {
                     m.pos = p;
                 }
             }
+            // A mouth corner lies on the lit face. At 23–30° of yaw the far corner is a few
+            // pixels from where the cheek, turned away from the light, darkens into the
+            // outline and the background; its jets and the corners' bunch, whose envelopes
+            // then straddle that fall of brightness, match best further out, and each
+            // frame starts from the last (`head_motion`: 8–32 px outward for ~25 frames on
+            // each side). Along the lips, a corner is kept inside the place where the face
+            // is lit less than [`FACE_EDGE_FRACTION`] of the lips' skin
+            // ([`face_edge_along`]).
+            let mid = (predicted[14] + predicted[18]) / 2.0;
+            for (i, dir) in [(14usize, -u), (18, u)] {
+                if let Some(m) = out[i].as_mut() {
+                    let along = (m.pos - mid).dot(dir);
+                    if let Some(edge) =
+                        face_edge_along(&pyr.levels[0], mid, dir, along + CORNER_BUNCH_REACH * ipd, ipd)
+                        && along > edge
+                    {
+                        m.pos -= (along - edge) * dir;
+                    }
+                }
+            }
             // Across the lips, the dark line between them is a second measurement of a
             // closed corner: the corner keeps its calibrated offset from the line, and the
             // two measurements are averaged ([`LIP_LINE_WEIGHT`]). The neutral jets see
@@ -1514,6 +1581,38 @@ impl FeatureTracks {
 mod tests {
     use super::*;
     use crate::pattern::{Pattern, render};
+
+    #[test]
+    fn the_lit_face_along_the_lips_ends_where_the_shading_falls_below_the_fraction() {
+        // Skin at 150 out to x = 60, then falling by 5 a pixel (a cheek turned away from
+        // the light) to a background of 40: 0.4 × 150 = 60 is crossed at x = 78.
+        let (w, h) = (200usize, 100usize);
+        let grey = |x: f32| {
+            if x <= 60.0 {
+                150.0
+            } else {
+                (150.0 - 5.0 * (x - 60.0)).max(40.0)
+            }
+        };
+        let level = crate::fields::Level {
+            width: w,
+            height: h,
+            step: 1.0,
+            origin_x: 0.0,
+            origin_y: 0.0,
+            data: (0..w * h).map(|k| grey((k % w) as f32)).collect(),
+        };
+        let from = Vec2::new(20.0, 50.0);
+        let edge = face_edge_along(&level, from, Vec2::X, 80.0, 100.0).expect("the face ends");
+        assert!((edge - 58.0).abs() <= 0.5, "edge {edge}");
+        // Within reach of a face lit all the way there is no end.
+        assert_eq!(face_edge_along(&level, from, Vec2::X, 50.0, 100.0), None);
+        // Along the other way the face goes on.
+        assert_eq!(
+            face_edge_along(&level, Vec2::new(60.0, 50.0), -Vec2::X, 50.0, 100.0),
+            None
+        );
+    }
 
     /// The dark-field pyramid of a `w × h` frame whose grey level at `(x, y)` is
     /// `grey(x, y)` in both fields.
