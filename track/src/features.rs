@@ -1777,15 +1777,7 @@ mod tests {
     /// Lips (grey 130) on skin (160) with a dark line (60) between them at frame rows
     /// 200–201, from x = 100 to 220: a closed mouth.
     fn closed_mouth() -> Pyramid {
-        pyramid_of(320, 300, |x, y| {
-            if (100..220).contains(&x) && (200..202).contains(&y) {
-                60
-            } else if (100..220).contains(&x) && (190..212).contains(&y) {
-                130
-            } else {
-                160
-            }
-        })
+        mouth_rows(200..202)
     }
 
     #[test]
