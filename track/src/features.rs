@@ -290,21 +290,24 @@ pub fn lip_line(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Option<Li
                     / 3.0
             })
             .collect();
+        // The lower of the lips' levels either side of sample `k`: the brightest within
+        // `side` samples above it and below it.
+        let rim_at = |k: usize| {
+            let above = prof[k.saturating_sub(side)..k]
+                .iter()
+                .copied()
+                .fold(f32::MIN, f32::max);
+            let below = prof[k + 1..(k + 1 + side).min(prof.len())]
+                .iter()
+                .copied()
+                .fold(f32::MIN, f32::max);
+            above.min(below)
+        };
         // The local minimum nearest the corner that is a line (the lower lip's shading
         // beyond it can be darker still).
         let Some(kmin) = (1..prof.len() - 1)
             .filter(|&k| prof[k] <= prof[k - 1] && prof[k] <= prof[k + 1])
-            .filter(|&k| {
-                let above = prof[k.saturating_sub(side)..k]
-                    .iter()
-                    .copied()
-                    .fold(f32::MIN, f32::max);
-                let below = prof[k + 1..(k + 1 + side).min(prof.len())]
-                    .iter()
-                    .copied()
-                    .fold(f32::MIN, f32::max);
-                above.min(below) - prof[k] >= LIP_LINE_MIN_CONTRAST
-            })
+            .filter(|&k| rim_at(k) - prof[k] >= LIP_LINE_MIN_CONTRAST)
             .min_by_key(|&k| (k as i32 - steps).abs())
         else {
             continue;
@@ -312,17 +315,7 @@ pub fn lip_line(pyr: &Pyramid, corner: Vec2, other: Vec2, ipd: f32) -> Option<Li
         let dark = prof[kmin];
         // Half-depth width: where the profile climbs half way from the line's bottom to
         // the lower of the lips' levels either side.
-        let rim = {
-            let above = prof[kmin.saturating_sub(side)..kmin]
-                .iter()
-                .copied()
-                .fold(f32::MIN, f32::max);
-            let below = prof[kmin + 1..(kmin + 1 + side).min(prof.len())]
-                .iter()
-                .copied()
-                .fold(f32::MIN, f32::max);
-            above.min(below)
-        };
+        let rim = rim_at(kmin);
         let half = dark + 0.5 * (rim - dark);
         let edge = |dir: i32| -> f32 {
             let mut k = kmin as i32;
