@@ -8,9 +8,10 @@
 //! the lower lip about as far back as down (30 % of the IPD down and 27 % back at full
 //! opening, the rig's 16° jaw rotation), so at 10° of pitch the camera-plane reading
 //! puts the lip 5 % of the IPD too high; a pucker pushes the lips 11 % forward, which a
-//! 20° yaw turns into 4 % sideways. Measured on the shipped scripts with the
-//! simulator's true 2D points, these lip points were 2.5–3 % of the IPD off while the
-//! mouth corners were under 1 %.
+//! 20° yaw turns into 4 % sideways. On `default` with the simulator's true 2D points
+//! the lower lip's points were 2.5–3 % of the IPD off while the mouth corners were
+//! under 1 % (a temporary per-point print in `eval::ap_error`, 14 Dec; what anyone can
+//! rerun is the sum: `tests/fidelity_sim.rs`'s mouth, 0.41 → 0.31 % with the pinhole).
 //!
 //! The depth can be read from what the image *does* show, because expressions move the
 //! points together: a jaw opening also drops the mouth corners, a pucker draws them in.
@@ -45,8 +46,9 @@ const CHANNELS: usize = 6;
 /// a channel. A tracked point carries about 1 % of the IPD of noise and a channel is
 /// mostly near rest, about 0.1 of its full range; their ratio, 0.1, keeps a resting
 /// face's noise from fitting a phantom expression while a real one (0.3–1 of a channel)
-/// is barely shrunk. `facecast eval` gives the same tracked figures from 0.1 to 0.2
-/// (`docs/receiver.md`).
+/// is barely shrunk. With this constant patched (14 Dec, not a flag), `facecast eval`
+/// gave the tracked moved points 3.04×, 3.06×, 3.06×, 3.03× the neutral avatar at 0.05,
+/// 0.1, 0.2, 0.4: the choice is not a sharp one.
 pub const RIDGE: f32 = 0.1;
 
 /// The channel amplitude at which the rig is linearised: the chord to half of each
