@@ -39,6 +39,7 @@ fn lip_proportions_on_training_subjects() {
     let params = model.contour.0;
     let (mut by_ratio, mut by_bunch, mut lower) = (Vec::new(), Vec::new(), Vec::new());
     let mut by_detected = Vec::new();
+    let (mut by_sides, mut by_sides_detected) = (Vec::new(), Vec::new());
     for (seed, pyr, truth, ipd) in training_common::frames() {
         let guess = layout_guess([truth[10], truth[11]], &model.mean_layout());
         let (found, _) = detect(&pyr, &Bank::for_ipd(ipd), &guess, &model, 0.15 * ipd);
@@ -69,8 +70,32 @@ fn lip_proportions_on_training_subjects() {
                 "  {up}: proportion {e_ratio:+.4} (from the detection {e_det:+.4}) detected {e_found:+.4} ipd"
             );
         }
+        // The upper lip's middle from its sides (`upper_lip_middle_by_sides`): from the
+        // truth, and from the detection's sides on the lips' line.
+        let sides = |p: &[Vec2; NUM_POINTS]| (offset(p, &params, 15) + offset(p, &params, 17)) / 2.0;
+        let mid_ratio = offset(&lay, &params, 16) / sides(&lay);
+        let e_mid_true = (sides(&truth) * mid_ratio - offset(&truth, &params, 16)) / ipd;
+        by_sides.push(e_mid_true);
+        let ends = lip_line_ends(&pyr, &found, ipd);
+        let mut t = ends;
+        t[16] = truth[16];
+        let e_mid_det = (sides(&ends) * mid_ratio - offset(&t, &params, 16)) / ipd;
+        // As the tracker takes it: only from two sides that agree.
+        let spread = (offset(&ends, &params, 15) - offset(&ends, &params, 17)).abs() / ipd;
+        if spread <= facecast_track::features::LIP_MIDDLE_GATE {
+            by_sides_detected.push(e_mid_det);
+        }
+        line += &format!("  16 by its sides {e_mid_true:+.4} (from the detection {e_mid_det:+.4})");
         println!("{line}");
     }
+    let (m, s) = sd(&by_sides);
+    println!("upper lip's middle by its sides: mean {m:+.4} ipd, sd {s:.4}");
+    let (m, s) = sd(&by_sides_detected);
+    let worst = by_sides_detected.iter().fold(0.0f32, |a, &v| a.max(v.abs()));
+    println!(
+        "upper lip's middle by its sides from the detection (sides agreeing within LIP_MIDDLE_GATE, {} subjects): mean {m:+.4} ipd, sd {s:.4}, worst {worst:.4}",
+        by_sides_detected.len()
+    );
     let (m, s) = sd(&by_ratio);
     println!(
         "upper lip by the proportion: mean {m:+.4} ipd, sd {s:.4} over {} points",

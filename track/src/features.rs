@@ -747,8 +747,59 @@ pub fn detect(
             out[CONTOUR[k_up].0] = p;
         }
     }
+    if let Some(p) = upper_lip_middle_by_sides(&ends, &model.contour, &model.layout, ipd) {
+        out[16] = p;
+    }
     (out, sims)
 }
+
+/// The upper lip's middle (point 16) placed across the mouth from its two sides (points
+/// 15 and 17) when the detection put it far from them: the sides' mean offset from the
+/// corners' line times the ratio of the middle's offset to the sides' mean in the bunch's
+/// mean layout (`layout`, the training faces'). Only when the middle is off that by more
+/// than [`LIP_MIDDLE_GATE`]; `None` otherwise, and for a bunch without a layout (the
+/// subject's own jets at re-acquisition).
+///
+/// Why: the upper lip's outline dips at its middle (the philtrum meets the lip between
+/// the two peaks of the bow), and [`lip_edge`], which averages the profile over 9 px
+/// along the lip, finds there a knee smeared towards the peaks' level: on 9 of the 10
+/// training subjects the detected middle sits above the truth (by up to 0.034 ipd), where
+/// its sides scatter either way, and on the shipped `default` and `neutral` subject it
+/// sits 2.6 px high while its sides are within 0.7 px (`dump_errors` of
+/// `sender/tests/accuracy.rs`, the first frames). The two sides are measured where the
+/// outline is straight, and their mean halves their scatter.
+pub fn upper_lip_middle_by_sides(
+    points: &[Vec2; NUM_POINTS],
+    contour: &ContourParams,
+    layout: &[[f32; 2]; NUM_POINTS],
+    ipd: f32,
+) -> Option<Vec2> {
+    let lay: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::from(layout[i]));
+    let sides = |p: &[Vec2; NUM_POINTS]| (lip_offset(p, contour, 2).0 + lip_offset(p, contour, 4).0) / 2.0;
+    let lay_sides = sides(&lay);
+    let (lay_mid, _, _) = lip_offset(&lay, contour, 3);
+    if !(lay_sides < -0.01 && lay_mid < -0.01) || !ipd.is_finite() || ipd <= 0.0 {
+        return None;
+    }
+    let (mid, on, n) = lip_offset(points, contour, 3);
+    let want = sides(points) * lay_mid / lay_sides;
+    // Two sides that disagree (one on the line between the lips, say) put nothing.
+    let spread = (lip_offset(points, contour, 2).0 - lip_offset(points, contour, 4).0).abs();
+    if !(want < 0.0) || spread > LIP_MIDDLE_GATE * ipd {
+        return None;
+    }
+    ((mid - want).abs() > LIP_MIDDLE_GATE * ipd).then(|| on + want * n)
+}
+
+/// How far (inter-pupil distances) the upper lip's middle may be from where its sides put
+/// it before [`upper_lip_middle_by_sides`] moves it there, and how far apart the two
+/// sides' offsets may be for it to trust them: more than twice the sides' worst error on
+/// the training subjects when they are taken from the detection and agree that well
+/// (0.0092 ipd, sd 0.006; seed 1010, whose sides were found 0.035 high and 3.4 px apart,
+/// is refused: `cargo test --release -p facecast-sender --test lip_proportion --
+/// --ignored --nocapture`, "by its sides"). Nearer, the two agree within their errors and
+/// the detected middle stands.
+pub const LIP_MIDDLE_GATE: f32 = 0.02;
 
 /// Offset (along the unit normal `n`, positive down the face) of contour point `k` from
 /// its foot on the mouth corners' line in `points`, with that normal.
@@ -2274,6 +2325,35 @@ mod contour_tests {
             upper_lip_by_proportion(&high, &m.contour, &none, up, low, ipd),
             None
         );
+    }
+
+    #[test]
+    fn an_upper_lip_middle_far_off_its_sides_goes_between_them_and_a_near_one_stays() {
+        // A face drawn to the bunch's own mean layout: its upper lip's middle sits where
+        // its sides put it.
+        let m = ModelJets::builtin().unwrap();
+        let ipd = 110.0;
+        let face: [Vec2; NUM_POINTS] =
+            std::array::from_fn(|i| Vec2::new(320.0, 240.0) + ipd * Vec2::from(m.layout[i]));
+        assert_eq!(upper_lip_middle_by_sides(&face, &m.contour, &m.layout, ipd), None);
+        // The middle found 3 px above its outline (what `lip_edge` did on the `default`
+        // subject's bow): it goes back, across the mouth only.
+        let mut high = face;
+        high[16].y -= 3.0;
+        let p = upper_lip_middle_by_sides(&high, &m.contour, &m.layout, ipd).expect("moved");
+        assert!(p.distance(face[16]) < 0.01, "{p} vs {}", face[16]);
+        // 1.5 px off (within the gate): it stays.
+        let mut near = face;
+        near[16].y -= 1.5;
+        assert_eq!(upper_lip_middle_by_sides(&near, &m.contour, &m.layout, ipd), None);
+        // Both sides found 3 px high with it: the middle agrees with them and stays.
+        let mut all = high;
+        all[15].y -= 3.0;
+        all[17].y -= 3.0;
+        assert_eq!(upper_lip_middle_by_sides(&all, &m.contour, &m.layout, ipd), None);
+        // A bunch without a layout: it stays.
+        let none = [[0.0; 2]; NUM_POINTS];
+        assert_eq!(upper_lip_middle_by_sides(&high, &m.contour, &none, ipd), None);
     }
 
     #[test]
