@@ -45,6 +45,12 @@ pub struct Slit {
 /// Profile samples per frame pixel across the mouth.
 const STEPS_PER_PX: f32 = 1.0;
 
+/// How far above the slit's darkest point (grey levels) the profile still counts as the
+/// slit's dark core, beyond which [`measure`] looks for the lips' tissue: above the
+/// smoothed profile's noise (about 2 grey levels in `noise_low_light`), well under the
+/// contrast of any slit taken (10).
+const SLIT_CORE: f32 = 6.0;
+
 /// Measure the slit across the mouth at `on` along the unit normal `n`, looking for its
 /// darkest point between offsets `lo` and `hi` (where the lips are predicted) and its
 /// edges within `reach` pixels of `on`; `along` is the unit direction of the corners'
@@ -93,15 +99,31 @@ pub fn measure(
     let (a, b) = (idx(lo.min(hi)), idx(lo.max(hi)));
     let kmin = (a..=b).min_by(|&x, &y| prof[x].total_cmp(&prof[y]))?;
     let dark = prof[kmin];
+    // The slit's dark core: the samples either side of the darkest that stay within
+    // [`SLIT_CORE`] of it. Where one side's tissue is not found within `tissue` of the
+    // darkest point (an opening wider than that: a jaw opening's black, 0.17 ipd at 0.6
+    // on `default`), it is looked for beyond the core.
+    let (mut k_lo, mut k_hi) = (kmin, kmin);
+    while k_lo > 0 && prof[k_lo - 1] <= dark + SLIT_CORE {
+        k_lo -= 1;
+    }
+    while k_hi + 1 < count && prof[k_hi + 1] <= dark + SLIT_CORE {
+        k_hi += 1;
+    }
     let span = (tissue * STEPS_PER_PX).ceil() as usize;
-    let up_ref = prof[kmin.saturating_sub(span)..=kmin]
-        .iter()
-        .copied()
-        .fold(f32::MIN, f32::max);
-    let down_ref = prof[kmin..=(kmin + span).min(count - 1)]
-        .iter()
-        .copied()
-        .fold(f32::MIN, f32::max);
+    let max_of = |a: usize, b: usize| prof[a..=b].iter().copied().fold(f32::MIN, f32::max);
+    let (mut up_ref, mut down_ref) = (
+        max_of(kmin.saturating_sub(span), kmin),
+        max_of(kmin, (kmin + span).min(count - 1)),
+    );
+    // A side whose tissue, within reach of the darkest point, is far dimmer than the
+    // other side's, and whose dark core runs over half that reach, is still inside a
+    // black opening wider than the reach: its tissue is looked for beyond the core.
+    if up_ref - dark < 0.5 * (down_ref - dark) && 2 * (kmin - k_lo) >= span {
+        up_ref = max_of(k_lo.saturating_sub(span), k_lo);
+    } else if down_ref - dark < 0.5 * (up_ref - dark) && 2 * (k_hi - kmin) >= span {
+        down_ref = max_of(k_hi, (k_hi + span).min(count - 1));
+    }
     let contrast = (up_ref - dark).min(down_ref - dark);
     if contrast < min_contrast {
         return None;
@@ -252,6 +274,36 @@ mod tests {
         assert!((s.top - (27.5 - 30.0)).abs() < 1.0, "{s:?}");
         assert!((s.bottom - (36.5 - 30.0)).abs() < 1.0, "{s:?}");
         assert!(s.contrast > 80.0);
+    }
+
+    #[test]
+    fn an_opening_wider_than_the_tissue_reach_still_gives_its_edges() {
+        // Skin 150, lips 130 from y 10 to 50, a black opening (5) from y 16 to 40: the
+        // darkest point (the opening's top, 0.5 darker) has no tissue within 12 px below.
+        let l = level(|_, y| {
+            if (16.0..40.0).contains(&y) {
+                if y < 17.0 { 5.0 } else { 5.5 }
+            } else if (10.0..50.0).contains(&y) {
+                130.0
+            } else {
+                150.0
+            }
+        });
+        let s = measure(
+            &l,
+            Vec2::new(40.0, 28.0),
+            Vec2::Y,
+            Vec2::X,
+            (-10.0, 10.0),
+            25.0,
+            12.0,
+            2.0,
+            10.0,
+        )
+        .expect("the opening");
+        assert!((s.top - (15.5 - 28.0)).abs() < 1.0, "{s:?}");
+        assert!((s.bottom - (39.5 - 28.0)).abs() < 1.0, "{s:?}");
+        assert!(s.contrast > 100.0, "{s:?}");
     }
 
     #[test]
