@@ -517,9 +517,15 @@ fn default_performance() {
     // glints corrected the fitted eyeball's place under a turned head, `crate::glint`,
     // docs/tracker.md "Gaze from the corneal glint"; 2.77 / 2.50 before a recovery that
     // moves a point away from its neutral place was refused).
-    // CURRENT (14 Dec 01:00, branch `blink`): fixed 1.21, contour 1.81, p95 3.97,
-    // expression frames 2.25 px, 4.6-fold the baseline, yaw rms 2.78 (1.13, 1.69, 3.64,
-    // 2.14 px and yaw 0.85 through the pinhole), bounds at about 30 % above. Before a
+    // CURRENT (14 Dec 02:45, branch `lips`): fixed 1.21, contour 1.69, p95 3.82,
+    // expression frames 2.15 px, 4.8-fold the baseline, yaw rms 2.78 (1.13, 1.57, 3.43,
+    // 2.05 px and yaw 0.85 through the pinhole), bounds at about 30 % above, since the
+    // upper lip's middle is put between its sides where it was found far off them
+    // (`features::upper_lip_middle_by_sides`) and a jaw opening wider than the slit's
+    // tissue reach keeps its lower lip (`mouth::measure`; docs/tracker.md "The upper lip's
+    // middle and the wide opening"). Before (14 Dec 01:00, branch `blink`): fixed 1.21,
+    // contour 1.81, p95 3.97, expression frames 2.25 px, yaw rms 2.78 (1.13, 1.69, 3.64,
+    // 2.14 px and yaw 0.85 through the pinhole). Before a
     // blink's head motion was read from the brows' inner ends and nostrils, and a lid's
     // edge refused as a pupil (docs/tracker.md "Blinks that threw the pose"): 1.27, 1.87,
     // 4.21, 2.33 px, yaw 3.04 (1.20, 1.75, 3.85, 2.23, yaw 1.31). Earlier (13 Dec 23:05):
@@ -548,8 +554,8 @@ fn default_performance() {
         "default.toml",
         Bounds {
             fixed: 1.6,
-            contour: 2.4,
-            p95: 5.2,
+            contour: 2.2,
+            p95: 5.0,
             pose: 3.6,
             ..ISSUE
         },

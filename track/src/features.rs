@@ -761,13 +761,14 @@ pub fn detect(
 /// subject's own jets at re-acquisition).
 ///
 /// Why: the upper lip's outline dips at its middle (the philtrum meets the lip between
-/// the two peaks of the bow), and [`lip_edge`], which averages the profile over 9 px
-/// along the lip, finds there a knee smeared towards the peaks' level: on 9 of the 10
-/// training subjects the detected middle sits above the truth (by up to 0.034 ipd), where
-/// its sides scatter either way, and on the shipped `default` and `neutral` subject it
-/// sits 2.6 px high while its sides are within 0.7 px (`dump_errors` of
-/// `sender/tests/accuracy.rs`, the first frames). The two sides are measured where the
-/// outline is straight, and their mean halves their scatter.
+/// the two peaks of the bow), and [`lip_edge`] takes the knee of the profile where its
+/// slope starts to ease, on the dark field's rows (2 px apart): on 9 of the 10 training
+/// subjects the detected middle sits above the truth (by up to 0.034 ipd), where its sides
+/// scatter either way, and on the shipped `default` subject it sits 2.6 px high (the
+/// proportion's 2.3 px from it is under [`LIP_PROPORTION_GATE`]) while its sides are
+/// within 0.5 px (`dump_errors` of `sender/tests/accuracy.rs`, the first frames). The
+/// sides' mean halves their scatter; two sides that disagree (one found on the line
+/// between the lips: the real face of `sender/tests/real_face.rs`) put nothing.
 pub fn upper_lip_middle_by_sides(
     points: &[Vec2; NUM_POINTS],
     contour: &ContourParams,
