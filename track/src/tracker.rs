@@ -944,6 +944,7 @@ impl Tracker {
             &jump_from,
             layout.ipd * fit.scale,
             fit.pose.roll_deg,
+            self.calibrated.is_some(),
             &self.cfg.verify,
         );
         // A shut or covered eye changes its corners' patches beyond what a jet follows:

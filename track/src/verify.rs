@@ -18,6 +18,12 @@ pub struct VerifyConfig {
     pub max_jump: f32,
     /// Lowest jet similarity to the reference.
     pub min_similarity: f32,
+    /// Largest relative difference between an eye's width (outer to inner corner) and
+    /// the calibrated one under the current pose: the corners sit on the skull and a
+    /// gaze or a lid does not move them, so an eye that narrows or widens by more has
+    /// a corner on something else (`default`: the far eye's outer corner jet on the lit
+    /// sclera's tip, 5–8 px inside the corner, the eye 0.86–0.92 of its width). Checked once the subject is calibrated.
+    pub max_eye_width_change: f32,
 }
 
 impl Default for VerifyConfig {
@@ -26,6 +32,7 @@ impl Default for VerifyConfig {
             max_from_neutral: [0.2, 0.1, 0.1, 0.6],
             max_jump: 0.12,
             min_similarity: 0.55,
+            max_eye_width_change: 0.08,
         }
     }
 }
@@ -42,6 +49,9 @@ fn region(i: usize) -> usize {
 /// Which points pass. `model` is the calibrated neutral face projected with the current
 /// pose, `last_offset` each point's deformation (`point − model`) in the last frame,
 /// `roll_deg` the head's roll (the relations are checked in the upright face frame).
+/// `calibrated` says whether `model` is the subject's own layout: the eyes' widths are
+/// checked against it only then (the generic layout's eyes are not the subject's).
+#[allow(clippy::too_many_arguments)]
 pub fn verify(
     points: &[Vec2; NUM_POINTS],
     similarity: &[f32; NUM_POINTS],
@@ -49,6 +59,7 @@ pub fn verify(
     last_offset: &[Vec2; NUM_POINTS],
     ipd_px: f32,
     roll_deg: f32,
+    calibrated: bool,
     cfg: &VerifyConfig,
 ) -> [bool; NUM_POINTS] {
     let ipd = ipd_px.max(1.0);
@@ -63,17 +74,26 @@ pub fn verify(
             ok[i] = false;
         }
     }
+    // Each eye's width against the model's (which the pose foreshortens). A corner
+    // that already failed is measured from where the model puts it; of two corners
+    // that both passed, the one further from its model is wrong.
+    for (outer, inner) in [(6, 7), (9, 8)].into_iter().filter(|_| calibrated) {
+        let at = |i: usize| if ok[i] { points[i] } else { model[i] };
+        let expect = model[outer].distance(model[inner]);
+        let width = at(outer).distance(at(inner));
+        if expect > 0.0 && (width / expect - 1.0).abs() > cfg.max_eye_width_change {
+            match (ok[outer], ok[inner]) {
+                (true, true) => blame_far(outer, inner, &dev, &mut ok),
+                (true, false) => ok[outer] = false,
+                (false, true) => ok[inner] = false,
+                (false, false) => {}
+            }
+        }
+    }
     // Upright face frame: u along the eye line, v down the face.
     let rot = Vec2::from_angle(-roll_deg.to_radians());
     let q: [Vec2; NUM_POINTS] = std::array::from_fn(|i| rot.rotate(points[i]));
-    let blame = |a: usize, b: usize, ok: &mut [bool; NUM_POINTS]| {
-        // The relation a-before-b fails: the point further from its model is wrong.
-        if dev[a] >= dev[b] {
-            ok[a] = false
-        } else {
-            ok[b] = false
-        }
-    };
+    let blame = |a: usize, b: usize, ok: &mut [bool; NUM_POINTS]| blame_far(a, b, &dev, ok);
     let left_of = [
         (6, 10),
         (10, 7),
@@ -117,6 +137,15 @@ pub fn verify(
     ok
 }
 
+/// A relation between `a` and `b` fails: the point further from its model is wrong.
+fn blame_far(a: usize, b: usize, dev: &[f32; NUM_POINTS], ok: &mut [bool; NUM_POINTS]) {
+    if dev[a] >= dev[b] {
+        ok[a] = false
+    } else {
+        ok[b] = false
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -135,21 +164,21 @@ mod tests {
         let ipd = m[10].distance(m[11]);
         let cfg = VerifyConfig::default();
         assert!(
-            verify(&m, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, &cfg)
+            verify(&m, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, true, &cfg)
                 .iter()
                 .all(|&v| v)
         );
         let mut p = m;
         p[7] = m[10] - Vec2::new(3.0, 0.0); // inner corner jumped past the pupil
-        let ok = verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, &cfg);
+        let ok = verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, true, &cfg);
         assert!(!ok[7] && ok[10] && ok[6]);
         let mut p = m;
         p[20].y = m[12].y - 2.0; // lower lip above the nostrils
-        let ok = verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, &cfg);
+        let ok = verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, true, &cfg);
         assert!(!ok[20] && ok[12]);
         let mut s = [0.9; NUM_POINTS];
         s[3] = 0.2;
-        assert!(!verify(&m, &s, &m, &z, ipd, 0.0, &cfg)[3]);
+        assert!(!verify(&m, &s, &m, &z, ipd, 0.0, true, &cfg)[3]);
     }
 
     #[test]
@@ -161,7 +190,7 @@ mod tests {
         p[20].y += 0.4 * ipd;
         let mut last = [Vec2::ZERO; NUM_POINTS];
         last[20] = Vec2::new(0.0, 0.35 * ipd);
-        assert!(verify(&p, &[0.9; NUM_POINTS], &m, &last, ipd, 0.0, &cfg)[20]);
+        assert!(verify(&p, &[0.9; NUM_POINTS], &m, &last, ipd, 0.0, true, &cfg)[20]);
         assert!(
             !verify(
                 &p,
@@ -170,8 +199,38 @@ mod tests {
                 &[Vec2::ZERO; NUM_POINTS],
                 ipd,
                 0.0,
+                true,
                 &cfg
             )[20]
         );
+    }
+
+    #[test]
+    fn an_eye_corner_that_narrows_the_eye_fails_once_calibrated() {
+        let m = face();
+        let z = [Vec2::ZERO; NUM_POINTS];
+        let ipd = m[10].distance(m[11]);
+        let cfg = VerifyConfig::default();
+        let width = m[9].distance(m[8]);
+        // The outer corner 15 % of the eye's width inward: within the eyes' region and
+        // the jump limit, but the eye is narrower than the calibrated one.
+        let mut p = m;
+        p[9].x -= 0.15 * width;
+        let ok = verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, true, &cfg);
+        assert!(!ok[9] && ok[8] && ok[11]);
+        // The generic layout's eyes are not the subject's: not checked before calibration.
+        assert!(verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, false, &cfg)[9]);
+        // With the inner corner already failed (similarity), the outer one is measured
+        // from where the model puts the inner one.
+        let mut s = [0.9; NUM_POINTS];
+        s[8] = 0.2;
+        let mut p = m;
+        p[8].x -= 0.3 * width;
+        let ok = verify(&p, &s, &m, &z, ipd, 0.0, true, &cfg);
+        assert!(!ok[8] && ok[9]);
+        // Within the tolerance both corners pass.
+        let mut p = m;
+        p[9].x -= 0.05 * width;
+        assert!(verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, true, &cfg)[9]);
     }
 }
