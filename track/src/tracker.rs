@@ -282,6 +282,11 @@ enum State {
 /// Head yaw, degrees, from which the far eye's unseen pupil is taken as hidden by the
 /// turn rather than shut (see `Tracker::step`).
 const FAR_EYE_YAW_DEG: f32 = 20.0;
+/// Beyond this yaw the eyes' widths are not checked against the calibrated layout
+/// (`verify`, `max_eye_width_change`): the far eye's width then hangs on its corners'
+/// depth, which a frontal calibration does not measure (`head_motion`, to ±30°: its
+/// gaze 2.54 → 2.85° rms with the check at every yaw).
+const EYE_WIDTH_MAX_YAW_DEG: f32 = 25.0;
 
 /// How far (frame pixels) the calibration must have moved a point from where its filter
 /// tracks it for the filter and last jet to restart there: a smaller move is within the
@@ -944,7 +949,7 @@ impl Tracker {
             &jump_from,
             layout.ipd * fit.scale,
             fit.pose.roll_deg,
-            self.calibrated.is_some(),
+            self.calibrated.is_some() && fit.pose.yaw_deg.abs() < EYE_WIDTH_MAX_YAW_DEG,
             &self.cfg.verify,
         );
         // A shut or covered eye changes its corners' patches beyond what a jet follows:
