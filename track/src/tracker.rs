@@ -942,16 +942,32 @@ impl Tracker {
                 face.offsets[i]
             }
         });
-        let mut ok = verify::verify(
-            &pts,
-            &sims,
-            &model,
-            &jump_from,
-            layout.ipd * fit.scale,
-            fit.pose.roll_deg,
-            self.calibrated.is_some() && fit.pose.yaw_deg.abs() < EYE_WIDTH_MAX_YAW_DEG,
-            &self.cfg.verify,
-        );
+        let check = |eye_widths: bool| {
+            verify::verify(
+                &pts,
+                &sims,
+                &model,
+                &jump_from,
+                layout.ipd * fit.scale,
+                fit.pose.roll_deg,
+                eye_widths,
+                &self.cfg.verify,
+            )
+        };
+        let width_checked = self.calibrated.is_some() && fit.pose.yaw_deg.abs() < EYE_WIDTH_MAX_YAW_DEG;
+        let mut ok = check(width_checked);
+        // An eye corner refused by its eye's width alone had slid there over a few
+        // frames, each within the tolerance, and its held deformation is the last of
+        // them (`default`: 4.4 px inside the corner): it is inferred where the model
+        // puts it (an eye corner barely deforms).
+        if width_checked {
+            let plain = check(false);
+            for c in 6..=9 {
+                if plain[c] && !ok[c] {
+                    face.offsets[c] = Vec2::ZERO;
+                }
+            }
+        }
         // A shut or covered eye changes its corners' patches beyond what a jet follows:
         // while the pupil is not seen, the eye's corners come from the face model.
         for (e, corners) in [(0, [6, 7]), (1, [8, 9])] {
