@@ -517,10 +517,11 @@ fn default_performance() {
     // glints corrected the fitted eyeball's place under a turned head, `crate::glint`,
     // docs/tracker.md "Gaze from the corneal glint"; 2.77 / 2.50 before a recovery that
     // moves a point away from its neutral place was refused).
-    // CURRENT (14 Dec 03:45, branch `eyes`): fixed 1.20, contour 1.69, p95 3.82,
-    // expression frames 2.15 px, yaw rms 2.78 (1.12, 1.56, 3.40, 2.04 px and yaw 0.85
+    // CURRENT (14 Dec 03:20, branch `eyes`): fixed 1.20, contour 1.69, p95 3.80,
+    // expression frames 2.15 px, yaw rms 2.78 (1.11, 1.56, 3.34 px and yaw 0.85
     // through the pinhole) since an eye corner that narrows or widens its eye by over 8 %
-    // of the calibrated width fails verification (`verify`, `max_eye_width_change`;
+    // of the calibrated width fails verification and is inferred at its model place
+    // (`verify`, `max_eye_width_change`;
     // docs/tracker.md "The far eye's outer corner: the eye's width"); bounds unchanged
     // (still about 30 % above). Before (14 Dec 02:45, branch `lips`): fixed 1.21, contour 1.69, p95 3.82,
     // expression frames 2.15 px, 4.8-fold the baseline, yaw rms 2.78 (1.13, 1.57, 3.43,
