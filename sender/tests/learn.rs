@@ -217,3 +217,109 @@ fn the_trackers_glint_lever_is_the_training_subjects() {
         levers[best]
     );
 }
+
+#[test]
+#[ignore = "learns the patch depths (about a minute): cargo test --release -p facecast-sender --test learn -- --ignored patch_depth --nocapture"]
+fn patch_depth() {
+    // `facecast_track::parallax::PATCH_DEPTH` is, per point and image axis, the depth in
+    // front of the point (inter-pupil distances) whose parallax under the tracker's own
+    // pose fit best explains where its jets put it on a turned head. Each training
+    // subject calibrates on a second of neutral frontal face, then holds head turns (to
+    // ±25° of yaw, ±20° of pitch, and between); a point's error at a hold less its mean
+    // error at the neutral hold (the detection's bias, which no pose explains) is
+    // regressed on `parallax::per_depth` under the tracker's fit and layout. The tracker
+    // runs with `patch_parallax` off, so the fit is what it is without the correction
+    // (which changes only the points reported).
+    use facecast_protocol::NUM_POINTS;
+    use facecast_track::{Tracker, TrackerConfig, parallax};
+    use glam::Vec2;
+    let holds: [[f32; 2]; 8] = [
+        [25.0, 0.0],
+        [-25.0, 0.0],
+        [0.0, 20.0],
+        [0.0, -20.0],
+        [18.0, -12.0],
+        [-15.0, 12.0],
+        [12.0, 15.0],
+        [-12.0, -15.0],
+    ];
+    let start = |h: usize| 1.75 + 0.7 * h as f32;
+    // Per point and axis: Σ r·d, Σ d², per subject and over all.
+    let mut num = vec![[[0f64; 2]; NUM_POINTS]; TRAINING_SEEDS.count()];
+    let mut den = vec![[[0f64; 2]; NUM_POINTS]; TRAINING_SEEDS.count()];
+    for (s, seed) in TRAINING_SEEDS.into_iter().enumerate() {
+        let mut text = format!(
+            "name = \"depth{seed}\"\nduration_s = {:.2}\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 1.5\nyaw = 0.0\npitch = 0.0\n",
+            start(holds.len()) - 0.1
+        );
+        for (h, v) in holds.iter().enumerate() {
+            for at in [start(h), start(h) + 0.45] {
+                text += &format!("[[key]]\nt = {at:.2}\nyaw = {}\npitch = {}\n", v[0], v[1]);
+            }
+        }
+        let mut sim =
+            facecast_sim::simulator::Simulator::new(facecast_sim::script::Script::parse(&text).unwrap())
+                .unwrap();
+        let fps = sim.fps() as f32;
+        let cfg = TrackerConfig {
+            camera: Some(sim.camera().pinhole()),
+            patch_parallax: false,
+            ..TrackerConfig::default()
+        };
+        let mut tracker = Tracker::new(cfg);
+        let mut bias = [Vec2::ZERO; NUM_POINTS];
+        let mut bias_n = [0usize; NUM_POINTS];
+        let mut k = 0usize;
+        while let Some(f) = sim.next_frame() {
+            k += 1;
+            let out = tracker.track(&f.frame).unwrap();
+            let time = k as f32 / fps;
+            let held = (0..holds.len()).any(|h| time > start(h) + 0.05 && time < start(h) + 0.45);
+            let neutral = time > 0.9 && time < 1.5;
+            let (Some(calib), Some(fit)) = (tracker.calibration(), tracker.last_fit()) else {
+                continue;
+            };
+            if !(held || neutral) || !out.params.face {
+                continue;
+            }
+            let (p, t) = (&out.params, &f.truth);
+            let (tp, tv) = (t.points.unwrap(), t.valid.unwrap());
+            for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i)) {
+                let r = Vec2::from(p.points[i]) - Vec2::from(tp[i]);
+                if neutral {
+                    bias[i] += r;
+                    bias_n[i] += 1;
+                } else if bias_n[i] > 0 {
+                    let r = r - bias[i] / bias_n[i] as f32;
+                    let d = parallax::per_depth(&fit, calib);
+                    for a in 0..2 {
+                        num[s][i][a] += (r[a] * d[a]) as f64;
+                        den[s][i][a] += (d[a] * d[a]) as f64;
+                    }
+                }
+            }
+        }
+    }
+    let mut worst = 0f32;
+    for i in (0..NUM_POINTS).filter(|&i| !(10..12).contains(&i)) {
+        let mut line = format!("{i:2}");
+        for a in 0..2 {
+            let n: f64 = num.iter().map(|v| v[i][a]).sum();
+            let d: f64 = den.iter().map(|v| v[i][a]).sum();
+            let learned = (n / d.max(1e-9)) as f32;
+            let per: Vec<f64> = (0..num.len())
+                .filter(|&s| den[s][i][a] > 0.0)
+                .map(|s| num[s][i][a] / den[s][i][a])
+                .collect();
+            let mean = per.iter().sum::<f64>() / per.len().max(1) as f64;
+            let sd = (per.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / per.len().max(1) as f64).sqrt();
+            line += &format!("  {:>6.3} (subjects sd {sd:.3})", learned);
+            worst = worst.max((learned - parallax::PATCH_DEPTH[i][a]).abs());
+        }
+        eprintln!("patch depth {line}");
+    }
+    assert!(
+        worst <= 0.002,
+        "parallax::PATCH_DEPTH is up to {worst:.3} ipd off the training subjects' (printed above)"
+    );
+}

@@ -17,6 +17,7 @@ pub mod glint;
 pub mod jet;
 pub mod kalman;
 pub mod mouth;
+pub mod parallax;
 pub mod pattern;
 pub mod pose;
 pub mod pupil;

@@ -104,6 +104,9 @@ pub struct TrackerConfig {
     /// The camera, when known: the calibration is then metric (see
     /// [`facecast_protocol::camera`]), for a receiver that inverts the pinhole.
     pub camera: Option<facecast_protocol::Pinhole>,
+    /// Report each jet point less its patch's parallax under the fitted pose
+    /// ([`crate::parallax`]); off only to learn the patch depths.
+    pub patch_parallax: bool,
 }
 
 impl Default for TrackerConfig {
@@ -131,6 +134,7 @@ impl Default for TrackerConfig {
             glint_lever_mm: 7.75,
             field_lag_s: 1.0 / 60.0,
             camera: None,
+            patch_parallax: true,
         }
     }
 }
@@ -1280,6 +1284,12 @@ impl Tracker {
         face.features.retake_last(&self.pyr, &self.banks, &retake);
         let final_fit = face.fit;
         let gaze_deg = face.gaze;
+        // The points where they are, not where their patches' jets show them on a turned
+        // head; the tracks, the pose fit and the next frame's match keep the jets' places.
+        if self.cfg.patch_parallax {
+            let calib = issued.as_ref().unwrap_or(&layout);
+            crate::parallax::correct(&mut points, &final_fit, calib, &crate::parallax::PATCH_DEPTH);
+        }
         self.state = State::Active(Box::new(face));
         TrackOutput {
             params: FrameParams {
