@@ -103,10 +103,13 @@ impl Score {
 /// simulated source and `facecast eval` runs it. `ACCURACY_NO_GLINT=1` leaves the
 /// corneal glints out of the gaze (`TrackerConfig::glint_gaze`), for the diagnostics
 /// and the survey's "before"; `ACCURACY_GLINT_RAMP=LO,HI` sets the head turn over which
-/// their correction comes in (`TrackerConfig::glint_ramp_deg`).
+/// their correction comes in (`TrackerConfig::glint_ramp_deg`); `ACCURACY_NO_PARALLAX=1`
+/// reports the jets' places without their patches' parallax
+/// (`TrackerConfig::patch_parallax`).
 fn config(sim: &Simulator, pinhole: bool) -> TrackerConfig {
     let mut cfg = TrackerConfig {
         glint_gaze: std::env::var("ACCURACY_NO_GLINT").is_err(),
+        patch_parallax: std::env::var("ACCURACY_NO_PARALLAX").is_err(),
         ..TrackerConfig::default()
     };
     if let Ok(v) = std::env::var("ACCURACY_GLINT_RAMP") {
@@ -621,14 +624,17 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // With the camera known the contour points' mean, 1.43, meets the issue (1.68 before a
+    // With the camera known the contour points' mean, 1.39, meets the issue (1.68 before a
     // closed mouth's corner was kept inside the lit face along the lips,
     // `features::face_edge_along`: at 23–30° of yaw the far corner's jets and the corners'
     // bunch went 8–32 px outward onto the cheek's fall into the outline), asserted; fixed
-    // 1.34, p95 3.65 (1.43, 4.29 before). CURRENT by weak perspective: fixed 1.41, contour
-    // 1.55, p95 4.18, gaze 2.67 (1.48, 1.66, 4.53, 2.89 before that). What is left: the
-    // brows' ends (half the fixed mean) and every point under ±30° of pitch (365 of the 786
-    // scores above 3 px), docs/tracker.md "The far mouth corner at the face's outline".
+    // 1.25, p95 3.39 (1.33, 3.65 before each point was reported less its patch's parallax
+    // under the pitch, `facecast_track::parallax`; 1.43, 4.29 before the far corner).
+    // CURRENT by weak perspective: fixed 1.34, contour 1.50 (1.504), p95 4.22, gaze 2.67
+    // (1.40, 1.54, 4.16 before the parallax; 1.48, 1.66, 4.53, 2.89 before the far
+    // corner). What is left: the brows' ends (0.64 of the fixed mean) and the points under
+    // ±30° of pitch and ±27° of yaw, docs/tracker.md "The parallax of a point's patch
+    // under the pitch".
     // Earlier CURRENT: fixed 1.57, contour 1.72, p95 4.78, pitch / yaw rms 2.41 / 2.69 by weak
     // perspective (0.97 / 0.74 through the pinhole), gaze 2.88 (contour 1.99 before the
     // brows' middles were calibrated along the brow between the fade-moved ends and onto

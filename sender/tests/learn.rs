@@ -219,17 +219,19 @@ fn the_trackers_glint_lever_is_the_training_subjects() {
 }
 
 #[test]
-#[ignore = "learns the patch depths (about a minute): cargo test --release -p facecast-sender --test learn -- --ignored patch_depth --nocapture"]
+#[ignore = "learns the patch depths (about 15 s): cargo test --release -p facecast-sender --test learn -- --ignored patch_depth --nocapture"]
 fn patch_depth() {
-    // `facecast_track::parallax::PATCH_DEPTH` is, per point and image axis, the depth in
-    // front of the point (inter-pupil distances) whose parallax under the tracker's own
-    // pose fit best explains where its jets put it on a turned head. Each training
-    // subject calibrates on a second of neutral frontal face, then holds head turns (to
-    // ±25° of yaw, ±20° of pitch, and between); a point's error at a hold less its mean
-    // error at the neutral hold (the detection's bias, which no pose explains) is
-    // regressed on `parallax::per_depth` under the tracker's fit and layout. The tracker
-    // runs with `patch_parallax` off, so the fit is what it is without the correction
-    // (which changes only the points reported).
+    // `facecast_track::parallax::PATCH_DEPTH` is, per point, the depth in front of the
+    // point (inter-pupil distances) whose parallax along the face's vertical, under the
+    // tracker's own pose fit, best explains where its jets put it on a nodding head. Each
+    // training subject calibrates on a second of neutral frontal face, then holds head
+    // turns (to ±25° of yaw, ±20° of pitch, and between); a point's error at a hold less
+    // its mean error at the neutral hold (the detection's bias, which no pose explains),
+    // along the face's vertical, is regressed on `parallax::per_depth` under the
+    // tracker's fit. The tracker runs with `patch_parallax` off; the correction changes
+    // only the points reported, so the fit is the same either way. The depths across the
+    // face (the yaw's) are printed too, for the record: they are not used (see
+    // `facecast_track::parallax`).
     use facecast_protocol::NUM_POINTS;
     use facecast_track::{Tracker, TrackerConfig, parallax};
     use glam::Vec2;
@@ -244,10 +246,11 @@ fn patch_depth() {
         [-12.0, -15.0],
     ];
     let start = |h: usize| 1.75 + 0.7 * h as f32;
-    // Per point and axis: Σ r·d, Σ d², per subject and over all.
-    let mut num = vec![[[0f64; 2]; NUM_POINTS]; TRAINING_SEEDS.count()];
-    let mut den = vec![[[0f64; 2]; NUM_POINTS]; TRAINING_SEEDS.count()];
-    for (s, seed) in TRAINING_SEEDS.into_iter().enumerate() {
+    let subjects = TRAINING_SEEDS.count();
+    // Per subject, point, and axis (along the face's vertical, across it): Σ r·d, Σ d².
+    let mut num = vec![[[0f64; 2]; NUM_POINTS]; subjects];
+    let mut den = vec![[[0f64; 2]; NUM_POINTS]; subjects];
+    for (s, seed) in TRAINING_SEEDS.enumerate() {
         let mut text = format!(
             "name = \"depth{seed}\"\nduration_s = {:.2}\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 1.5\nyaw = 0.0\npitch = 0.0\n",
             start(holds.len()) - 0.1
@@ -284,6 +287,12 @@ fn patch_depth() {
             }
             let (p, t) = (&out.params, &f.truth);
             let (tp, tv) = (t.points.unwrap(), t.valid.unwrap());
+            let (up, d_up) = parallax::per_depth(&fit, calib);
+            // Across the face: the same patch's parallax by the turn.
+            let toward = glam::Vec3::NEG_Z * calib.ipd;
+            let d = fit.scale * (facecast_protocol::pose::rotation(fit.pose) * toward - toward).truncate();
+            let across = up.perp();
+            let d_axis = [d_up, d.dot(across)];
             for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i)) {
                 let r = Vec2::from(p.points[i]) - Vec2::from(tp[i]);
                 if neutral {
@@ -291,10 +300,10 @@ fn patch_depth() {
                     bias_n[i] += 1;
                 } else if bias_n[i] > 0 {
                     let r = r - bias[i] / bias_n[i] as f32;
-                    let d = parallax::per_depth(&fit, calib);
+                    let r_axis = [r.dot(up), r.dot(across)];
                     for a in 0..2 {
-                        num[s][i][a] += (r[a] * d[a]) as f64;
-                        den[s][i][a] += (d[a] * d[a]) as f64;
+                        num[s][i][a] += (r_axis[a] * d_axis[a]) as f64;
+                        den[s][i][a] += (d_axis[a] * d_axis[a]) as f64;
                     }
                 }
             }
@@ -303,18 +312,23 @@ fn patch_depth() {
     let mut worst = 0f32;
     for i in (0..NUM_POINTS).filter(|&i| !(10..12).contains(&i)) {
         let mut line = format!("{i:2}");
-        for a in 0..2 {
+        for (a, axis) in ["along the face's vertical", "across (not used)"]
+            .iter()
+            .enumerate()
+        {
             let n: f64 = num.iter().map(|v| v[i][a]).sum();
             let d: f64 = den.iter().map(|v| v[i][a]).sum();
             let learned = (n / d.max(1e-9)) as f32;
-            let per: Vec<f64> = (0..num.len())
+            let per: Vec<f64> = (0..subjects)
                 .filter(|&s| den[s][i][a] > 0.0)
                 .map(|s| num[s][i][a] / den[s][i][a])
                 .collect();
             let mean = per.iter().sum::<f64>() / per.len().max(1) as f64;
             let sd = (per.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / per.len().max(1) as f64).sqrt();
-            line += &format!("  {:>6.3} (subjects sd {sd:.3})", learned);
-            worst = worst.max((learned - parallax::PATCH_DEPTH[i][a]).abs());
+            line += &format!("  {axis} {learned:>6.3} (subjects' sd {sd:.3})");
+            if a == 0 {
+                worst = worst.max((learned - parallax::PATCH_DEPTH[i]).abs());
+            }
         }
         eprintln!("patch depth {line}");
     }
