@@ -228,8 +228,8 @@ fn patch_depth() {
     // turns (to ±25° of yaw, ±20° of pitch, and between); a point's error at a hold less
     // its mean error at the neutral hold (the detection's bias, which no pose explains),
     // along the face's vertical, is regressed on `parallax::per_depth` under the
-    // tracker's fit. The tracker runs with `patch_parallax` off; the correction changes
-    // only the points reported, so the fit is the same either way. The depths across the
+    // tracker's fit. The tracker runs with `patch_parallax` off, as it was before the
+    // depths existed (its pose then fitted to the jets' places). The depths across the
     // face (the yaw's) are printed too, for the record: they are not used (see
     // `facecast_track::parallax`).
     use facecast_protocol::NUM_POINTS;

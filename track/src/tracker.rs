@@ -921,7 +921,16 @@ impl Tracker {
                 0.0
             }
         });
-        let mut fit = pose::fit(&pts, &weights, &layout, face.fit);
+        // The pose is fitted to the points where they are, not where their patches' jets
+        // show them under the pitch (`parallax`; by last frame's fit): at ±24° of pitch the
+        // eye corners read 2 px along the nod and carried the fit's centre, the model and
+        // the eyeballs with them (`head_motion`: gaze 2.54 → 2.09° with the camera known,
+        // pitch rms 2.34 → 1.95° by weak perspective).
+        let mut fit_pts = pts;
+        if self.cfg.patch_parallax {
+            crate::parallax::correct(&mut fit_pts, &face.fit, &layout, &crate::parallax::PATCH_DEPTH);
+        }
+        let mut fit = pose::fit(&fit_pts, &weights, &layout, face.fit);
         if !(fit.scale.is_finite() && fit.scale > 0.0 && fit.pose.to_array().iter().all(|a| a.is_finite())) {
             fit = pose::fit(
                 &pts,
