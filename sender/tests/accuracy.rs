@@ -624,15 +624,16 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // With the camera known the contour points' mean, 1.39, meets the issue (1.68 before a
+    // With the camera known the contour points' mean, 1.37, meets the issue (1.68 before a
     // closed mouth's corner was kept inside the lit face along the lips,
     // `features::face_edge_along`: at 23–30° of yaw the far corner's jets and the corners'
     // bunch went 8–32 px outward onto the cheek's fall into the outline), asserted; fixed
-    // 1.25, p95 3.39 (1.33, 3.65 before each point was reported less its patch's parallax
-    // under the pitch, `facecast_track::parallax`; 1.43, 4.29 before the far corner).
-    // CURRENT by weak perspective: fixed 1.34, contour 1.50 (1.504), p95 4.22, gaze 2.67
-    // (1.40, 1.54, 4.16 before the parallax; 1.48, 1.66, 4.53, 2.89 before the far
-    // corner). What is left: the brows' ends (0.64 of the fixed mean) and the points under
+    // 1.25, p95 3.34 (1.33, 3.65 before each point was reported, and the pose fitted,
+    // less its patch's parallax under the pitch, `facecast_track::parallax`; 1.43, 4.29
+    // before the far corner). CURRENT by weak perspective: fixed 1.34, contour 1.50
+    // (1.505), p95 4.14, pitch 1.95°, gaze 2.24 (1.40, 1.54, 4.16, 2.34°, 2.67 before the
+    // parallax; 1.48, 1.66, 4.53, 2.89 before the far corner; the bounds below stand).
+    // What is left: the brows' ends (0.63 of the fixed mean) and the points under
     // ±30° of pitch and ±27° of yaw, docs/tracker.md "The parallax of a point's patch
     // under the pitch".
     // Earlier CURRENT: fixed 1.57, contour 1.72, p95 4.78, pitch / yaw rms 2.41 / 2.69 by weak

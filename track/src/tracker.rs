@@ -104,8 +104,9 @@ pub struct TrackerConfig {
     /// The camera, when known: the calibration is then metric (see
     /// [`facecast_protocol::camera`]), for a receiver that inverts the pinhole.
     pub camera: Option<facecast_protocol::Pinhole>,
-    /// Report each jet point less its patch's parallax under the fitted pose
-    /// ([`crate::parallax`]); off only to learn the patch depths.
+    /// Report each jet point, and fit the pose to it, less its patch's parallax under
+    /// the fitted pitch ([`crate::parallax`]); off only to learn the patch depths and for
+    /// the diagnostics' "before".
     pub patch_parallax: bool,
 }
 
@@ -1293,8 +1294,9 @@ impl Tracker {
         face.features.retake_last(&self.pyr, &self.banks, &retake);
         let final_fit = face.fit;
         let gaze_deg = face.gaze;
-        // The points where they are, not where their patches' jets show them on a turned
-        // head; the tracks, the pose fit and the next frame's match keep the jets' places.
+        // The points where they are, not where their patches' jets show them on a nodding
+        // head (as the pose was fitted to them); the tracks, the verification and the next
+        // frame's match keep the jets' places.
         if self.cfg.patch_parallax {
             let calib = issued.as_ref().unwrap_or(&layout);
             crate::parallax::correct(&mut points, &final_fit, calib, &crate::parallax::PATCH_DEPTH);
