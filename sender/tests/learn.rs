@@ -217,3 +217,123 @@ fn the_trackers_glint_lever_is_the_training_subjects() {
         levers[best]
     );
 }
+
+#[test]
+#[ignore = "learns the patch depths (about 15 s): cargo test --release -p facecast-sender --test learn -- --ignored patch_depth --nocapture"]
+fn patch_depth() {
+    // `facecast_track::parallax::PATCH_DEPTH` is, per point, the depth in front of the
+    // point (inter-pupil distances) whose parallax along the face's vertical, under the
+    // tracker's own pose fit, best explains where its jets put it on a nodding head. Each
+    // training subject calibrates on a second of neutral frontal face, then holds head
+    // turns (to ±25° of yaw, ±20° of pitch, and between); a point's error at a hold less
+    // its mean error at the neutral hold (the detection's bias, which no pose explains),
+    // along the face's vertical, is regressed on `parallax::per_depth` under the
+    // tracker's fit. The tracker runs with `patch_parallax` off, as it was before the
+    // depths existed (its pose then fitted to the jets' places). The depths across the
+    // face (the yaw's) are printed too, for the record: they are not used (see
+    // `facecast_track::parallax`).
+    use facecast_protocol::NUM_POINTS;
+    use facecast_track::{Tracker, TrackerConfig, parallax};
+    use glam::Vec2;
+    let holds: [[f32; 2]; 8] = [
+        [25.0, 0.0],
+        [-25.0, 0.0],
+        [0.0, 20.0],
+        [0.0, -20.0],
+        [18.0, -12.0],
+        [-15.0, 12.0],
+        [12.0, 15.0],
+        [-12.0, -15.0],
+    ];
+    let start = |h: usize| 1.75 + 0.7 * h as f32;
+    let subjects = TRAINING_SEEDS.count();
+    // Per subject, point, and axis (along the face's vertical, across it): Σ r·d, Σ d².
+    let mut num = vec![[[0f64; 2]; NUM_POINTS]; subjects];
+    let mut den = vec![[[0f64; 2]; NUM_POINTS]; subjects];
+    for (s, seed) in TRAINING_SEEDS.enumerate() {
+        let mut text = format!(
+            "name = \"depth{seed}\"\nduration_s = {:.2}\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 1.5\nyaw = 0.0\npitch = 0.0\n",
+            start(holds.len()) - 0.1
+        );
+        for (h, v) in holds.iter().enumerate() {
+            for at in [start(h), start(h) + 0.45] {
+                text += &format!("[[key]]\nt = {at:.2}\nyaw = {}\npitch = {}\n", v[0], v[1]);
+            }
+        }
+        let mut sim =
+            facecast_sim::simulator::Simulator::new(facecast_sim::script::Script::parse(&text).unwrap())
+                .unwrap();
+        let fps = sim.fps() as f32;
+        let cfg = TrackerConfig {
+            camera: Some(sim.camera().pinhole()),
+            patch_parallax: false,
+            ..TrackerConfig::default()
+        };
+        let mut tracker = Tracker::new(cfg);
+        let mut bias = [Vec2::ZERO; NUM_POINTS];
+        let mut bias_n = [0usize; NUM_POINTS];
+        let mut k = 0usize;
+        while let Some(f) = sim.next_frame() {
+            k += 1;
+            let out = tracker.track(&f.frame).unwrap();
+            let time = k as f32 / fps;
+            let held = (0..holds.len()).any(|h| time > start(h) + 0.05 && time < start(h) + 0.45);
+            let neutral = time > 0.9 && time < 1.5;
+            let (Some(calib), Some(fit)) = (tracker.calibration(), tracker.last_fit()) else {
+                continue;
+            };
+            if !(held || neutral) || !out.params.face {
+                continue;
+            }
+            let (p, t) = (&out.params, &f.truth);
+            let (tp, tv) = (t.points.unwrap(), t.valid.unwrap());
+            let (up, d_up) = parallax::per_depth(&fit, calib);
+            // Across the face: the same patch's parallax by the turn.
+            let toward = glam::Vec3::NEG_Z * calib.ipd;
+            let d = fit.scale * (facecast_protocol::pose::rotation(fit.pose) * toward - toward).truncate();
+            let across = up.perp();
+            let d_axis = [d_up, d.dot(across)];
+            for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i)) {
+                let r = Vec2::from(p.points[i]) - Vec2::from(tp[i]);
+                if neutral {
+                    bias[i] += r;
+                    bias_n[i] += 1;
+                } else if bias_n[i] > 0 {
+                    let r = r - bias[i] / bias_n[i] as f32;
+                    let r_axis = [r.dot(up), r.dot(across)];
+                    for a in 0..2 {
+                        num[s][i][a] += (r_axis[a] * d_axis[a]) as f64;
+                        den[s][i][a] += (d_axis[a] * d_axis[a]) as f64;
+                    }
+                }
+            }
+        }
+    }
+    let mut worst = 0f32;
+    for i in (0..NUM_POINTS).filter(|&i| !(10..12).contains(&i)) {
+        let mut line = format!("{i:2}");
+        for (a, axis) in ["along the face's vertical", "across (not used)"]
+            .iter()
+            .enumerate()
+        {
+            let n: f64 = num.iter().map(|v| v[i][a]).sum();
+            let d: f64 = den.iter().map(|v| v[i][a]).sum();
+            let learned = (n / d.max(1e-9)) as f32;
+            let per: Vec<f64> = (0..subjects)
+                .filter(|&s| den[s][i][a] > 0.0)
+                .map(|s| num[s][i][a] / den[s][i][a])
+                .collect();
+            let mean = per.iter().sum::<f64>() / per.len().max(1) as f64;
+            let sd = (per.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / per.len().max(1) as f64).sqrt();
+            line += &format!("  {axis} {learned:>6.3} (subjects' sd {sd:.3})");
+            if a == 0 {
+                worst = worst.max((learned - parallax::PATCH_DEPTH[i]).abs());
+            }
+        }
+        eprintln!("patch depth {line}");
+    }
+    assert!(
+        worst <= 0.002,
+        "parallax::PATCH_DEPTH is up to {worst:.3} ipd off the training subjects' (printed above)"
+    );
+}

@@ -104,6 +104,10 @@ pub struct TrackerConfig {
     /// The camera, when known: the calibration is then metric (see
     /// [`facecast_protocol::camera`]), for a receiver that inverts the pinhole.
     pub camera: Option<facecast_protocol::Pinhole>,
+    /// Report each jet point, and fit the pose to it, less its patch's parallax under
+    /// the fitted pitch ([`crate::parallax`]); off only to learn the patch depths and for
+    /// the diagnostics' "before".
+    pub patch_parallax: bool,
 }
 
 impl Default for TrackerConfig {
@@ -131,6 +135,7 @@ impl Default for TrackerConfig {
             glint_lever_mm: 7.75,
             field_lag_s: 1.0 / 60.0,
             camera: None,
+            patch_parallax: true,
         }
     }
 }
@@ -917,7 +922,16 @@ impl Tracker {
                 0.0
             }
         });
-        let mut fit = pose::fit(&pts, &weights, &layout, face.fit);
+        // The pose is fitted to the points where they are, not where their patches' jets
+        // show them under the pitch (`parallax`; by last frame's fit): at ±24° of pitch the
+        // eye corners read 2 px along the nod and carried the fit's centre, the model and
+        // the eyeballs with them (`head_motion`: gaze 2.54 → 2.09° with the camera known,
+        // pitch rms 2.34 → 1.95° by weak perspective).
+        let mut fit_pts = pts;
+        if self.cfg.patch_parallax {
+            crate::parallax::correct(&mut fit_pts, &face.fit, &layout, &crate::parallax::PATCH_DEPTH);
+        }
+        let mut fit = pose::fit(&fit_pts, &weights, &layout, face.fit);
         if !(fit.scale.is_finite() && fit.scale > 0.0 && fit.pose.to_array().iter().all(|a| a.is_finite())) {
             fit = pose::fit(
                 &pts,
@@ -1280,6 +1294,13 @@ impl Tracker {
         face.features.retake_last(&self.pyr, &self.banks, &retake);
         let final_fit = face.fit;
         let gaze_deg = face.gaze;
+        // The points where they are, not where their patches' jets show them on a nodding
+        // head (as the pose was fitted to them); the tracks, the verification and the next
+        // frame's match keep the jets' places.
+        if self.cfg.patch_parallax {
+            let calib = issued.as_ref().unwrap_or(&layout);
+            crate::parallax::correct(&mut points, &final_fit, calib, &crate::parallax::PATCH_DEPTH);
+        }
         self.state = State::Active(Box::new(face));
         TrackOutput {
             params: FrameParams {
