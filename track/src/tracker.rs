@@ -287,6 +287,11 @@ enum State {
 /// Head yaw, degrees, from which the far eye's unseen pupil is taken as hidden by the
 /// turn rather than shut (see `Tracker::step`).
 const FAR_EYE_YAW_DEG: f32 = 20.0;
+/// Beyond this yaw the eyes' widths are not checked against the calibrated layout
+/// (`verify`, `max_eye_width_change`): the far eye's width then hangs on its corners'
+/// depth, which a frontal calibration does not measure (`head_motion`, to ±30°: its
+/// gaze 2.54 → 2.85° rms with the check at every yaw).
+const EYE_WIDTH_MAX_YAW_DEG: f32 = 25.0;
 
 /// How far (frame pixels) the calibration must have moved a point from where its filter
 /// tracks it for the filter and last jet to restart there: a smaller move is within the
@@ -951,15 +956,32 @@ impl Tracker {
                 face.offsets[i]
             }
         });
-        let mut ok = verify::verify(
-            &pts,
-            &sims,
-            &model,
-            &jump_from,
-            layout.ipd * fit.scale,
-            fit.pose.roll_deg,
-            &self.cfg.verify,
-        );
+        let check = |eye_widths: bool| {
+            verify::verify(
+                &pts,
+                &sims,
+                &model,
+                &jump_from,
+                layout.ipd * fit.scale,
+                fit.pose.roll_deg,
+                eye_widths,
+                &self.cfg.verify,
+            )
+        };
+        let width_checked = self.calibrated.is_some() && fit.pose.yaw_deg.abs() < EYE_WIDTH_MAX_YAW_DEG;
+        let mut ok = check(width_checked);
+        // An eye corner refused by its eye's width alone had slid there over a few
+        // frames, each within the tolerance, and its held deformation is the last of
+        // them (`default`: 4.4 px inside the corner): it is inferred where the model
+        // puts it (an eye corner barely deforms).
+        if width_checked {
+            let plain = check(false);
+            for c in 6..=9 {
+                if plain[c] && !ok[c] {
+                    face.offsets[c] = Vec2::ZERO;
+                }
+            }
+        }
         // A shut or covered eye changes its corners' patches beyond what a jet follows:
         // while the pupil is not seen, the eye's corners come from the face model.
         for (e, corners) in [(0, [6, 7]), (1, [8, 9])] {
