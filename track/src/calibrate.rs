@@ -55,6 +55,9 @@ pub struct Calibrated {
     /// sets it; [`crate::features::FeatureTracks::lip_line`]), kept for the tracks of a
     /// face re-acquired under this calibration.
     pub lip_line: [Option<crate::features::LipLine>; 2],
+    /// Each brow's inner end's offset from its band ([`crate::features::FeatureTracks::brow_band`]),
+    /// kept for the tracks of a face re-acquired under this calibration.
+    pub brow_band: [Option<f32>; 2],
 }
 
 /// Frames collected toward a calibration.
@@ -155,6 +158,7 @@ impl Calibrator {
             light: 0.0,
             glint_zero: [None; 2],
             lip_line: [None; 2],
+            brow_band: [None; 2],
         })
     }
 }

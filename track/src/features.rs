@@ -170,6 +170,76 @@ pub fn brow_middle_on_band(pyr: &Pyramid, mid: Vec2, a: Vec2, b: Vec2, ipd: f32)
     (t.abs() > BROW_BAND_GATE * ipd).then(|| mid + t * n)
 }
 
+/// How far from a brow's inner end toward its outer end (inter-pupil distances) its
+/// band's middle is read for [`brow_inner_band`]: inside the band, clear of the end.
+const BROW_INNER_BESIDE: f32 = 0.05;
+
+/// How much of the band's reading a brow's inner end takes across the brow each frame
+/// ([`FeatureTracks::brow_band`]).
+pub const BROW_INNER_WEIGHT: f32 = 1.0;
+
+/// Farthest across the brow (inter-pupil distances) the band may move a brow's inner end
+/// from its jets' place: further, the band read was not the brow's.
+const BROW_INNER_REACH: f32 = 0.05;
+
+/// The least pitch (degrees) at which a brow's inner end takes its band's reading: the
+/// fitted pitch's own error ([`crate::parallax::PITCH_TRUSTED_DEG`]); nearer frontal the
+/// calibrated jet sees the patch it was taken from.
+pub const BROW_INNER_NOD_DEG: f32 = crate::parallax::PITCH_TRUSTED_DEG;
+
+/// Where a brow's band runs beside its inner end `inner`: the offset (frame pixels, along
+/// the brow's normal pointing down the face) from `inner` of the band's middle
+/// ([`brow_band_centre`]) [`BROW_INNER_BESIDE`] toward `outer`. `None` where the band
+/// does not show there.
+///
+/// Why: the inner end is where the band stops at the nose's bridge, an edge running
+/// across the brow; along that edge a jet cannot tell where it is (the aperture problem
+/// the outer end has along the brow), and on a nodding head its match slides along it.
+pub fn brow_inner_band(pyr: &Pyramid, inner: Vec2, outer: Vec2, ipd: f32) -> Option<f32> {
+    let u = (outer - inner).normalize_or_zero();
+    if u == Vec2::ZERO || !ipd.is_finite() || ipd <= 0.0 {
+        return None;
+    }
+    let v = u.perp();
+    let n = if v.y >= 0.0 { v } else { -v };
+    brow_band_centre(
+        &pyr.levels[0],
+        inner + BROW_INNER_BESIDE * ipd * u,
+        n,
+        BROW_BAND_REACH * ipd,
+        BROW_BAND_MIN_DEPTH,
+    )
+}
+
+/// The brows' inner ends `points[2]`, `points[3]` put across the brow so that each keeps
+/// its calibrated offset `cal` (inter-pupil distances, [`FeatureTracks::brow_band`]) from
+/// its band's middle beside it ([`brow_inner_band`]), on a head nodded by `pitch_deg`
+/// beyond [`BROW_INNER_NOD_DEG`]; along the brow they stay. `ipd` is the face's
+/// inter-pupil distance in frame pixels.
+pub fn brow_inner_ends_on_band(
+    pyr: &Pyramid,
+    points: &mut [Vec2; NUM_POINTS],
+    cal: [Option<f32>; 2],
+    pitch_deg: f32,
+    ipd: f32,
+) {
+    if pitch_deg.abs() <= BROW_INNER_NOD_DEG || !ipd.is_finite() || ipd <= 0.0 {
+        return;
+    }
+    for (side, &(o, inner)) in BROW_ENDS.iter().enumerate() {
+        let Some(c) = cal[side] else { continue };
+        let u = (points[o] - points[inner]).normalize_or_zero();
+        let v = u.perp();
+        let n = if v.y >= 0.0 { v } else { -v };
+        if let Some(t) = brow_inner_band(pyr, points[inner], points[o], ipd) {
+            let d = t - c * ipd;
+            if d.abs() <= BROW_INNER_REACH * ipd {
+                points[inner] += BROW_INNER_WEIGHT * d * n;
+            }
+        }
+    }
+}
+
 /// Half the span of the second difference that finds a brow band's knees, frame pixels.
 const BROW_KNEE_SPAN: f32 = 2.0;
 
@@ -1194,6 +1264,10 @@ pub struct FeatureTracks {
     /// Whether the brows' outer ends take their place along the brow from the face
     /// model ([`BROW_ENDS`]): only once the model is the subject's own calibration.
     pub brow_ends_from_model: bool,
+    /// Each brow's inner end's offset across the brow from its band's middle beside it
+    /// ([`brow_inner_band`]), inter-pupil distances, right and left brow: measured at
+    /// calibration and kept while tracked (`None` before, or where the band did not show).
+    pub brow_band: [Option<f32>; 2],
     /// Each mid-lip point's thickness: its offset across the mouth from its lip's inner
     /// edge (the slit's, [`crate::mouth`]; on the neutral face, the corners' line), in
     /// inter-pupil distances, by [`CONTOUR`] index (`None` for the brows): measured on
@@ -1337,6 +1411,7 @@ impl FeatureTracks {
             last: reference,
             contour,
             brow_ends_from_model: false,
+            brow_band: [None; 2],
             lips: [None; 8],
             corner_bunch: Default::default(),
             lip_line: [None; 2],

@@ -36,8 +36,8 @@ use crate::pose::PoseFit;
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.082, // right brow outer
     0.026, // right brow middle
-    0.053, // right brow inner
-    0.124, // left brow inner
+    0.096, // right brow inner
+    0.142, // left brow inner
     0.012, // left brow middle
     0.140, // left brow outer
     0.040, // right eye outer

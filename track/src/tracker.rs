@@ -506,6 +506,7 @@ impl Tracker {
             tracks.reference = *r;
         }
         tracks.lip_line = self.calibrated.as_ref().map_or([None; 2], |c| c.lip_line);
+        tracks.brow_band = self.calibrated.as_ref().map_or([None; 2], |c| c.brow_band);
         tracks.brow_ends_from_model = self.calibrated.is_some();
         let init = PoseFit::from_corners(&points, &layout).through(self.cfg.camera);
         let mut fit = pose::fit(&points, &POSE_WEIGHTS, &layout, init);
@@ -1254,6 +1255,9 @@ impl Tracker {
                     })
                 });
                 face.features.measure_lips(&lips_from);
+                face.features.brow_band = features::BROW_ENDS.map(|(o, inner)| {
+                    features::brow_inner_band(&self.pyr, points[inner], points[o], ipd_now).map(|t| t / ipd_now)
+                });
                 face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
                 let init = PoseFit::from_corners(&points, &new_layout).through(self.cfg.camera);
@@ -1274,6 +1278,7 @@ impl Tracker {
                     light,
                     glint_zero,
                     lip_line: face.features.lip_line,
+                    brow_band: face.features.brow_band,
                     ..c
                 });
                 self.provisional = None;
@@ -1297,8 +1302,15 @@ impl Tracker {
         // The points where they are, not where their patches' jets show them on a nodding
         // head (as the pose was fitted to them); the tracks, the verification and the next
         // frame's match keep the jets' places.
+        let calib = issued.as_ref().unwrap_or(&layout);
+        features::brow_inner_ends_on_band(
+            &self.pyr,
+            &mut points,
+            face.features.brow_band,
+            final_fit.pose.pitch_deg,
+            calib.ipd * final_fit.scale,
+        );
         if self.cfg.patch_parallax {
-            let calib = issued.as_ref().unwrap_or(&layout);
             crate::parallax::correct(&mut points, &final_fit, calib, &crate::parallax::PATCH_DEPTH);
         }
         self.state = State::Active(Box::new(face));
