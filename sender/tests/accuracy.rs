@@ -634,14 +634,16 @@ fn head_motion() {
     // closed mouth's corner was kept inside the lit face along the lips,
     // `features::face_edge_along`: at 23–30° of yaw the far corner's jets and the corners'
     // bunch went 8–32 px outward onto the cheek's fall into the outline), asserted; fixed
-    // 1.25, p95 3.34 (1.33, 3.65 before each point was reported, and the pose fitted,
+    // 1.19, p95 3.19 (1.25, 3.34 before a nodded head's brows' inner ends were put across
+    // onto their band, `features::brow_inner_ends_on_band`: their jets slid 3–9 px down
+    // the band's end; 1.33, 3.65 before each point was reported, and the pose fitted,
     // less its patch's parallax under the pitch, `facecast_track::parallax`; 1.43, 4.29
-    // before the far corner). CURRENT by weak perspective: fixed 1.34, contour 1.50
-    // (1.505), p95 4.14, pitch 1.95°, gaze 2.24 (1.40, 1.54, 4.16, 2.34°, 2.67 before the
-    // parallax; 1.48, 1.66, 4.53, 2.89 before the far corner; the bounds below stand).
-    // What is left: the brows' ends (0.63 of the fixed mean) and the points under
-    // ±30° of pitch and ±27° of yaw, docs/tracker.md "The parallax of a point's patch
-    // under the pitch".
+    // before the far corner). CURRENT by weak perspective: fixed 1.28, contour 1.51
+    // (1.513), p95 3.90, pitch 1.81°, gaze 2.23 (1.34, 1.50 (1.505), 4.14, 1.95°, 2.24
+    // before the inner ends; 1.40, 1.54, 4.16, 2.34°, 2.67 before the parallax; 1.48,
+    // 1.66, 4.53, 2.89 before the far corner), bounded about 30 % above. What is left:
+    // the brows' ends and the points under ±30° of pitch and ±27° of yaw, docs/tracker.md
+    // "The brows' inner ends under a nod".
     // Earlier CURRENT: fixed 1.57, contour 1.72, p95 4.78, pitch / yaw rms 2.41 / 2.69 by weak
     // perspective (0.97 / 0.74 through the pinhole), gaze 2.88 (contour 1.99 before the
     // brows' middles were calibrated along the brow between the fade-moved ends and onto
@@ -670,9 +672,9 @@ fn head_motion() {
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 1.85,
-            contour: 2.0,
-            p95: 5.45,
+            fixed: 1.65,
+            contour: 1.95,
+            p95: 5.05,
             pose: 3.5,
             contour_pinhole: Some(ISSUE.contour),
             ..ISSUE

@@ -174,17 +174,16 @@ pub fn brow_middle_on_band(pyr: &Pyramid, mid: Vec2, a: Vec2, b: Vec2, ipd: f32)
 /// band's middle is read for [`brow_inner_band`]: inside the band, clear of the end.
 const BROW_INNER_BESIDE: f32 = 0.05;
 
-/// How much of the band's reading a brow's inner end takes across the brow each frame
-/// ([`FeatureTracks::brow_band`]).
-pub const BROW_INNER_WEIGHT: f32 = 1.0;
-
 /// Farthest across the brow (inter-pupil distances) the band may move a brow's inner end
 /// from its jets' place: further, the band read was not the brow's.
 const BROW_INNER_REACH: f32 = 0.05;
 
 /// The least pitch (degrees) at which a brow's inner end takes its band's reading: the
-/// fitted pitch's own error ([`crate::parallax::PITCH_TRUSTED_DEG`]); nearer frontal the
-/// calibrated jet sees the patch it was taken from.
+/// fitted pitch's own error ([`crate::parallax::PITCH_TRUSTED_DEG`]). Nearer frontal the
+/// calibrated jet sees the patch it was taken from, and one band's reading per frame is
+/// noisier than it (taken at every frame: `glasses` 1.05 → 1.15 px, `noise_low_light`
+/// 0.61 → 0.81; from 5° on `head_motion` gains less, from 12° too; docs/tracker.md
+/// "The brows' inner ends under a nod").
 pub const BROW_INNER_NOD_DEG: f32 = crate::parallax::PITCH_TRUSTED_DEG;
 
 /// Where a brow's band runs beside its inner end `inner`: the offset (frame pixels, along
@@ -216,6 +215,15 @@ pub fn brow_inner_band(pyr: &Pyramid, inner: Vec2, outer: Vec2, ipd: f32) -> Opt
 /// its band's middle beside it ([`brow_inner_band`]), on a head nodded by `pitch_deg`
 /// beyond [`BROW_INNER_NOD_DEG`]; along the brow they stay. `ipd` is the face's
 /// inter-pupil distance in frame pixels.
+///
+/// Why: on a nodding head the jets' inner ends slide down the band's end, whichever way
+/// the head nods (`head_motion` at ±24° of pitch: 3–9 px low, against 1–1.4 px at
+/// rest), while the band beside them, a line along the brow, stays measurable across.
+/// Only the reported points move (as [`crate::parallax`]'s correction, applied after
+/// this): placed in the tracks or the pose fit too, the fitted pitch changed on the
+/// training subjects, and with it every point's learned patch depth (the nostrils' and
+/// mouth corners' by 0.02–0.04 ipd), costing `head_motion`'s pitch by weak perspective
+/// 1.95 → 2.43°.
 pub fn brow_inner_ends_on_band(
     pyr: &Pyramid,
     points: &mut [Vec2; NUM_POINTS],
@@ -234,7 +242,7 @@ pub fn brow_inner_ends_on_band(
         if let Some(t) = brow_inner_band(pyr, points[inner], points[o], ipd) {
             let d = t - c * ipd;
             if d.abs() <= BROW_INNER_REACH * ipd {
-                points[inner] += BROW_INNER_WEIGHT * d * n;
+                points[inner] += d * n;
             }
         }
     }
@@ -2111,6 +2119,33 @@ mod tests {
             brow_band_centre(&flat.levels[0], Vec2::new(160.0, 100.0), n, 20.0, 5.0),
             None
         );
+    }
+
+    #[test]
+    fn a_nodded_brows_inner_end_keeps_its_calibrated_offset_from_the_band() {
+        let pyr = shaded_brow();
+        let ipd = 110.0;
+        // The right brow's band runs from x 60 (its inner end) to 260, its middle at row
+        // 101; calibrated on the band's middle, its inner end's offset is about zero.
+        let mut points = [Vec2::new(160.0, 150.0); NUM_POINTS];
+        points[0] = Vec2::new(250.0, 101.0);
+        points[2] = Vec2::new(62.0, 101.0);
+        let cal = brow_inner_band(&pyr, points[2], points[0], ipd).expect("a band beside the end") / ipd;
+        assert!(cal.abs() * ipd < 1.0, "calibrated offset {}", cal * ipd);
+        // Its jets slid 3 px down the band's end: on a nodded head it goes back across,
+        // along the brow it stays; nearly frontal, or uncalibrated, it is left alone.
+        points[2] = Vec2::new(62.0, 104.0);
+        let mut nodded = points;
+        brow_inner_ends_on_band(&pyr, &mut nodded, [Some(cal), None], 20.0, ipd);
+        assert!((nodded[2].y - 101.0).abs() < 1.0, "{}", nodded[2]);
+        let along = (points[0] - points[2]).normalize();
+        assert!((nodded[2] - points[2]).dot(along).abs() < 1e-3, "{}", nodded[2]);
+        assert_eq!(nodded[3], points[3]);
+        for (cal, pitch) in [([Some(cal), None], 5.0), ([None, None], 20.0)] {
+            let mut p = points;
+            brow_inner_ends_on_band(&pyr, &mut p, cal, pitch, ipd);
+            assert_eq!(p, points);
+        }
     }
 
     #[test]

@@ -32,7 +32,10 @@ use crate::pose::PoseFit;
 
 /// Each point's patch depth in front of the point along the face's vertical,
 /// inter-pupil distances (learned, see the module's description). Zero for the pupils,
-/// which are measured from their own blob, not by jets.
+/// which are measured from their own blob, not by jets. The brows' inner ends' are
+/// learned on the points put across onto their band on a nodded head
+/// ([`crate::features::brow_inner_ends_on_band`], applied before this; 0.053 and 0.124 on
+/// the jets' places).
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.082, // right brow outer
     0.026, // right brow middle

@@ -1256,7 +1256,8 @@ impl Tracker {
                 });
                 face.features.measure_lips(&lips_from);
                 face.features.brow_band = features::BROW_ENDS.map(|(o, inner)| {
-                    features::brow_inner_band(&self.pyr, points[inner], points[o], ipd_now).map(|t| t / ipd_now)
+                    features::brow_inner_band(&self.pyr, points[inner], points[o], ipd_now)
+                        .map(|t| t / ipd_now)
                 });
                 face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
@@ -1302,6 +1303,8 @@ impl Tracker {
         // The points where they are, not where their patches' jets show them on a nodding
         // head (as the pose was fitted to them); the tracks, the verification and the next
         // frame's match keep the jets' places.
+        // The brows' inner ends across the brow from their band beside them on a nodded
+        // head, where their jets slide down the band's end (`features::brow_inner_ends_on_band`).
         let calib = issued.as_ref().unwrap_or(&layout);
         features::brow_inner_ends_on_band(
             &self.pyr,
