@@ -644,8 +644,12 @@ fn head_motion() {
     // onto their band, `features::brow_inner_ends_on_band`: their jets slid 3–9 px down
     // the band's end; 1.33, 3.65 before each point was reported, and the pose fitted,
     // less its patch's parallax under the pitch, `facecast_track::parallax`; 1.43, 4.29
-    // before the far corner). CURRENT by weak perspective: fixed 1.28, contour 1.51
-    // (1.513), p95 3.90, pitch 1.81°, gaze 2.23 (1.34, 1.50 (1.505), 4.14, 1.95°, 2.24
+    // before the far corner). By weak perspective the contour mean, 1.47, meets the issue
+    // too since the patch depths were relearned on main with the eye's width check
+    // (`verify`), asserted (1.51 before; p95 3.78, camera known 1.16 / 1.34 / 3.10).
+    // CURRENT by weak perspective: fixed 1.27, p95 3.78, pitch 1.94° (before the
+    // relearning: fixed 1.28, contour 1.51
+    // (1.513), p95 3.90, pitch 1.81°, gaze 2.23; 1.34, 1.50 (1.505), 4.14, 1.95°, 2.24
     // before the inner ends; 1.40, 1.54, 4.16, 2.34°, 2.67 before the parallax; 1.48,
     // 1.66, 4.53, 2.89 before the far corner), bounded about 30 % above. What is left:
     // the brows' ends and the points under ±30° of pitch and ±27° of yaw, docs/tracker.md
@@ -679,8 +683,7 @@ fn head_motion() {
         "head_motion.toml",
         Bounds {
             fixed: 1.65,
-            contour: 1.95,
-            p95: 5.05,
+            p95: 4.9,
             pose: 3.5,
             contour_pinhole: Some(ISSUE.contour),
             ..ISSUE

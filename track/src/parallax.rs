@@ -35,30 +35,32 @@ use crate::pose::PoseFit;
 /// which are measured from their own blob, not by jets. The brows' inner ends' are
 /// learned on the points put across onto their band on a nodded head
 /// ([`crate::features::brow_inner_ends_on_band`], applied before this; 0.053 and 0.124 on
-/// the jets' places).
+/// the jets' places). Relearned whenever what the tracker reports on the training
+/// subjects changes (the `patch_depth` test fails beyond 0.002 ipd): the eye's width
+/// check in [`crate::verify`] moved them by up to 0.028.
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
-    0.082, // right brow outer
-    0.026, // right brow middle
-    0.096, // right brow inner
-    0.142, // left brow inner
-    0.012, // left brow middle
-    0.140, // left brow outer
-    0.040, // right eye outer
-    0.070, // right eye inner
-    0.068, // left eye inner
-    0.041, // left eye outer
+    0.110, // right brow outer
+    0.015, // right brow middle
+    0.088, // right brow inner
+    0.128, // left brow inner
+    0.015, // left brow middle
+    0.138, // left brow outer
+    0.046, // right eye outer
+    0.072, // right eye inner
+    0.073, // left eye inner
+    0.045, // left eye outer
     0.000, // right pupil
     0.000, // left pupil
-    0.014, // right nostril
-    0.075, // left nostril
-    0.033, // mouth right corner
-    0.021, // upper lip right
-    0.043, // upper lip centre
-    0.029, // upper lip left
-    0.031, // mouth left corner
-    0.029, // lower lip left
-    0.032, // lower lip centre
-    0.037, // lower lip right
+    0.032, // right nostril
+    0.082, // left nostril
+    0.043, // mouth right corner
+    0.042, // upper lip right
+    0.060, // upper lip centre
+    0.049, // upper lip left
+    0.058, // mouth left corner
+    0.025, // lower lip left
+    0.019, // lower lip centre
+    0.035, // lower lip right
 ];
 
 /// The fitted pitch's own error, degrees: only the pitch beyond it is corrected for.
