@@ -218,8 +218,12 @@ fn the_trackers_glint_lever_is_the_training_subjects() {
     );
 }
 
+/// The patch depths of `facecast_track::parallax` are what the training subjects give
+/// under the tracker as it is (about 15 s; `-- patch_depth --nocapture` prints them): a
+/// change to what the tracker reports on a turned or nodded head moves them, and the
+/// table must then be relearned (the eye's width check moved them by 0.028 ipd unseen
+/// while this test was ignored).
 #[test]
-#[ignore = "learns the patch depths (about 15 s): cargo test --release -p facecast-sender --test learn -- --ignored patch_depth --nocapture"]
 fn patch_depth() {
     // `facecast_track::parallax::PATCH_DEPTH` is, per point, the depth in front of the
     // point (inter-pupil distances) whose parallax along the face's vertical, under the

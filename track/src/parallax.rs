@@ -17,7 +17,7 @@
 //!
 //! The depths ([`PATCH_DEPTH`]) are learned from the training subjects, whom no shipped
 //! script uses, held at head turns to ±25° of yaw and ±20° of pitch (`cargo test
-//! --release -p facecast-sender --test learn -- --ignored patch_depth --nocapture`
+//! --release -p facecast-sender --test learn -- patch_depth --nocapture`
 //! prints them and checks this table against them). Across the face (the yaw's
 //! parallax) the same regression gives depths whose spread over the subjects exceeds
 //! their mean (the mouth's 0.04–0.08 ipd, sd 0.08–0.12), and applied they made
