@@ -55,9 +55,9 @@ pub struct Calibrated {
     /// sets it; [`crate::features::FeatureTracks::lip_line`]), kept for the tracks of a
     /// face re-acquired under this calibration.
     pub lip_line: [Option<crate::features::LipLine>; 2],
-    /// Each brow's inner end's offset from its band ([`crate::features::FeatureTracks::brow_band`]),
+    /// Each brow's band beside its inner end ([`crate::features::FeatureTracks::brow_band`]),
     /// kept for the tracks of a face re-acquired under this calibration.
-    pub brow_band: [Option<f32>; 2],
+    pub brow_band: [Option<crate::features::BrowBand>; 2],
 }
 
 /// Frames collected toward a calibration.

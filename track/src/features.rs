@@ -186,35 +186,62 @@ const BROW_INNER_REACH: f32 = 0.05;
 /// "The brows' inner ends under a nod").
 pub const BROW_INNER_NOD_DEG: f32 = crate::parallax::PITCH_TRUSTED_DEG;
 
-/// Where a brow's band runs beside its inner end `inner`: the offset (frame pixels, along
-/// the brow's normal pointing down the face) from `inner` of the band's middle
-/// ([`brow_band_centre`]) [`BROW_INNER_BESIDE`] toward `outer`. `None` where the band
-/// does not show there.
+/// How much thicker than at calibration (a fraction of it) a brow's band beside its
+/// inner end may read for [`brow_inner_ends_on_band`] to take it: thicker, its lower edge
+/// has merged with the eye socket's shadow below (a head nodded chin down: `head_motion`
+/// at −20 to −30° of pitch, the band beside the right inner end read 15–27 px thick
+/// against 9.8 at calibration, and its middle 4–8 px low). A nod only foreshortens the
+/// band, so a true reading is never much thicker.
+pub const BROW_INNER_THICKER: f32 = 0.3;
+
+/// A brow's dark band beside its inner end, inter-pupil distances ([`brow_inner_band`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrowBand {
+    /// The offset of the band's middle from the inner end, along the brow's normal
+    /// pointing down the face.
+    pub centre: f32,
+    /// The band's thickness across the brow: the distance between its knees
+    /// ([`brow_band_knees`]).
+    pub thickness: f32,
+}
+
+/// Where a brow's band runs beside its inner end `inner`: the offset (along the brow's
+/// normal pointing down the face) from `inner` of the band's middle
+/// ([`brow_band_centre`]) [`BROW_INNER_BESIDE`] toward `outer`, and the band's thickness
+/// there, both in inter-pupil distances (`ipd` is the face's, in frame pixels). `None`
+/// where the band does not show there.
 ///
 /// Why: the inner end is where the band stops at the nose's bridge, an edge running
 /// across the brow; along that edge a jet cannot tell where it is (the aperture problem
 /// the outer end has along the brow), and on a nodding head its match slides along it.
-pub fn brow_inner_band(pyr: &Pyramid, inner: Vec2, outer: Vec2, ipd: f32) -> Option<f32> {
+pub fn brow_inner_band(pyr: &Pyramid, inner: Vec2, outer: Vec2, ipd: f32) -> Option<BrowBand> {
     let u = (outer - inner).normalize_or_zero();
     if u == Vec2::ZERO || !ipd.is_finite() || ipd <= 0.0 {
         return None;
     }
     let v = u.perp();
     let n = if v.y >= 0.0 { v } else { -v };
-    brow_band_centre(
+    let (upper, lower) = brow_band_knees(
         &pyr.levels[0],
         inner + BROW_INNER_BESIDE * ipd * u,
         n,
         BROW_BAND_REACH * ipd,
         BROW_BAND_MIN_DEPTH,
-    )
+    )?;
+    Some(BrowBand {
+        centre: 0.5 * (upper + lower) / ipd,
+        thickness: (lower - upper) / ipd,
+    })
 }
 
 /// The brows' inner ends `points[2]`, `points[3]` put across the brow so that each keeps
-/// its calibrated offset `cal` (inter-pupil distances, [`FeatureTracks::brow_band`]) from
-/// its band's middle beside it ([`brow_inner_band`]), on a head nodded by `pitch_deg`
-/// beyond [`BROW_INNER_NOD_DEG`]; along the brow they stay. `ipd` is the face's
-/// inter-pupil distance in frame pixels.
+/// its calibrated offset `cal` ([`FeatureTracks::brow_band`]) from its band's middle
+/// beside it ([`brow_inner_band`]), on a head nodded by `pitch_deg` beyond
+/// [`BROW_INNER_NOD_DEG`]; along the brow they stay. A band that reads more than
+/// [`BROW_INNER_THICKER`] thicker than calibrated is not taken. `ipd` is the face's
+/// inter-pupil distance in frame pixels. Returns, right and left brow, whether the end
+/// was so placed: such a point is measured where it is, not by its patch's jets, and
+/// takes no patch-parallax correction ([`crate::parallax`]).
 ///
 /// Why: on a nodding head the jets' inner ends slide down the band's end, whichever way
 /// the head nods (`head_motion` at ±24° of pitch: 3–9 px low, against 1–1.4 px at
@@ -227,25 +254,32 @@ pub fn brow_inner_band(pyr: &Pyramid, inner: Vec2, outer: Vec2, ipd: f32) -> Opt
 pub fn brow_inner_ends_on_band(
     pyr: &Pyramid,
     points: &mut [Vec2; NUM_POINTS],
-    cal: [Option<f32>; 2],
+    cal: [Option<BrowBand>; 2],
     pitch_deg: f32,
     ipd: f32,
-) {
+) -> [bool; 2] {
+    let mut placed = [false; 2];
     if pitch_deg.abs() <= BROW_INNER_NOD_DEG || !ipd.is_finite() || ipd <= 0.0 {
-        return;
+        return placed;
     }
     for (side, &(o, inner)) in BROW_ENDS.iter().enumerate() {
         let Some(c) = cal[side] else { continue };
+        let Some(band) = brow_inner_band(pyr, points[inner], points[o], ipd) else {
+            continue;
+        };
+        if band.thickness > (1.0 + BROW_INNER_THICKER) * c.thickness {
+            continue;
+        }
         let u = (points[o] - points[inner]).normalize_or_zero();
         let v = u.perp();
         let n = if v.y >= 0.0 { v } else { -v };
-        if let Some(t) = brow_inner_band(pyr, points[inner], points[o], ipd) {
-            let d = t - c * ipd;
-            if d.abs() <= BROW_INNER_REACH * ipd {
-                points[inner] += d * n;
-            }
+        let d = (band.centre - c.centre) * ipd;
+        if d.abs() <= BROW_INNER_REACH * ipd {
+            points[inner] += d * n;
+            placed[side] = true;
         }
     }
+    placed
 }
 
 /// Half the span of the second difference that finds a brow band's knees, frame pixels.
@@ -270,6 +304,19 @@ pub fn brow_band_centre(
     range: f32,
     min_depth: f32,
 ) -> Option<f32> {
+    brow_band_knees(level, p, n, range, min_depth).map(|(upper, lower)| 0.5 * (upper + lower))
+}
+
+/// The two knees of a brow's dark band across the brow near `p` that
+/// [`brow_band_centre`] takes the midpoint of: `(upper, lower)`, offsets along the unit
+/// normal `n` (frame pixels), `upper < lower`.
+pub fn brow_band_knees(
+    level: &crate::fields::Level,
+    p: Vec2,
+    n: Vec2,
+    range: f32,
+    min_depth: f32,
+) -> Option<(f32, f32)> {
     let u = n.perp();
     const STEP: f32 = 0.5;
     let steps = (range / STEP).ceil() as i32;
@@ -313,8 +360,7 @@ pub fn brow_band_centre(
         };
         Some(ts[k] + frac * STEP)
     };
-    let (upper, lower) = (knee(top, split)?, knee(split, bottom)?);
-    Some(0.5 * (upper + lower))
+    Some((knee(top, split)?, knee(split, bottom)?))
 }
 
 /// Where the dark line between the lips runs across the mouth near a corner: its
@@ -1272,10 +1318,11 @@ pub struct FeatureTracks {
     /// Whether the brows' outer ends take their place along the brow from the face
     /// model ([`BROW_ENDS`]): only once the model is the subject's own calibration.
     pub brow_ends_from_model: bool,
-    /// Each brow's inner end's offset across the brow from its band's middle beside it
-    /// ([`brow_inner_band`]), inter-pupil distances, right and left brow: measured at
-    /// calibration and kept while tracked (`None` before, or where the band did not show).
-    pub brow_band: [Option<f32>; 2],
+    /// Each brow's band beside its inner end ([`brow_inner_band`]: the end's offset
+    /// across the brow from the band's middle, and the band's thickness), right and left
+    /// brow: measured at calibration and kept while tracked (`None` before, or where the
+    /// band did not show).
+    pub brow_band: [Option<BrowBand>; 2],
     /// Each mid-lip point's thickness: its offset across the mouth from its lip's inner
     /// edge (the slit's, [`crate::mouth`]; on the neutral face, the corners' line), in
     /// inter-pupil distances, by [`CONTOUR`] index (`None` for the brows): measured on
@@ -2130,22 +2177,60 @@ mod tests {
         let mut points = [Vec2::new(160.0, 150.0); NUM_POINTS];
         points[0] = Vec2::new(250.0, 101.0);
         points[2] = Vec2::new(62.0, 101.0);
-        let cal = brow_inner_band(&pyr, points[2], points[0], ipd).expect("a band beside the end") / ipd;
-        assert!(cal.abs() * ipd < 1.0, "calibrated offset {}", cal * ipd);
+        let cal = brow_inner_band(&pyr, points[2], points[0], ipd).expect("a band beside the end");
+        assert!(
+            cal.centre.abs() * ipd < 1.0,
+            "calibrated offset {}",
+            cal.centre * ipd
+        );
+        // The knees at rows 96 and 106.
+        assert!(
+            (cal.thickness * ipd - 10.0).abs() < 1.0,
+            "thickness {}",
+            cal.thickness * ipd
+        );
         // Its jets slid 3 px down the band's end: on a nodded head it goes back across,
         // along the brow it stays; nearly frontal, or uncalibrated, it is left alone.
         points[2] = Vec2::new(62.0, 104.0);
         let mut nodded = points;
-        brow_inner_ends_on_band(&pyr, &mut nodded, [Some(cal), None], 20.0, ipd);
+        let placed = brow_inner_ends_on_band(&pyr, &mut nodded, [Some(cal), None], 20.0, ipd);
+        assert_eq!(placed, [true, false]);
         assert!((nodded[2].y - 101.0).abs() < 1.0, "{}", nodded[2]);
         let along = (points[0] - points[2]).normalize();
         assert!((nodded[2] - points[2]).dot(along).abs() < 1e-3, "{}", nodded[2]);
         assert_eq!(nodded[3], points[3]);
         for (cal, pitch) in [([Some(cal), None], 5.0), ([None, None], 20.0)] {
             let mut p = points;
-            brow_inner_ends_on_band(&pyr, &mut p, cal, pitch, ipd);
+            assert_eq!(brow_inner_ends_on_band(&pyr, &mut p, cal, pitch, ipd), [false; 2]);
             assert_eq!(p, points);
         }
+        // Chin down, the band's lower edge merged with the eye socket's shadow below it
+        // (dark down to row 120): the band reads 24 px thick, its middle 7 px low, and
+        // is not taken; the jets' place stands.
+        let shadowed = pyramid_of(320, 240, |x, y| {
+            let y = y as f32;
+            let g = if !(60..260).contains(&x) || !(80.0..=124.0).contains(&y) {
+                160.0
+            } else if y < 96.0 {
+                160.0 - 100.0 * (y - 80.0) / 16.0
+            } else if y <= 120.0 {
+                60.0
+            } else {
+                60.0 + 100.0 * (y - 120.0) / 4.0
+            };
+            g as u8
+        });
+        let read = brow_inner_band(&shadowed, points[2], points[0], ipd).expect("a band");
+        assert!(
+            read.thickness > (1.0 + BROW_INNER_THICKER) * cal.thickness,
+            "{read:?}"
+        );
+        let mut p = points;
+        assert_eq!(
+            brow_inner_ends_on_band(&shadowed, &mut p, [Some(cal), None], -20.0, ipd),
+            [false; 2]
+        );
+        assert_eq!(p, points);
     }
 
     #[test]

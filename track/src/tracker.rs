@@ -1279,7 +1279,6 @@ impl Tracker {
                 face.features.measure_lips(&lips_from);
                 face.features.brow_band = features::BROW_ENDS.map(|(o, inner)| {
                     features::brow_inner_band(&self.pyr, points[inner], points[o], ipd_now)
-                        .map(|t| t / ipd_now)
                 });
                 face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
@@ -1328,7 +1327,7 @@ impl Tracker {
         // The brows' inner ends across the brow from their band beside them on a nodded
         // head, where their jets slide down the band's end (`features::brow_inner_ends_on_band`).
         let calib = issued.as_ref().unwrap_or(&layout);
-        features::brow_inner_ends_on_band(
+        let placed = features::brow_inner_ends_on_band(
             &self.pyr,
             &mut points,
             face.features.brow_band,
@@ -1336,7 +1335,16 @@ impl Tracker {
             calib.ipd * final_fit.scale,
         );
         if self.cfg.patch_parallax {
-            crate::parallax::correct(&mut points, &final_fit, calib, &crate::parallax::PATCH_DEPTH);
+            // A brow's inner end placed by its band is where it is, not where a patch's
+            // jets show it: no patch parallax (chin up, the learned depths moved the
+            // placed ends 3–5 px low, `head_motion`).
+            let mut depth = crate::parallax::PATCH_DEPTH;
+            for (side, &(_, inner)) in features::BROW_ENDS.iter().enumerate() {
+                if placed[side] {
+                    depth[inner] = 0.0;
+                }
+            }
+            crate::parallax::correct(&mut points, &final_fit, calib, &depth);
         }
         self.state = State::Active(Box::new(face));
         TrackOutput {
