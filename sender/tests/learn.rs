@@ -293,7 +293,12 @@ fn patch_depth() {
             let d = fit.scale * (facecast_protocol::pose::rotation(fit.pose) * toward - toward).truncate();
             let across = up.perp();
             let d_axis = [d_up, d.dot(across)];
-            for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i)) {
+            // A brow's inner end its band placed is measured where it is, and takes no
+            // parallax correction: its depth is its jets' alone.
+            let placed = tracker.brow_inner_placed();
+            let by_band = |i: usize| (i == 2 && placed[0]) || (i == 3 && placed[1]);
+            for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i) && !by_band(i))
+            {
                 let r = Vec2::from(p.points[i]) - Vec2::from(tp[i]);
                 if neutral {
                     bias[i] += r;

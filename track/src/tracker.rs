@@ -334,6 +334,9 @@ pub struct Tracker {
     state: State,
     frames_without_pupils: u32,
     ever_pupils: bool,
+    /// Whether the last frame's brows' inner ends were placed by their band
+    /// ([`features::brow_inner_ends_on_band`]), right and left.
+    brow_inner_placed: [bool; 2],
 }
 
 impl Tracker {
@@ -355,12 +358,21 @@ impl Tracker {
             state: State::Searching,
             frames_without_pupils: 0,
             ever_pupils: false,
+            brow_inner_placed: [false; 2],
         }
     }
 
     /// The current calibration, if the subject has been calibrated.
     pub fn calibration(&self) -> Option<&Calibration> {
         self.calibrated.as_ref().map(|c| &c.calibration)
+    }
+
+    /// Whether the last frame's reported brows' inner ends (right, left) were placed
+    /// across the brow by their band ([`features::brow_inner_ends_on_band`]) rather than
+    /// by their jets; such a point takes no patch-parallax correction, so the patch
+    /// depths are learned without those frames (the `learn` test).
+    pub fn brow_inner_placed(&self) -> [bool; 2] {
+        self.brow_inner_placed
     }
 
     /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
@@ -713,6 +725,7 @@ impl Tracker {
     }
 
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
+        self.brow_inner_placed = [false; 2];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -1334,6 +1347,7 @@ impl Tracker {
             final_fit.pose.pitch_deg,
             calib.ipd * final_fit.scale,
         );
+        self.brow_inner_placed = placed;
         if self.cfg.patch_parallax {
             // A brow's inner end placed by its band is where it is, not where a patch's
             // jets show it: no patch parallax (chin up, the learned depths moved the
