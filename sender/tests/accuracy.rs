@@ -640,12 +640,17 @@ fn head_motion() {
     // closed mouth's corner was kept inside the lit face along the lips,
     // `features::face_edge_along`: at 23–30° of yaw the far corner's jets and the corners'
     // bunch went 8–32 px outward onto the cheek's fall into the outline), asserted; fixed
-    // 1.19, p95 3.19 (1.25, 3.34 before a nodded head's brows' inner ends were put across
+    // 1.15, p95 3.12 (1.18, 3.15 while the band-placed inner ends also took their patch
+    // parallax, 3–5 px low chin up, and a band read thicker than calibrated, its lower
+    // edge in the socket's shadow, was taken; 1.19, 3.19 on the `brows` branch; 1.25,
+    // 3.34 before a nodded head's brows' inner ends were put across
     // onto their band, `features::brow_inner_ends_on_band`: their jets slid 3–9 px down
     // the band's end; 1.33, 3.65 before each point was reported, and the pose fitted,
     // less its patch's parallax under the pitch, `facecast_track::parallax`; 1.43, 4.29
-    // before the far corner). CURRENT by weak perspective: fixed 1.28, contour 1.51
-    // (1.513), p95 3.90, pitch 1.81°, gaze 2.23 (1.34, 1.50 (1.505), 4.14, 1.95°, 2.24
+    // before the far corner). CURRENT by weak perspective: fixed 1.26, contour 1.51,
+    // p95 3.82, pitch 1.81°, gaze 2.29 (1.29, 1.51, 3.87 before the band-placed inner ends
+    // went without parallax; 1.28, 1.51 (1.513), 3.90, 1.81°, 2.23 on the `brows`
+    // branch; 1.34, 1.50 (1.505), 4.14, 1.95°, 2.24
     // before the inner ends; 1.40, 1.54, 4.16, 2.34°, 2.67 before the parallax; 1.48,
     // 1.66, 4.53, 2.89 before the far corner), bounded about 30 % above. What is left:
     // the brows' ends and the points under ±30° of pitch and ±27° of yaw, docs/tracker.md
