@@ -33,16 +33,17 @@ use crate::pose::PoseFit;
 /// Each point's patch depth in front of the point along the face's vertical,
 /// inter-pupil distances (learned, see the module's description). Zero for the pupils,
 /// which are measured from their own blob, not by jets. The brows' inner ends' are
-/// learned on the points put across onto their band on a nodded head
-/// ([`crate::features::brow_inner_ends_on_band`], applied before this; 0.053 and 0.124 on
-/// the jets' places). Relearned whenever what the tracker reports on the training
+/// their jets' alone: learned on the frames their band did not place them (a nodded
+/// head's inner end the band places, [`crate::features::brow_inner_ends_on_band`], is
+/// measured where it is and takes no parallax); their subjects' spread is the largest
+/// (sd 0.15 and 0.19). Relearned whenever what the tracker reports on the training
 /// subjects changes (the `patch_depth` test fails beyond 0.002 ipd): the eye's width
 /// check in [`crate::verify`] moved them by up to 0.028.
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.110, // right brow outer
     0.015, // right brow middle
-    0.088, // right brow inner
-    0.128, // left brow inner
+    0.076, // right brow inner
+    0.161, // left brow inner
     0.015, // left brow middle
     0.138, // left brow outer
     0.046, // right eye outer

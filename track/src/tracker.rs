@@ -334,6 +334,9 @@ pub struct Tracker {
     state: State,
     frames_without_pupils: u32,
     ever_pupils: bool,
+    /// Whether the last frame's brows' inner ends were placed by their band
+    /// ([`features::brow_inner_ends_on_band`]), right and left.
+    brow_inner_placed: [bool; 2],
 }
 
 impl Tracker {
@@ -355,12 +358,21 @@ impl Tracker {
             state: State::Searching,
             frames_without_pupils: 0,
             ever_pupils: false,
+            brow_inner_placed: [false; 2],
         }
     }
 
     /// The current calibration, if the subject has been calibrated.
     pub fn calibration(&self) -> Option<&Calibration> {
         self.calibrated.as_ref().map(|c| &c.calibration)
+    }
+
+    /// Whether the last frame's reported brows' inner ends (right, left) were placed
+    /// across the brow by their band ([`features::brow_inner_ends_on_band`]) rather than
+    /// by their jets; such a point takes no patch-parallax correction, so the patch
+    /// depths are learned without those frames (the `learn` test).
+    pub fn brow_inner_placed(&self) -> [bool; 2] {
+        self.brow_inner_placed
     }
 
     /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
@@ -713,6 +725,7 @@ impl Tracker {
     }
 
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
+        self.brow_inner_placed = [false; 2];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -1279,7 +1292,6 @@ impl Tracker {
                 face.features.measure_lips(&lips_from);
                 face.features.brow_band = features::BROW_ENDS.map(|(o, inner)| {
                     features::brow_inner_band(&self.pyr, points[inner], points[o], ipd_now)
-                        .map(|t| t / ipd_now)
                 });
                 face.features.brow_ends_from_model = true;
                 let new_layout = c.calibration.clone();
@@ -1328,15 +1340,25 @@ impl Tracker {
         // The brows' inner ends across the brow from their band beside them on a nodded
         // head, where their jets slide down the band's end (`features::brow_inner_ends_on_band`).
         let calib = issued.as_ref().unwrap_or(&layout);
-        features::brow_inner_ends_on_band(
+        let placed = features::brow_inner_ends_on_band(
             &self.pyr,
             &mut points,
             face.features.brow_band,
             final_fit.pose.pitch_deg,
             calib.ipd * final_fit.scale,
         );
+        self.brow_inner_placed = placed;
         if self.cfg.patch_parallax {
-            crate::parallax::correct(&mut points, &final_fit, calib, &crate::parallax::PATCH_DEPTH);
+            // A brow's inner end placed by its band is where it is, not where a patch's
+            // jets show it: no patch parallax (chin up, the learned depths moved the
+            // placed ends 3–5 px low, `head_motion`).
+            let mut depth = crate::parallax::PATCH_DEPTH;
+            for (side, &(_, inner)) in features::BROW_ENDS.iter().enumerate() {
+                if placed[side] {
+                    depth[inner] = 0.0;
+                }
+            }
+            crate::parallax::correct(&mut points, &final_fit, calib, &depth);
         }
         self.state = State::Active(Box::new(face));
         TrackOutput {
