@@ -194,6 +194,17 @@ pub const BROW_INNER_NOD_DEG: f32 = crate::parallax::PITCH_TRUSTED_DEG;
 /// band, so a true reading is never much thicker.
 pub const BROW_INNER_THICKER: f32 = 0.3;
 
+/// How far down the face (inter-pupil distances) [`brow_inner_ends_on_band`] may move a
+/// brow's inner end; it takes lifts up to [`BROW_INNER_REACH`]. The jets slide *down* the
+/// band's end whichever way the head nods, and what a band is misread on is the eye
+/// socket's shadow below the brow (above it is the lit forehead): chin down, a band read
+/// there at the brow's own thickness, which [`BROW_INNER_THICKER`] does not catch, lowered
+/// `head_motion`'s right inner end 3–4 px more, to 12–14 px low (frames 219–235, a
+/// drop of 0.03–0.05 ipd). Not 0: a band's noise drops an end that far, and refusing
+/// those too moved the inner ends' learned patch depths (0.161 → 0.153 ipd) and cost
+/// `head_motion`'s p95 by weak perspective 3.70 → 3.73 (docs/tracker.md, "Only a lift").
+pub const BROW_INNER_DROP: f32 = 0.01;
+
 /// A brow's dark band beside its inner end, inter-pupil distances ([`brow_inner_band`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BrowBand {
@@ -238,7 +249,8 @@ pub fn brow_inner_band(pyr: &Pyramid, inner: Vec2, outer: Vec2, ipd: f32) -> Opt
 /// its calibrated offset `cal` ([`FeatureTracks::brow_band`]) from its band's middle
 /// beside it ([`brow_inner_band`]), on a head nodded by `pitch_deg` beyond
 /// [`BROW_INNER_NOD_DEG`]; along the brow they stay. A band that reads more than
-/// [`BROW_INNER_THICKER`] thicker than calibrated is not taken. `ipd` is the face's
+/// [`BROW_INNER_THICKER`] thicker than calibrated is not taken, nor one that would move
+/// the end down the face by more than [`BROW_INNER_DROP`]. `ipd` is the face's
 /// inter-pupil distance in frame pixels. Returns, right and left brow, whether the end
 /// was so placed: such a point is measured where it is, not by its patch's jets, and
 /// takes no patch-parallax correction ([`crate::parallax`]).
@@ -274,7 +286,7 @@ pub fn brow_inner_ends_on_band(
         let v = u.perp();
         let n = if v.y >= 0.0 { v } else { -v };
         let d = (band.centre - c.centre) * ipd;
-        if d.abs() <= BROW_INNER_REACH * ipd {
+        if d <= BROW_INNER_DROP * ipd && -d <= BROW_INNER_REACH * ipd {
             points[inner] += d * n;
             placed[side] = true;
         }
@@ -2199,6 +2211,16 @@ mod tests {
         let along = (points[0] - points[2]).normalize();
         assert!((nodded[2] - points[2]).dot(along).abs() < 1e-3, "{}", nodded[2]);
         assert_eq!(nodded[3], points[3]);
+        // A band that would move the end 3 px (0.027 ipd) down the face is not taken: the
+        // jets slide down, and what a band is misread on is the socket's shadow below.
+        let mut high = points;
+        high[2] = Vec2::new(62.0, 98.0);
+        let before = high;
+        assert_eq!(
+            brow_inner_ends_on_band(&pyr, &mut high, [Some(cal), None], 20.0, ipd),
+            [false; 2]
+        );
+        assert_eq!(high, before);
         for (cal, pitch) in [([Some(cal), None], 5.0), ([None, None], 20.0)] {
             let mut p = points;
             assert_eq!(brow_inner_ends_on_band(&pyr, &mut p, cal, pitch, ipd), [false; 2]);
