@@ -105,26 +105,25 @@ fn the_trackers_glint_lever_is_the_training_subjects() {
         [0.0, 0.0, 15.0, 0.0],
         [0.0, 0.0, -10.0, -10.0],
     ];
-    let start = |h: usize| 1.75 + 0.7 * h as f32;
     let levers: Vec<f32> = (0..=80).map(|i| 5.0 + 0.05 * i as f32).collect();
     let mut se = vec![0f64; levers.len()];
     let mut n = 0usize;
+    let keys: Vec<String> = holds
+        .iter()
+        .map(|v| {
+            format!(
+                "yaw = {}\npitch = {}\ngaze_yaw = {}\ngaze_pitch = {}\n",
+                v[0], v[1], v[2], v[3]
+            )
+        })
+        .collect();
     for seed in TRAINING_SEEDS {
-        let mut text = format!(
-            "name = \"glint{seed}\"\nduration_s = {:.2}\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 1.5\nyaw = 0.0\npitch = 0.0\ngaze_yaw = 0.0\ngaze_pitch = 0.0\n",
-            start(holds.len()) - 0.1
+        let mut sim = holding(
+            &format!("glint{seed}"),
+            seed,
+            "gaze_yaw = 0.0\ngaze_pitch = 0.0\n",
+            &keys,
         );
-        for (h, v) in holds.iter().enumerate() {
-            for at in [start(h), start(h) + 0.45] {
-                text += &format!(
-                    "[[key]]\nt = {at:.2}\nyaw = {}\npitch = {}\ngaze_yaw = {}\ngaze_pitch = {}\n",
-                    v[0], v[1], v[2], v[3]
-                );
-            }
-        }
-        let mut sim =
-            facecast_sim::simulator::Simulator::new(facecast_sim::script::Script::parse(&text).unwrap())
-                .unwrap();
         let fps = sim.fps() as f32;
         let cfg = TrackerConfig {
             glint_gaze: false,
@@ -145,9 +144,7 @@ fn the_trackers_glint_lever_is_the_training_subjects() {
         while let Some(f) = sim.next_frame() {
             k += 1;
             let out = tracker.track(&f.frame).unwrap();
-            let time = k as f32 / fps;
-            let held = (0..holds.len()).any(|h| time > start(h) + 0.05 && time < start(h) + 0.45);
-            let neutral = time > 0.9 && time < 1.5;
+            let (held, neutral) = hold_phase(k as f32 / fps, holds.len());
             if !(held || neutral) || !out.params.face || tracker.calibration().is_none() {
                 continue;
             }
@@ -249,24 +246,16 @@ fn patch_depth() {
         [12.0, 15.0],
         [-12.0, -15.0],
     ];
-    let start = |h: usize| 1.75 + 0.7 * h as f32;
     let subjects = TRAINING_SEEDS.count();
     // Per subject, point, and axis (along the face's vertical, across it): Σ r·d, Σ d².
     let mut num = vec![[[0f64; 2]; NUM_POINTS]; subjects];
     let mut den = vec![[[0f64; 2]; NUM_POINTS]; subjects];
+    let keys: Vec<String> = holds
+        .iter()
+        .map(|v| format!("yaw = {}\npitch = {}\n", v[0], v[1]))
+        .collect();
     for (s, seed) in TRAINING_SEEDS.enumerate() {
-        let mut text = format!(
-            "name = \"depth{seed}\"\nduration_s = {:.2}\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 1.5\nyaw = 0.0\npitch = 0.0\n",
-            start(holds.len()) - 0.1
-        );
-        for (h, v) in holds.iter().enumerate() {
-            for at in [start(h), start(h) + 0.45] {
-                text += &format!("[[key]]\nt = {at:.2}\nyaw = {}\npitch = {}\n", v[0], v[1]);
-            }
-        }
-        let mut sim =
-            facecast_sim::simulator::Simulator::new(facecast_sim::script::Script::parse(&text).unwrap())
-                .unwrap();
+        let mut sim = holding(&format!("depth{seed}"), seed, "", &keys);
         let fps = sim.fps() as f32;
         let cfg = TrackerConfig {
             camera: Some(sim.camera().pinhole()),
@@ -280,9 +269,7 @@ fn patch_depth() {
         while let Some(f) = sim.next_frame() {
             k += 1;
             let out = tracker.track(&f.frame).unwrap();
-            let time = k as f32 / fps;
-            let held = (0..holds.len()).any(|h| time > start(h) + 0.05 && time < start(h) + 0.45);
-            let neutral = time > 0.9 && time < 1.5;
+            let (held, neutral) = hold_phase(k as f32 / fps, holds.len());
             let (Some(calib), Some(fit)) = (tracker.calibration(), tracker.last_fit()) else {
                 continue;
             };
@@ -345,4 +332,34 @@ fn patch_depth() {
         worst <= 0.002,
         "parallax::PATCH_DEPTH is up to {worst:.3} ipd off the training subjects' (printed above)"
     );
+}
+
+/// When hold `h` of [`holding`]'s script is reached, seconds: after the neutral frontal
+/// face the tracker calibrates on (to 1.5 s), a hold every 0.7 s.
+fn hold_start(h: usize) -> f32 {
+    1.75 + 0.7 * h as f32
+}
+
+/// A training subject (`seed`) whose head takes each of `holds` (a key's fields, such
+/// as `yaw = 25\npitch = 0\n`) by [`hold_start`] and keeps it 0.45 s, after a neutral
+/// frontal face (yaw and pitch 0, and `neutral`'s fields) to 1.5 s.
+fn holding(name: &str, seed: u64, neutral: &str, holds: &[String]) -> facecast_sim::simulator::Simulator {
+    let mut text = format!(
+        "name = \"{name}\"\nduration_s = {:.2}\nseed = {seed}\n\n[subject]\nseed = {seed}\n\n[[key]]\nt = 1.5\nyaw = 0.0\npitch = 0.0\n{neutral}",
+        hold_start(holds.len()) - 0.1
+    );
+    for (h, fields) in holds.iter().enumerate() {
+        for at in [hold_start(h), hold_start(h) + 0.45] {
+            text += &format!("[[key]]\nt = {at:.2}\n{fields}");
+        }
+    }
+    facecast_sim::simulator::Simulator::new(facecast_sim::script::Script::parse(&text).unwrap()).unwrap()
+}
+
+/// Whether the frame at `time` of [`holding`]'s script is settled in one of its `holds`
+/// holds (from 0.05 s after it is reached), and whether it is in the neutral face's
+/// last 0.6 s (the detection's bias, which no pose explains).
+fn hold_phase(time: f32, holds: usize) -> (bool, bool) {
+    let held = (0..holds).any(|h| time > hold_start(h) + 0.05 && time < hold_start(h) + 0.45);
+    (held, time > 0.9 && time < 1.5)
 }
