@@ -1334,11 +1334,10 @@ impl Tracker {
         face.features.retake_last(&self.pyr, &self.banks, &retake);
         let final_fit = face.fit;
         let gaze_deg = face.gaze;
-        // The points where they are, not where their patches' jets show them on a nodding
-        // head (as the pose was fitted to them); the tracks, the verification and the next
-        // frame's match keep the jets' places.
         // The brows' inner ends across the brow from their band beside them on a nodded
         // head, where their jets slide down the band's end (`features::brow_inner_ends_on_band`).
+        // This and the parallax below change the reported points only; the tracks, the
+        // verification and the next frame's match keep the jets' places.
         let calib = issued.as_ref().unwrap_or(&layout);
         let placed = features::brow_inner_ends_on_band(
             &self.pyr,
@@ -1349,6 +1348,8 @@ impl Tracker {
         );
         self.brow_inner_placed = placed;
         if self.cfg.patch_parallax {
+            // The points where they are, not where their patches' jets show them on a
+            // nodding head (as the pose was fitted to them).
             // A brow's inner end placed by its band is where it is, not where a patch's
             // jets show it: no patch parallax (chin up, the learned depths moved the
             // placed ends 3–5 px low, `head_motion`).

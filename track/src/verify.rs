@@ -22,7 +22,8 @@ pub struct VerifyConfig {
     /// the calibrated one under the current pose: the corners sit on the skull and a
     /// gaze or a lid does not move them, so an eye that narrows or widens by more has
     /// a corner on something else (`default`: the far eye's outer corner jet on the lit
-    /// sclera's tip, 5–8 px inside the corner, the eye 0.86–0.92 of its width). Checked once the subject is calibrated.
+    /// sclera's tip, 5–8 px inside the corner, the eye 0.86–0.92 of its width). Checked
+    /// once the subject is calibrated, within the tracker's `EYE_WIDTH_MAX_YAW_DEG`.
     pub max_eye_width_change: f32,
 }
 
@@ -49,8 +50,10 @@ fn region(i: usize) -> usize {
 /// Which points pass. `model` is the calibrated neutral face projected with the current
 /// pose, `last_offset` each point's deformation (`point − model`) in the last frame,
 /// `roll_deg` the head's roll (the relations are checked in the upright face frame).
-/// `calibrated` says whether `model` is the subject's own layout: the eyes' widths are
-/// checked against it only then (the generic layout's eyes are not the subject's).
+/// `eye_widths` says whether the eyes' widths are checked against `model`'s: only where
+/// it is the subject's own layout (the generic layout's eyes are not the subject's) and
+/// the head is turned little enough for a frontal calibration to give the far eye's
+/// width (the tracker's `EYE_WIDTH_MAX_YAW_DEG`).
 #[allow(clippy::too_many_arguments)]
 pub fn verify(
     points: &[Vec2; NUM_POINTS],
@@ -59,7 +62,7 @@ pub fn verify(
     last_offset: &[Vec2; NUM_POINTS],
     ipd_px: f32,
     roll_deg: f32,
-    calibrated: bool,
+    eye_widths: bool,
     cfg: &VerifyConfig,
 ) -> [bool; NUM_POINTS] {
     let ipd = ipd_px.max(1.0);
@@ -77,7 +80,7 @@ pub fn verify(
     // Each eye's width against the model's (which the pose foreshortens). A corner
     // that already failed is measured from where the model puts it; of two corners
     // that both passed, the one further from its model is wrong.
-    for (outer, inner) in [(6, 7), (9, 8)].into_iter().filter(|_| calibrated) {
+    for (outer, inner) in [(6, 7), (9, 8)].into_iter().filter(|_| eye_widths) {
         let at = |i: usize| if ok[i] { points[i] } else { model[i] };
         let expect = model[outer].distance(model[inner]);
         let width = at(outer).distance(at(inner));
