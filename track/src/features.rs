@@ -1382,6 +1382,14 @@ const SLIT_CORNER_WINDOW: f32 = 0.08;
 /// corner's prediction and its jet's measurement: further, the slit ran into a fold or
 /// stopped at a narrowing, and the jet's measurement stands.
 const SLIT_CORNER_STEP: f32 = 0.1;
+/// Farthest inside its jet's measurement (along the lips, inter-pupil distances) a
+/// slit's end is taken for a corner. A mouth opens in its middle first: a slightly open
+/// one's corners stay closed, and its opening ends inside them (`default`, frames
+/// 190–215, a 0.1–0.4 jaw opening at 20° of yaw: the far corner put 6–9 px inward, and
+/// the upper lip with it). What the slit corrects is a smile's corner, whose neutral jet
+/// stays behind, inward; so the end may move a corner outward, and inward only by
+/// about the jets' own noise.
+const SLIT_CORNER_INWARD: f32 = 0.03;
 /// Farthest a mouth point's jet measurement may be from its neutral place before it is
 /// taken for lost (see [`FeatureTracks::measure`]), inter-pupil distances.
 const MOUTH_REACH: f32 = 0.3;
@@ -1662,6 +1670,7 @@ impl FeatureTracks {
                     p.distance(predicted[i]) <= SLIT_CORNER_STEP * ipd
                         && p.distance(neutral[i]) <= MOUTH_REACH * ipd
                         && out[i].is_some_and(|m| m.pos.distance(p) <= SLIT_CORNER_STEP * ipd)
+                        && out[i].is_some_and(|m| (p - m.pos).dot(dir) >= -SLIT_CORNER_INWARD * ipd)
                 });
                 if let (Some(p), Some(m)) = (end, out[i].as_mut()) {
                     m.pos = p;

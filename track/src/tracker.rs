@@ -23,7 +23,7 @@
 
 use facecast_protocol::pose::rotation;
 use facecast_protocol::{Calibration, Epoch, FrameParams, GrayFrame, NUM_POINTS};
-use glam::{Mat2, Vec2};
+use glam::{Mat2, Vec2, Vec3};
 
 use crate::calibrate::{CalibConfig, Calibrated, Calibrator};
 use crate::error::TrackError;
@@ -865,9 +865,16 @@ impl Tracker {
         let bank = &self.banks;
         face.features.predict(dt, &head);
         let neutral = face.fit.project(&layout).map(|p| head.apply(p));
+        let mut neutral_jaw = neutral;
+        if self.calibrated.is_some() {
+            let last = face.features.positions();
+            for (i, p) in jaw_lower_lip(&face.fit, &layout, &neutral, &last) {
+                neutral_jaw[i] = head.apply(p);
+            }
+        }
         let meas = face
             .features
-            .measure(&self.pyr, bank, &neutral, &self.cfg.features);
+            .measure(&self.pyr, bank, &neutral_jaw, &self.cfg.features);
         let predicted = face.features.positions();
         let mut pts: [Vec2; NUM_POINTS] = std::array::from_fn(|i| meas[i].map_or(predicted[i], |m| m.pos));
         let mut sims: [f32; NUM_POINTS] = std::array::from_fn(|i| meas[i].map_or(1.0, |m| m.similarity));
@@ -1379,6 +1386,97 @@ impl Tracker {
             },
             status,
             calibration: issued,
+        }
+    }
+}
+
+/// How far back (towards the layout's `+z`) the lower lip goes for each unit it drops
+/// down the face as the jaw opens. The jaw turns about its joints, which lie behind the
+/// lips and above them, so the lower lip moves along a circle about them, down and back,
+/// by the joint's height over its depth behind the lips: 0.55 in the face model's jaw
+/// (`face::rig`, at a 63 mm inter-pupil distance 80 mm behind the mouth and 45 mm above
+/// it); in people the joints lie 75–90 mm behind the lips and 25–45 mm above them
+/// (0.3–0.6). On `default` (survey, camera known, contour mean) 0 → 1.54 px, 0.3 → 1.52,
+/// 0.55 → 1.50, 0.8 → 1.50 (with `expressions` 0.99 → 1.02), 1.2 → 1.53.
+pub const JAW_BACK_PER_DROP: f32 = 0.55;
+
+/// The lower lip's places (points 19–21) under `fit` with the jaw opened as far as
+/// `last` (the lips' last tracked places) shows against `neutral` (the calibrated layout
+/// under the fit): the lower lip pushed back by [`JAW_BACK_PER_DROP`] times its drop,
+/// and not moved down, so that only its place along the lips changes. A turned head
+/// moves a point along the lips by its depth; at the calibrated (closed) depth a 0.4
+/// opening's lower lip was put 5 px towards the far corner at 20° of yaw (`default`,
+/// frames 200–215; 2 px the other way at −10°, frames 120–149), where its place along
+/// the lips is the model's (the lips' edge shows none). A closed or closing mouth gives
+/// nothing.
+fn jaw_lower_lip(
+    fit: &PoseFit,
+    layout: &Calibration,
+    neutral: &[Vec2; NUM_POINTS],
+    last: &[Vec2; NUM_POINTS],
+) -> Vec<(usize, Vec2)> {
+    let eyes = (neutral[6] + neutral[7] + neutral[8] + neutral[9]) / 4.0;
+    let mouth = (neutral[14] + neutral[18]) / 2.0;
+    let down = (mouth - eyes).normalize_or_zero();
+    let drop = ((last[20] - neutral[20]).dot(down) / fit.scale.max(1e-6)).max(0.0);
+    if drop <= 0.0 {
+        return Vec::new();
+    }
+    [19usize, 20, 21]
+        .into_iter()
+        .map(|i| {
+            let x = Vec3::from(layout.points[i]) + Vec3::Z * JAW_BACK_PER_DROP * drop;
+            (i, fit.project_point(layout, x))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use facecast_protocol::Pose;
+
+    fn fit(yaw_deg: f32) -> PoseFit {
+        PoseFit {
+            pose: Pose::from_array([0.0, 0.0, yaw_deg]),
+            scale: 2.0,
+            center: Vec2::new(320.0, 240.0),
+            rms: 0.0,
+            camera: None,
+        }
+    }
+
+    #[test]
+    fn an_opened_jaw_moves_the_lower_lip_along_the_lips_only_on_a_turned_head() {
+        let layout = Calibration::generic();
+        let drop = 0.2 * layout.ipd;
+        for yaw in [0.0f32, 20.0, -20.0] {
+            let f = fit(yaw);
+            let neutral = f.project(&layout);
+            let down = ((neutral[14] + neutral[18]) / 2.0 - (neutral[6] + neutral[9]) / 2.0).normalize();
+            let mut last = neutral;
+            for i in 19..=21 {
+                last[i] += drop * f.scale * down;
+            }
+            let moved = jaw_lower_lip(&f, &layout, &neutral, &last);
+            assert_eq!(moved.len(), 3);
+            // Back by 0.55 of the drop: along the image's x by that times the yaw's sine,
+            // towards the near side (a point further back turns less towards the far
+            // one); not down the face.
+            let expect = JAW_BACK_PER_DROP * drop * f.scale * yaw.to_radians().sin();
+            for (i, p) in moved {
+                let d = p - neutral[i];
+                assert!(
+                    (d.x.abs() - expect.abs()).abs() < 0.02 * drop * f.scale,
+                    "{yaw}: {i} {d}"
+                );
+                assert!(d.y.abs() < 1e-3 * drop * f.scale, "{yaw}: {i} {d}");
+            }
+            // A closed mouth (or one closing tighter) keeps its calibrated depth.
+            let mut closed = neutral;
+            closed[20] -= 0.05 * layout.ipd * f.scale * down;
+            assert!(jaw_lower_lip(&f, &layout, &neutral, &closed).is_empty());
+            assert!(jaw_lower_lip(&f, &layout, &neutral, &neutral).is_empty());
         }
     }
 }
