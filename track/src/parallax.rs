@@ -42,8 +42,8 @@ use crate::pose::PoseFit;
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.110, // right brow outer
     0.015, // right brow middle
-    0.076, // right brow inner
-    0.161, // left brow inner
+    0.077, // right brow inner
+    0.159, // left brow inner
     0.015, // left brow middle
     0.138, // left brow outer
     0.046, // right eye outer
@@ -60,8 +60,8 @@ pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.049, // upper lip left
     0.058, // mouth left corner
     0.025, // lower lip left
-    0.019, // lower lip centre
-    0.035, // lower lip right
+    0.018, // lower lip centre
+    0.019, // lower lip right
 ];
 
 /// The fitted pitch's own error, degrees: only the pitch beyond it is corrected for.
