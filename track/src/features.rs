@@ -133,6 +133,45 @@ pub fn brow_fade_end(
         .then(|| outer + BROW_FADE_WEIGHT * along * dir)
 }
 
+/// Beyond this fitted yaw (degrees) the far brow's outer end is reported where the face
+/// model puts it ([`far_brow_end_to_model`]). From 7° on `default` lost 0.02 px of p95
+/// (its far end still lit enough at 7–10°); from 12° or 15° `head_motion` gained less
+/// (docs/tracker.md, "The far brow's outer end in the shade").
+pub const FAR_BROW_END_YAW_DEG: f32 = 10.0;
+
+/// The far brow's outer end of a head turned by `yaw_deg` beyond
+/// [`FAR_BROW_END_YAW_DEG`] put at the face model's place `model` for it (the calibrated
+/// layout under the frame's fit): the left brow's (point 5) at positive yaw, the right
+/// brow's (point 0) at negative. Returns, right and left brow, whether the end was so
+/// placed: such a point is the model's, not a patch's jets', and takes no patch-parallax
+/// correction ([`crate::parallax`]).
+///
+/// Why: once calibrated, a brow's outer end is placed along the brow by the face model
+/// already ([`FeatureTracks::measure`]) and only across it by its jet. On a turned head
+/// the far end lies where the temple turns away from the camera's light, in the shade at
+/// the face's outline: at 15–30° of yaw its band is 0–10 % as dark against the skin
+/// beside it as the near brow's (`head_motion`), and the jet, with nothing to read across,
+/// lands on the shade's faint structure 4.6–4.9 px above the end, where the model's place
+/// is 2–2.5 px off. Only the reported point moves (as the brows' inner ends' band): the
+/// tracks, the verification, the pose fit and the next frame's match keep the jet's place.
+/// With the camera known only: by weak perspective the fit's far side is itself off (its
+/// yaw 20–30 % high), and the model's place there cost `default`'s p95 3.78 → 3.82 px.
+pub fn far_brow_end_to_model(
+    points: &mut [Vec2; NUM_POINTS],
+    model: &[Vec2; NUM_POINTS],
+    yaw_deg: f32,
+) -> [bool; 2] {
+    let mut placed = [false; 2];
+    if !(yaw_deg.abs() > FAR_BROW_END_YAW_DEG) {
+        return placed;
+    }
+    let side = usize::from(yaw_deg > 0.0);
+    let o = BROW_ENDS[side].0;
+    points[o] = model[o];
+    placed[side] = true;
+    placed
+}
+
 /// How far across the brow (inter-pupil distances, either side) its band's middle is
 /// looked for: a band 5–11 mm thick with its ramps, from a start up to 4 px off
 /// (`brow_band` test on the training subjects: the same middle from every start).
@@ -1793,6 +1832,28 @@ impl FeatureTracks {
 mod tests {
     use super::*;
     use crate::pattern::{Pattern, render};
+
+    #[test]
+    fn the_far_brows_outer_end_goes_to_the_model_beyond_the_yaw_and_the_near_one_stays() {
+        let jets: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32, 50.0));
+        let model: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32 + 3.0, 45.0));
+        // Positive yaw turns the left side (point 5) away: only it moves.
+        let mut p = jets;
+        assert_eq!(far_brow_end_to_model(&mut p, &model, 20.0), [false, true]);
+        assert_eq!(p[5], model[5]);
+        assert!((0..NUM_POINTS).filter(|&i| i != 5).all(|i| p[i] == jets[i]));
+        // Negative yaw: the right brow's (point 0).
+        let mut p = jets;
+        assert_eq!(far_brow_end_to_model(&mut p, &model, -20.0), [true, false]);
+        assert_eq!(p[0], model[0]);
+        assert_eq!(p[5], jets[5]);
+        // Within the threshold, and for a yaw that is not a number, nothing moves.
+        for yaw in [0.9 * FAR_BROW_END_YAW_DEG, -0.9 * FAR_BROW_END_YAW_DEG, f32::NAN] {
+            let mut p = jets;
+            assert_eq!(far_brow_end_to_model(&mut p, &model, yaw), [false; 2]);
+            assert_eq!(p, jets);
+        }
+    }
 
     #[test]
     fn the_lit_face_along_the_lips_ends_where_the_shading_falls_below_the_fraction() {

@@ -1347,16 +1347,28 @@ impl Tracker {
             calib.ipd * final_fit.scale,
         );
         self.brow_inner_placed = placed;
+        // The far brow's outer end on a turned head, in the shade at the face's outline
+        // where its jet has nothing to read across: the face model's place, with the
+        // camera known (`features::far_brow_end_to_model`).
+        let far_brow = if self.calibrated.is_some() && self.cfg.camera.is_some() {
+            features::far_brow_end_to_model(&mut points, &final_fit.project(calib), final_fit.pose.yaw_deg)
+        } else {
+            [false; 2]
+        };
         if self.cfg.patch_parallax {
             // The points where they are, not where their patches' jets show them on a
             // nodding head (as the pose was fitted to them).
             // A brow's inner end placed by its band is where it is, not where a patch's
             // jets show it: no patch parallax (chin up, the learned depths moved the
-            // placed ends 3–5 px low, `head_motion`).
+            // placed ends 3–5 px low, `head_motion`); nor a far outer end at the model's
+            // place, which the fit to the corrected points put there.
             let mut depth = crate::parallax::PATCH_DEPTH;
-            for (side, &(_, inner)) in features::BROW_ENDS.iter().enumerate() {
+            for (side, &(outer, inner)) in features::BROW_ENDS.iter().enumerate() {
                 if placed[side] {
                     depth[inner] = 0.0;
+                }
+                if far_brow[side] {
+                    depth[outer] = 0.0;
                 }
             }
             crate::parallax::correct(&mut points, &final_fit, calib, &depth);
