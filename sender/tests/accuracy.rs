@@ -321,6 +321,9 @@ struct Bounds {
     /// The contour points' mean with the simulated camera known, where that run meets a
     /// bound the weak-perspective one does not yet (`head_motion`).
     contour_pinhole: Option<f32>,
+    /// The p95 of all points with the simulated camera known, where that run meets a
+    /// bound the weak-perspective one does not yet (`head_motion`).
+    p95_pinhole: Option<f32>,
     /// How many times the tracker must beat the do-nothing baseline on expression
     /// frames (scripts with expressions only).
     beat_baseline: f32,
@@ -345,6 +348,7 @@ const ISSUE: Bounds = Bounds {
     gaze: 3.0,
     gaze_pinhole: 3.0,
     contour_pinhole: None,
+    p95_pinhole: None,
     beat_baseline: 3.0,
     fixed_while_covered: None,
     false_faces: 0,
@@ -374,6 +378,13 @@ fn check(name: &str, b: Bounds) {
             mean(&pin.contour) <= c,
             "{name}, camera known: contour mean {:.2} > {c}",
             mean(&pin.contour)
+        );
+    }
+    if let Some(p) = b.p95_pinhole {
+        assert!(
+            p95(&pin.all) <= p,
+            "{name}, camera known: p95 {:.3} > {p}",
+            p95(&pin.all)
         );
     }
     let s = score(name, false);
@@ -690,6 +701,7 @@ fn head_motion() {
             p95: 4.9,
             pose: 3.5,
             contour_pinhole: Some(ISSUE.contour),
+            p95_pinhole: Some(ISSUE.p95),
             ..ISSUE
         },
     );

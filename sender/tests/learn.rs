@@ -285,9 +285,13 @@ fn patch_depth() {
             let across = up.perp();
             let d_axis = [d_up, d.dot(across)];
             // A brow's inner end its band placed is measured where it is, and takes no
-            // parallax correction: its depth is its jets' alone.
+            // parallax correction: its depth is its jets' alone; so is a far brow's outer
+            // end the face model placed.
             let placed = tracker.brow_inner_placed();
-            let by_band = |i: usize| (i == 2 && placed[0]) || (i == 3 && placed[1]);
+            let far = tracker.far_brow_placed();
+            let by_band = |i: usize| {
+                (i == 2 && placed[0]) || (i == 3 && placed[1]) || (i == 0 && far[0]) || (i == 5 && far[1])
+            };
             for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i) && !by_band(i))
             {
                 let r = Vec2::from(p.points[i]) - Vec2::from(tp[i]);

@@ -40,12 +40,12 @@ use crate::pose::PoseFit;
 /// subjects changes (the `patch_depth` test fails beyond 0.002 ipd): the eye's width
 /// check in [`crate::verify`] moved them by up to 0.028.
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
-    0.110, // right brow outer
+    0.088, // right brow outer
     0.015, // right brow middle
     0.076, // right brow inner
     0.161, // left brow inner
     0.015, // left brow middle
-    0.138, // left brow outer
+    0.130, // left brow outer
     0.046, // right eye outer
     0.072, // right eye inner
     0.073, // left eye inner

@@ -337,6 +337,9 @@ pub struct Tracker {
     /// Whether the last frame's brows' inner ends were placed by their band
     /// ([`features::brow_inner_ends_on_band`]), right and left.
     brow_inner_placed: [bool; 2],
+    /// Whether the last frame's reported far brow's outer end (right, left) was the face
+    /// model's place ([`features::far_brow_end_to_model`]).
+    far_brow_placed: [bool; 2],
 }
 
 impl Tracker {
@@ -359,6 +362,7 @@ impl Tracker {
             frames_without_pupils: 0,
             ever_pupils: false,
             brow_inner_placed: [false; 2],
+            far_brow_placed: [false; 2],
         }
     }
 
@@ -373,6 +377,15 @@ impl Tracker {
     /// depths are learned without those frames (the `learn` test).
     pub fn brow_inner_placed(&self) -> [bool; 2] {
         self.brow_inner_placed
+    }
+
+    /// Whether the last frame's reported brows' outer ends (right, left) were put at the
+    /// face model's place as the far side's of a turned head
+    /// ([`features::far_brow_end_to_model`]); such a point takes no patch-parallax
+    /// correction, so the patch depths are learned without those frames (the `learn`
+    /// test).
+    pub fn far_brow_placed(&self) -> [bool; 2] {
+        self.far_brow_placed
     }
 
     /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
@@ -726,6 +739,7 @@ impl Tracker {
 
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         self.brow_inner_placed = [false; 2];
+        self.far_brow_placed = [false; 2];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -1355,6 +1369,7 @@ impl Tracker {
         } else {
             [false; 2]
         };
+        self.far_brow_placed = far_brow;
         if self.cfg.patch_parallax {
             // The points where they are, not where their patches' jets show them on a
             // nodding head (as the pose was fitted to them).
