@@ -647,7 +647,11 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // With the camera known the contour points' mean, 1.34, meets the issue (1.68 before a
+    // With the camera known the p95, 2.991, meets the issue since the far brow's outer end
+    // of a head turned beyond 10° is reported at the face model's place
+    // (`features::far_brow_end_to_model`: its jet read the shade at the outline 4.6–4.9 px
+    // above the end), asserted; fixed 1.12 (1.14, 3.05 before; 440 scores above 3 px,
+    // 442 allowed). With the camera known the contour points' mean, 1.34, meets the issue (1.68 before a
     // closed mouth's corner was kept inside the lit face along the lips,
     // `features::face_edge_along`: at 23–30° of yaw the far corner's jets and the corners'
     // bunch went 8–32 px outward onto the cheek's fall into the outline), asserted; fixed
@@ -661,7 +665,9 @@ fn head_motion() {
     // less its patch's parallax under the pitch, `facecast_track::parallax`; 1.43, 4.29
     // before the far corner). By weak perspective the contour mean, 1.46, meets the issue
     // too since the patch depths were relearned on main with this session's branches
-    // merged, asserted. CURRENT by weak perspective: fixed 1.25, p95 3.70, pitch 1.80° (1.26,
+    // merged, asserted. CURRENT by weak perspective: fixed 1.24, contour 1.47, p95 3.72,
+    // pitch 1.75° with the brows' outer ends' patch depths relearned without the far end's
+    // model-placed frames (1.25, 1.46, 3.70, 1.80° before; 1.26,
     // 1.51, 3.82, 1.81°, gaze 2.29 on the `hm2` branch before the relearning; 1.29, 1.51,
     // 3.87 before the band-placed inner ends went without parallax; 1.28, 1.51 (1.513),
     // 3.90, 1.81°, 2.23 on the `brows` branch; 1.34, 1.50 (1.505), 4.14, 1.95°, 2.24

@@ -36,9 +36,12 @@ use crate::pose::PoseFit;
 /// their jets' alone: learned on the frames their band did not place them (a nodded
 /// head's inner end the band places, [`crate::features::brow_inner_ends_on_band`], is
 /// measured where it is and takes no parallax); their subjects' spread is the largest
-/// (sd 0.15 and 0.19). Relearned whenever what the tracker reports on the training
-/// subjects changes (the `patch_depth` test fails beyond 0.002 ipd): the eye's width
-/// check in [`crate::verify`] moved them by up to 0.028.
+/// (sd 0.15 and 0.19). The brows' outer ends' likewise leave out the frames where the
+/// far one was reported at the face model's place
+/// ([`crate::features::far_brow_end_to_model`]; 0.110 / 0.138 before). Relearned whenever
+/// what the tracker reports on the training subjects changes (the `patch_depth` test
+/// fails beyond 0.002 ipd): the eye's width check in [`crate::verify`] moved them by up
+/// to 0.028.
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.088, // right brow outer
     0.015, // right brow middle
