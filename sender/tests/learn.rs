@@ -236,24 +236,12 @@ fn patch_depth() {
     use facecast_protocol::NUM_POINTS;
     use facecast_track::{Tracker, TrackerConfig, parallax};
     use glam::Vec2;
-    let holds: [[f32; 2]; 8] = [
-        [25.0, 0.0],
-        [-25.0, 0.0],
-        [0.0, 20.0],
-        [0.0, -20.0],
-        [18.0, -12.0],
-        [-15.0, 12.0],
-        [12.0, 15.0],
-        [-12.0, -15.0],
-    ];
+    let holds = DEPTH_HOLDS;
     let subjects = TRAINING_SEEDS.count();
     // Per subject, point, and axis (along the face's vertical, across it): Σ r·d, Σ d².
     let mut num = vec![[[0f64; 2]; NUM_POINTS]; subjects];
     let mut den = vec![[[0f64; 2]; NUM_POINTS]; subjects];
-    let keys: Vec<String> = holds
-        .iter()
-        .map(|v| format!("yaw = {}\npitch = {}\n", v[0], v[1]))
-        .collect();
+    let keys = depth_holds();
     for (s, seed) in TRAINING_SEEDS.enumerate() {
         let mut sim = holding(&format!("depth{seed}"), seed, "", &keys);
         let fps = sim.fps() as f32;
@@ -334,6 +322,26 @@ fn patch_depth() {
     );
 }
 
+/// The head turns `patch_depth` holds, `[yaw, pitch]` degrees.
+const DEPTH_HOLDS: [[f32; 2]; 8] = [
+    [25.0, 0.0],
+    [-25.0, 0.0],
+    [0.0, 20.0],
+    [0.0, -20.0],
+    [18.0, -12.0],
+    [-15.0, 12.0],
+    [12.0, 15.0],
+    [-12.0, -15.0],
+];
+
+/// [`DEPTH_HOLDS`] as [`holding`]'s keys.
+fn depth_holds() -> Vec<String> {
+    DEPTH_HOLDS
+        .iter()
+        .map(|v| format!("yaw = {}\npitch = {}\n", v[0], v[1]))
+        .collect()
+}
+
 /// When hold `h` of [`holding`]'s script is reached, seconds: after the neutral frontal
 /// face the tracker calibrates on (to 1.5 s), a hold every 0.7 s.
 fn hold_start(h: usize) -> f32 {
@@ -362,4 +370,70 @@ fn holding(name: &str, seed: u64, neutral: &str, holds: &[String]) -> facecast_s
 fn hold_phase(time: f32, holds: usize) -> (bool, bool) {
     let held = (0..holds).any(|h| time > hold_start(h) + 0.05 && time < hold_start(h) + 0.45);
     (held, time > 0.9 && time < 1.5)
+}
+
+/// No training subject's mouth corner is reported valid while on something else: more
+/// than 0.2 of the inter-pupil distance off its truth (a corner on the lip's middle or
+/// the cheek, not one read short at the face's outline) for more than 5 frames running,
+/// once the subject is calibrated on its neutral face; both as shipped and as
+/// `patch_depth` runs the tracker (about 20 s). Such a corner's residuals went into
+/// `patch_depth`'s regression as if they were parallax (the sixth subject's left mouth
+/// corner, 30–50 px off through a −25° yaw hold its fit read at 22° of pitch, moved the
+/// table by up to 0.09 ipd); `verify::shifted_mouth_corner` refuses it. A subject
+/// calibrated later than its neutral face (its pupils unseen there) was calibrated on
+/// whatever face it then showed, and has no neutral layout to be verified against: it is
+/// left out, and printed.
+#[test]
+fn no_training_subject_keeps_a_lost_mouth_corner() {
+    use facecast_track::{Tracker, TrackerConfig};
+    use glam::Vec2;
+    let mut worst: Vec<(bool, u64, usize, usize)> = Vec::new();
+    // As shipped, and as `patch_depth` runs the tracker (its points' patches uncorrected).
+    for (patch_parallax, seed) in [true, false]
+        .into_iter()
+        .flat_map(|p| TRAINING_SEEDS.map(move |s| (p, s)))
+    {
+        let mut sim = holding(&format!("mouth{seed}"), seed, "", &depth_holds());
+        let fps = sim.fps() as f32;
+        let mut tracker = Tracker::new(TrackerConfig {
+            camera: Some(sim.camera().pinhole()),
+            patch_parallax,
+            ..TrackerConfig::default()
+        });
+        let (mut k, mut calibrated_at) = (0usize, None);
+        let mut run = [0usize; 2];
+        while let Some(f) = sim.next_frame() {
+            k += 1;
+            let out = tracker.track(&f.frame).unwrap();
+            if out.calibration.is_some() {
+                calibrated_at = Some(k as f32 / fps);
+            }
+            let (p, t) = (&out.params, &f.truth);
+            let (Some(tp), Some(tv)) = (t.points, t.valid) else {
+                continue;
+            };
+            let neutral = calibrated_at.is_some_and(|c| c < 1.5);
+            let ipd = Vec2::from(tp[10]).distance(Vec2::from(tp[11]));
+            for (c, &i) in [14usize, 18].iter().enumerate() {
+                let off = Vec2::from(p.points[i]).distance(Vec2::from(tp[i]));
+                if neutral && p.face && tv[i] && p.valid[i] && off > 0.2 * ipd {
+                    run[c] += 1;
+                    if run[c] > 5 {
+                        worst.push((patch_parallax, seed, i, k));
+                    }
+                } else {
+                    run[c] = 0;
+                }
+            }
+        }
+        if patch_parallax && !calibrated_at.is_some_and(|c| c < 1.5) {
+            eprintln!(
+                "training subject {seed}: calibrated at {calibrated_at:?} s, not on its neutral face; left out"
+            );
+        }
+    }
+    assert!(
+        worst.is_empty(),
+        "mouth corners valid and over 0.2 ipd off for more than 5 frames (patch parallax, seed, point, frame): {worst:?}"
+    );
 }

@@ -35,33 +35,37 @@ use crate::pose::PoseFit;
 /// which are measured from their own blob, not by jets. The brows' inner ends' are
 /// their jets' alone: learned on the frames their band did not place them (a nodded
 /// head's inner end the band places, [`crate::features::brow_inner_ends_on_band`], is
-/// measured where it is and takes no parallax); their subjects' spread is the largest
-/// (sd 0.15 and 0.19). Relearned whenever what the tracker reports on the training
-/// subjects changes (the `patch_depth` test fails beyond 0.002 ipd): the eye's width
-/// check in [`crate::verify`] moved them by up to 0.028.
+/// measured where it is and takes no parallax); their subjects' spread is among the
+/// largest (sd 0.06 and 0.08). Relearned whenever what the tracker reports on the
+/// training subjects changes (the `patch_depth` test fails beyond 0.002 ipd): the eye's
+/// width check in [`crate::verify`] moved them by up to 0.028; refusing a mouth corner
+/// that shifts the mouth aside ([`crate::verify::shifted_mouth_corner`]) by up to 0.091
+/// (the inner brows 0.077 / 0.159 → 0.020 / 0.070, the left nostril 0.082 → 0.043): one
+/// subject's face, lost through a −25° yaw hold its fit read at 22° of pitch, had
+/// entered the regression as parallax.
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
-    0.110, // right brow outer
-    0.015, // right brow middle
-    0.076, // right brow inner
-    0.161, // left brow inner
+    0.105, // right brow outer
+    0.010, // right brow middle
+    0.020, // right brow inner
+    0.070, // left brow inner
     0.015, // left brow middle
-    0.138, // left brow outer
-    0.046, // right eye outer
+    0.097, // left brow outer
+    0.049, // right eye outer
     0.072, // right eye inner
     0.073, // left eye inner
     0.045, // left eye outer
     0.000, // right pupil
     0.000, // left pupil
     0.032, // right nostril
-    0.082, // left nostril
-    0.043, // mouth right corner
-    0.042, // upper lip right
-    0.060, // upper lip centre
-    0.049, // upper lip left
-    0.058, // mouth left corner
-    0.025, // lower lip left
+    0.043, // left nostril
+    0.062, // mouth right corner
+    0.049, // upper lip right
+    0.064, // upper lip centre
+    0.053, // upper lip left
+    0.080, // mouth left corner
+    0.026, // lower lip left
     0.019, // lower lip centre
-    0.035, // lower lip right
+    0.036, // lower lip right
 ];
 
 /// The fitted pitch's own error, degrees: only the pitch beyond it is corrected for.

@@ -996,6 +996,23 @@ impl Tracker {
                 }
             }
         }
+        // A mouth corner refused for shifting the mouth aside had gone onto something
+        // else, and its held deformation is where it went: it is inferred where the other
+        // corner's deformation, mirrored, puts it (the lips' expressions are symmetric).
+        if let Some(c) = verify::shifted_mouth_corner(
+            &pts,
+            &model,
+            layout.ipd * fit.scale,
+            fit.pose.roll_deg,
+            &self.cfg.verify,
+        ) && !ok[c]
+        {
+            let other = if c == 14 { 18 } else { 14 };
+            // In the upright face frame: across the mouth mirrored, down the face as is.
+            let roll = fit.pose.roll_deg.to_radians();
+            let up = Vec2::from_angle(-roll).rotate(face.offsets[other]);
+            face.offsets[c] = Vec2::from_angle(roll).rotate(Vec2::new(-up.x, up.y));
+        }
         // A shut or covered eye changes its corners' patches beyond what a jet follows:
         // while the pupil is not seen, the eye's corners come from the face model.
         for (e, corners) in [(0, [6, 7]), (1, [8, 9])] {

@@ -25,6 +25,11 @@ pub struct VerifyConfig {
     /// sclera's tip, 5–8 px inside the corner, the eye 0.86–0.92 of its width). Checked
     /// once the subject is calibrated, within the tracker's `EYE_WIDTH_MAX_YAW_DEG`.
     pub max_eye_width_change: f32,
+    /// Largest sideways shift of the mouth (its corners' mean deformation along the
+    /// eye line) from the model's: the lips' expressions move the corners mirror-wise
+    /// (a smile or a stretch widens the mouth, a pucker narrows it), and a mouth shifted
+    /// aside by more has a corner on something else.
+    pub max_mouth_shift: f32,
 }
 
 impl Default for VerifyConfig {
@@ -34,6 +39,7 @@ impl Default for VerifyConfig {
             max_jump: 0.12,
             min_similarity: 0.55,
             max_eye_width_change: 0.08,
+            max_mouth_shift: 0.1,
         }
     }
 }
@@ -96,6 +102,12 @@ pub fn verify(
     // Upright face frame: u along the eye line, v down the face.
     let rot = Vec2::from_angle(-roll_deg.to_radians());
     let q: [Vec2; NUM_POINTS] = std::array::from_fn(|i| rot.rotate(points[i]));
+    if let Some(c) = shifted_mouth_corner(points, model, ipd, roll_deg, cfg)
+        && ok[14]
+        && ok[18]
+    {
+        ok[c] = false;
+    }
     let blame = |a: usize, b: usize, ok: &mut [bool; NUM_POINTS]| blame_far(a, b, &dev, ok);
     let left_of = [
         (6, 10),
@@ -138,6 +150,32 @@ pub fn verify(
         }
     }
     ok
+}
+
+/// The mouth corner (14 or 18) that shifts the mouth aside from `model` by more than
+/// [`VerifyConfig::max_mouth_shift`], if one does: the corners' mean deformation along
+/// the eye line (in the upright face frame of `roll_deg`) is the mouth's sideways shift,
+/// which the lips' symmetric expressions leave near zero, and of the two the corner
+/// deformed further in that direction is off. The model under the pose takes the turned
+/// head's foreshortening out, so the rule holds at any yaw the model does.
+pub fn shifted_mouth_corner(
+    points: &[Vec2; NUM_POINTS],
+    model: &[Vec2; NUM_POINTS],
+    ipd_px: f32,
+    roll_deg: f32,
+    cfg: &VerifyConfig,
+) -> Option<usize> {
+    let rot = Vec2::from_angle(-roll_deg.to_radians());
+    let side = |i: usize| rot.rotate(points[i] - model[i]).x / ipd_px.max(1.0);
+    let shift = (side(14) + side(18)) / 2.0;
+    if shift.abs() <= cfg.max_mouth_shift {
+        return None;
+    }
+    Some(if side(14) * shift.signum() >= side(18) * shift.signum() {
+        14
+    } else {
+        18
+    })
 }
 
 /// A relation between `a` and `b` fails: the point further from its model is wrong.
@@ -235,5 +273,40 @@ mod tests {
         let mut p = m;
         p[9].x -= 0.05 * width;
         assert!(verify(&p, &[0.9; NUM_POINTS], &m, &z, ipd, 0.0, true, &cfg)[9]);
+    }
+
+    #[test]
+    fn a_smile_passes_but_a_corner_on_the_lips_middle_fails() {
+        let m = face();
+        let ipd = m[10].distance(m[11]);
+        let cfg = VerifyConfig::default();
+        let sims = [0.9; NUM_POINTS];
+        // A wide smile: both corners 0.15 ipd outward and up (the mouth region allows it).
+        let mut p = m;
+        p[14] += Vec2::new(-0.15, -0.05) * ipd;
+        p[18] += Vec2::new(0.15, -0.05) * ipd;
+        let last: [Vec2; NUM_POINTS] = std::array::from_fn(|i| p[i] - m[i]);
+        assert_eq!(shifted_mouth_corner(&p, &m, ipd, 0.0, &cfg), None);
+        assert!(verify(&p, &sims, &m, &last, ipd, 0.0, true, &cfg)[14]);
+        // The right corner 0.3 ipd inward, onto the lips' middle, reached over frames (its
+        // last deformation as now): the mouth is shifted aside by 0.15 ipd, and that
+        // corner is blamed, not the other.
+        let mut p = m;
+        p[14].x += 0.3 * ipd;
+        let last: [Vec2; NUM_POINTS] = std::array::from_fn(|i| p[i] - m[i]);
+        assert_eq!(shifted_mouth_corner(&p, &m, ipd, 0.0, &cfg), Some(14));
+        let ok = verify(&p, &sims, &m, &last, ipd, 0.0, true, &cfg);
+        assert!(!ok[14] && ok[18]);
+        // The same face rolled by 20°: the shift is measured along the eye line.
+        let rot = Vec2::from_angle(20f32.to_radians());
+        let c = m[10];
+        let (rp, rm) = (p.map(|q| c + rot.rotate(q - c)), m.map(|q| c + rot.rotate(q - c)));
+        assert_eq!(shifted_mouth_corner(&rp, &rm, ipd, 20.0, &cfg), Some(14));
+        // The whole face moved aside is not a shifted mouth (the model moves with it).
+        let mut p = m;
+        p[18].x -= 0.3 * ipd;
+        assert_eq!(shifted_mouth_corner(&p, &m, ipd, 0.0, &cfg), Some(18));
+        let moved = m.map(|q| q + Vec2::new(0.4 * ipd, 0.0));
+        assert_eq!(shifted_mouth_corner(&moved, &moved, ipd, 0.0, &cfg), None);
     }
 }
