@@ -636,7 +636,9 @@ fn glasses() {
 
 #[test]
 fn head_motion() {
-    // With the camera known the contour points' mean, 1.34, meets the issue (1.68 before a
+    // With the camera known the contour points' mean, 1.32, meets the issue (1.34 before the
+    // patch depths were relearned without a training subject's face lost through a yaw hold,
+    // `verify::shifted_mouth_corner`: fixed 1.14 → 1.13, p95 3.05 → 2.99; 1.68 before a
     // closed mouth's corner was kept inside the lit face along the lips,
     // `features::face_edge_along`: at 23–30° of yaw the far corner's jets and the corners'
     // bunch went 8–32 px outward onto the cheek's fall into the outline), asserted; fixed
@@ -650,7 +652,11 @@ fn head_motion() {
     // less its patch's parallax under the pitch, `facecast_track::parallax`; 1.43, 4.29
     // before the far corner). By weak perspective the contour mean, 1.46, meets the issue
     // too since the patch depths were relearned on main with this session's branches
-    // merged, asserted. CURRENT by weak perspective: fixed 1.25, p95 3.70, pitch 1.80° (1.26,
+    // merged, asserted. CURRENT by weak perspective: fixed 1.23, contour 1.45, p95 3.65, pitch
+    // 2.40° (fixed 1.25, 1.46, 3.70, 1.80° before that relearning: the lost face's residuals
+    // had raised the brows' inner ends' depths, which held the weak-perspective fit's
+    // overshoot at −24° of pitch, nostrils hidden, to 4.7° instead of 7°; docs/tracker.md
+    // "The training subjects' lost faces"; 1.26,
     // 1.51, 3.82, 1.81°, gaze 2.29 on the `hm2` branch before the relearning; 1.29, 1.51,
     // 3.87 before the band-placed inner ends went without parallax; 1.28, 1.51 (1.513),
     // 3.90, 1.81°, 2.23 on the `brows` branch; 1.34, 1.50 (1.505), 4.14, 1.95°, 2.24
