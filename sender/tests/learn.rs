@@ -274,11 +274,17 @@ fn patch_depth() {
             let d_axis = [d_up, d.dot(across)];
             // A brow's inner end its band placed is measured where it is, and takes no
             // parallax correction: its depth is its jets' alone; so is a far brow's outer
-            // end the face model placed.
+            // end or a near eye's inner corner the face model placed.
             let placed = tracker.brow_inner_placed();
             let far = tracker.far_brow_placed();
+            let near = tracker.near_inner_placed();
             let by_band = |i: usize| {
-                (i == 2 && placed[0]) || (i == 3 && placed[1]) || (i == 0 && far[0]) || (i == 5 && far[1])
+                (i == 2 && placed[0])
+                    || (i == 3 && placed[1])
+                    || (i == 0 && far[0])
+                    || (i == 5 && far[1])
+                    || (i == 7 && near[0])
+                    || (i == 8 && near[1])
             };
             for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i) && !by_band(i))
             {

@@ -340,6 +340,9 @@ pub struct Tracker {
     /// Whether the last frame's reported far brow's outer end (right, left) was the face
     /// model's place ([`features::far_brow_end_to_model`]).
     far_brow_placed: [bool; 2],
+    /// Whether the last frame's reported near eye's inner corner (right, left eye) was the
+    /// face model's place ([`features::near_eye_inner_corner_to_model`]).
+    near_inner_placed: [bool; 2],
 }
 
 impl Tracker {
@@ -363,6 +366,7 @@ impl Tracker {
             ever_pupils: false,
             brow_inner_placed: [false; 2],
             far_brow_placed: [false; 2],
+            near_inner_placed: [false; 2],
         }
     }
 
@@ -386,6 +390,14 @@ impl Tracker {
     /// test).
     pub fn far_brow_placed(&self) -> [bool; 2] {
         self.far_brow_placed
+    }
+
+    /// Whether the last frame's reported eyes' inner corners (right eye 7, left eye 8) were
+    /// put at the face model's place as the near eye's of a turned head
+    /// ([`features::near_eye_inner_corner_to_model`]); such a point takes no patch-parallax
+    /// correction, so the patch depths are learned without those frames (the `learn` test).
+    pub fn near_inner_placed(&self) -> [bool; 2] {
+        self.near_inner_placed
     }
 
     /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
@@ -740,6 +752,7 @@ impl Tracker {
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         self.brow_inner_placed = [false; 2];
         self.far_brow_placed = [false; 2];
+        self.near_inner_placed = [false; 2];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -1394,6 +1407,19 @@ impl Tracker {
             [false; 2]
         };
         self.far_brow_placed = far_brow;
+        // The near eye's inner corner on a turned head, where the eye turned back to the
+        // camera puts the iris into it and its jet reads the lid above: the face model's
+        // place, with the camera known (`features::near_eye_inner_corner_to_model`).
+        let near_inner = if self.calibrated.is_some() && self.cfg.camera.is_some() {
+            features::near_eye_inner_corner_to_model(
+                &mut points,
+                &final_fit.project(calib),
+                final_fit.pose.yaw_deg,
+            )
+        } else {
+            [false; 2]
+        };
+        self.near_inner_placed = near_inner;
         if self.cfg.patch_parallax {
             // The points where they are, not where their patches' jets show them on a
             // nodding head (as the pose was fitted to them).
@@ -1408,6 +1434,9 @@ impl Tracker {
                 }
                 if far_brow[side] {
                     depth[outer] = 0.0;
+                }
+                if near_inner[side] {
+                    depth[[7, 8][side]] = 0.0;
                 }
             }
             crate::parallax::correct(&mut points, &final_fit, calib, &depth);
