@@ -53,8 +53,8 @@ pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.015, // left brow middle
     0.076, // left brow outer
     0.049, // right eye outer
-    0.072, // right eye inner
-    0.073, // left eye inner
+    0.081, // right eye inner
+    0.072, // left eye inner
     0.045, // left eye outer
     0.000, // right pupil
     0.000, // left pupil
