@@ -136,7 +136,7 @@ pub fn brow_fade_end(
 /// Beyond this fitted yaw (degrees) the far brow's outer end is reported where the face
 /// model puts it ([`far_brow_end_to_model`]). From 7° on `default` lost 0.02 px of p95
 /// (its far end still lit enough at 7–10°); from 12° or 15° `head_motion` gained less
-/// (docs/tracker.md, "The far brow's outer end in the shade").
+/// (docs/tracker.md, "The brows' outer ends on a turned head").
 pub const FAR_BROW_END_YAW_DEG: f32 = 10.0;
 
 /// The far brow's outer end of a head turned by `yaw_deg` beyond
