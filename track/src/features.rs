@@ -172,6 +172,49 @@ pub fn far_brow_end_to_model(
     placed
 }
 
+/// Beyond this fitted yaw (degrees) the far nostril is reported where the face model
+/// puts it ([`far_nostril_to_model`]). The survey barely moves between 4° and 10° (6° and
+/// below gained `default` 0.01 px more of the fixed mean than 10°; docs/tracker.md, "The
+/// far nostril behind the nose's side").
+pub const FAR_NOSTRIL_YAW_DEG: f32 = 6.0;
+
+/// The nostrils, right and left.
+pub const NOSTRILS: [usize; 2] = [12, 13];
+
+/// The far nostril of a head turned by `yaw_deg` beyond [`FAR_NOSTRIL_YAW_DEG`] put at
+/// the face model's place `model` for it (the calibrated layout under the frame's fit):
+/// the left nostril (point 13) at positive yaw, the right one (point 12) at negative.
+/// Returns, right and left, whether the nostril was so placed: such a point is the
+/// model's, not a patch's jets', and takes no patch-parallax correction
+/// ([`crate::parallax`]).
+///
+/// Why: a nostril's jet is learned on the frontal face, where its dark slit ends in
+/// bright cheek beside the nose's wing. On a turned head the far wing's side outline
+/// comes into view against the cheek and runs down onto the slit, hiding its outer end:
+/// the image then shows a dark line that bends into the slit, and the jet takes that
+/// knee for the slit's end, 3–4 px before the true point along the slit (`default`, yaw
+/// −10…−22°: the right nostril 3.9 px off on average, 4–5 px at −17…−22°, reported
+/// valid; the near nostril 0.6 px). The model's place is 0.7–2.9 px off there (1.6 px
+/// on average), the fit's own error. Only the reported point moves (as for the far
+/// brow's end): the tracks, the verification, the pose fit and the next frame's match
+/// keep the jet's place; taking the far nostril out of the fit instead (its weight 0 or
+/// 0.3) cost `default` 0.17° of yaw rms and 0.1 px of p95.
+pub fn far_nostril_to_model(
+    points: &mut [Vec2; NUM_POINTS],
+    model: &[Vec2; NUM_POINTS],
+    yaw_deg: f32,
+) -> [bool; 2] {
+    let mut placed = [false; 2];
+    if !(yaw_deg.abs() > FAR_NOSTRIL_YAW_DEG) {
+        return placed;
+    }
+    let side = usize::from(yaw_deg > 0.0);
+    let o = NOSTRILS[side];
+    points[o] = model[o];
+    placed[side] = true;
+    placed
+}
+
 /// How far across the brow (inter-pupil distances, either side) its band's middle is
 /// looked for: a band 5–11 mm thick with its ramps, from a start up to 4 px off
 /// (`brow_band` test on the training subjects: the same middle from every start).
@@ -1860,6 +1903,28 @@ mod tests {
         for yaw in [0.9 * FAR_BROW_END_YAW_DEG, -0.9 * FAR_BROW_END_YAW_DEG, f32::NAN] {
             let mut p = jets;
             assert_eq!(far_brow_end_to_model(&mut p, &model, yaw), [false; 2]);
+            assert_eq!(p, jets);
+        }
+    }
+
+    #[test]
+    fn the_far_nostril_goes_to_the_model_beyond_the_yaw_and_the_near_one_stays() {
+        let jets: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32, 50.0));
+        let model: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32 + 3.0, 45.0));
+        // Positive yaw turns the left side (point 13) away: only it moves.
+        let mut p = jets;
+        assert_eq!(far_nostril_to_model(&mut p, &model, 15.0), [false, true]);
+        assert_eq!(p[13], model[13]);
+        assert!((0..NUM_POINTS).filter(|&i| i != 13).all(|i| p[i] == jets[i]));
+        // Negative yaw: the right nostril (point 12).
+        let mut p = jets;
+        assert_eq!(far_nostril_to_model(&mut p, &model, -15.0), [true, false]);
+        assert_eq!(p[12], model[12]);
+        assert!((0..NUM_POINTS).filter(|&i| i != 12).all(|i| p[i] == jets[i]));
+        // Within the threshold, and for a yaw that is not a number, nothing moves.
+        for yaw in [0.9 * FAR_NOSTRIL_YAW_DEG, -0.9 * FAR_NOSTRIL_YAW_DEG, f32::NAN] {
+            let mut p = jets;
+            assert_eq!(far_nostril_to_model(&mut p, &model, yaw), [false; 2]);
             assert_eq!(p, jets);
         }
     }

@@ -1377,13 +1377,21 @@ impl Tracker {
             [false; 2]
         };
         self.far_brow_placed = far_brow;
+        // The far nostril on a turned head, whose slit's outer end the nose's side hides
+        // and whose jet lands on the knee where that outline meets the slit: the face
+        // model's place, in both camera modes (`features::far_nostril_to_model`).
+        let far_nostril = if self.calibrated.is_some() {
+            features::far_nostril_to_model(&mut points, &final_fit.project(calib), final_fit.pose.yaw_deg)
+        } else {
+            [false; 2]
+        };
         if self.cfg.patch_parallax {
             // The points where they are, not where their patches' jets show them on a
             // nodding head (as the pose was fitted to them).
             // A brow's inner end placed by its band is where it is, not where a patch's
             // jets show it: no patch parallax (chin up, the learned depths moved the
             // placed ends 3–5 px low, `head_motion`); nor a far outer end at the model's
-            // place, which the fit to the corrected points put there.
+            // place, which the fit to the corrected points put there, nor a far nostril.
             let mut depth = crate::parallax::PATCH_DEPTH;
             for (side, &(outer, inner)) in features::BROW_ENDS.iter().enumerate() {
                 if placed[side] {
@@ -1391,6 +1399,9 @@ impl Tracker {
                 }
                 if far_brow[side] {
                     depth[outer] = 0.0;
+                }
+                if far_nostril[side] {
+                    depth[features::NOSTRILS[side]] = 0.0;
                 }
             }
             crate::parallax::correct(&mut points, &final_fit, calib, &depth);
