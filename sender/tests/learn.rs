@@ -286,11 +286,17 @@ fn patch_depth() {
             let d_axis = [d_up, d.dot(across)];
             // A brow's inner end its band placed is measured where it is, and takes no
             // parallax correction: its depth is its jets' alone; so is a far brow's outer
-            // end the face model placed.
+            // end or far nostril the face model placed.
             let placed = tracker.brow_inner_placed();
             let far = tracker.far_brow_placed();
+            let far_nostril = tracker.far_nostril_placed();
             let by_band = |i: usize| {
-                (i == 2 && placed[0]) || (i == 3 && placed[1]) || (i == 0 && far[0]) || (i == 5 && far[1])
+                (i == 2 && placed[0])
+                    || (i == 3 && placed[1])
+                    || (i == 0 && far[0])
+                    || (i == 5 && far[1])
+                    || (i == 12 && far_nostril[0])
+                    || (i == 13 && far_nostril[1])
             };
             for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i) && !by_band(i))
             {

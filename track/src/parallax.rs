@@ -55,8 +55,8 @@ pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.045, // left eye outer
     0.000, // right pupil
     0.000, // left pupil
-    0.032, // right nostril
-    0.082, // left nostril
+    0.021, // right nostril
+    0.087, // left nostril
     0.043, // mouth right corner
     0.042, // upper lip right
     0.060, // upper lip centre

@@ -340,6 +340,9 @@ pub struct Tracker {
     /// Whether the last frame's reported far brow's outer end (right, left) was the face
     /// model's place ([`features::far_brow_end_to_model`]).
     far_brow_placed: [bool; 2],
+    /// Whether the last frame's reported far nostril (right, left) was the face model's
+    /// place ([`features::far_nostril_to_model`]).
+    far_nostril_placed: [bool; 2],
 }
 
 impl Tracker {
@@ -363,6 +366,7 @@ impl Tracker {
             ever_pupils: false,
             brow_inner_placed: [false; 2],
             far_brow_placed: [false; 2],
+            far_nostril_placed: [false; 2],
         }
     }
 
@@ -386,6 +390,14 @@ impl Tracker {
     /// test).
     pub fn far_brow_placed(&self) -> [bool; 2] {
         self.far_brow_placed
+    }
+
+    /// Whether the last frame's reported nostrils (right, left) were put at the face
+    /// model's place as the far one of a turned head ([`features::far_nostril_to_model`]);
+    /// such a point takes no patch-parallax correction, so the patch depths are learned
+    /// without those frames (the `learn` test).
+    pub fn far_nostril_placed(&self) -> [bool; 2] {
+        self.far_nostril_placed
     }
 
     /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
@@ -740,6 +752,7 @@ impl Tracker {
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         self.brow_inner_placed = [false; 2];
         self.far_brow_placed = [false; 2];
+        self.far_nostril_placed = [false; 2];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -1385,6 +1398,7 @@ impl Tracker {
         } else {
             [false; 2]
         };
+        self.far_nostril_placed = far_nostril;
         if self.cfg.patch_parallax {
             // The points where they are, not where their patches' jets show them on a
             // nodding head (as the pose was fitted to them).
