@@ -531,7 +531,10 @@ fn default_performance() {
     // glints corrected the fitted eyeball's place under a turned head, `crate::glint`,
     // docs/tracker.md "Gaze from the corneal glint"; 2.77 / 2.50 before a recovery that
     // moves a point away from its neutral place was refused).
-    // CURRENT (14 Dec 05:50, branch `slit`): fixed 1.17, contour 1.63, p95 3.65 (1.08, 1.50,
+    // CURRENT (14 Dec 06:15, branch `nostril`): fixed 1.14, contour 1.63, p95 3.60 (1.04,
+    // 1.50, 3.10 through the pinhole) since the far nostril of a head turned beyond 6° is
+    // reported at the face model's place (docs/tracker.md "The far nostril behind the
+    // nose's side"); bounds unchanged. Before (14 Dec 05:50, branch `slit`): fixed 1.17, contour 1.63, p95 3.65 (1.08, 1.50,
     // 3.17 through the pinhole) since a partly open mouth's corners stay off its opening's
     // ends inside them and the lower lip goes back as the jaw drops it (docs/tracker.md "A
     // slightly open mouth"); bounds unchanged. Before (14 Dec 03:20, branch `eyes`): fixed 1.20, contour 1.69, p95 3.80,

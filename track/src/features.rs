@@ -174,8 +174,9 @@ pub fn far_brow_end_to_model(
 
 /// Beyond this fitted yaw (degrees) the far nostril is reported where the face model
 /// puts it ([`far_nostril_to_model`]). The survey barely moves between 4° and 10° (6° and
-/// below gained `default` 0.01 px more of the fixed mean than 10°; docs/tracker.md, "The
-/// far nostril behind the nose's side").
+/// below gained `default` 0.01 px more of the fixed mean than 8–10°, 4° two other scripts
+/// 0.01 px more, within noise; from 13° on `default` and `glasses` gained less;
+/// docs/tracker.md, "The far nostril behind the nose's side").
 pub const FAR_NOSTRIL_YAW_DEG: f32 = 6.0;
 
 /// The nostrils, right and left.
@@ -194,11 +195,11 @@ pub const NOSTRILS: [usize; 2] = [12, 13];
 /// the image then shows a dark line that bends into the slit, and the jet takes that
 /// knee for the slit's end, 3–4 px before the true point along the slit (`default`, yaw
 /// −10…−22°: the right nostril 3.9 px off on average, 4–5 px at −17…−22°, reported
-/// valid; the near nostril 0.6 px). The model's place is 0.7–2.9 px off there (1.6 px
-/// on average), the fit's own error. Only the reported point moves (as for the far
+/// valid; the near nostril 0.6 px). The model's place is 0.7–2.9 px off there, the
+/// calibration's and the fit's own error (beyond 6°: 3.11 → 1.40 px on average). Only the reported point moves (as for the far
 /// brow's end): the tracks, the verification, the pose fit and the next frame's match
 /// keep the jet's place; taking the far nostril out of the fit instead (its weight 0 or
-/// 0.3) cost `default` 0.17° of yaw rms and 0.1 px of p95.
+/// 0.3) cost `default` 0.13–0.17° of yaw rms and 0.1 px of p95.
 pub fn far_nostril_to_model(
     points: &mut [Vec2; NUM_POINTS],
     model: &[Vec2; NUM_POINTS],

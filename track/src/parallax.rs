@@ -38,7 +38,9 @@ use crate::pose::PoseFit;
 /// measured where it is and takes no parallax); their subjects' spread is the largest
 /// (sd 0.15 and 0.19). The brows' outer ends' likewise leave out the frames where the
 /// far one was reported at the face model's place
-/// ([`crate::features::far_brow_end_to_model`]; 0.110 / 0.138 before). Relearned whenever
+/// ([`crate::features::far_brow_end_to_model`]; 0.110 / 0.138 before), and the nostrils'
+/// the frames where the far one was ([`crate::features::far_nostril_to_model`]; 0.032 /
+/// 0.082 before). Relearned whenever
 /// what the tracker reports on the training subjects changes (the `patch_depth` test
 /// fails beyond 0.002 ipd): the eye's width check in [`crate::verify`] moved them by up
 /// to 0.028.
