@@ -340,6 +340,9 @@ pub struct Tracker {
     /// Whether the last frame's reported far brow's outer end (right, left) was the face
     /// model's place ([`features::far_brow_end_to_model`]).
     far_brow_placed: [bool; 2],
+    /// Whether the last frame's reported far nostril (right, left) was the face model's
+    /// place ([`features::far_nostril_to_model`]).
+    far_nostril_placed: [bool; 2],
 }
 
 impl Tracker {
@@ -363,6 +366,7 @@ impl Tracker {
             ever_pupils: false,
             brow_inner_placed: [false; 2],
             far_brow_placed: [false; 2],
+            far_nostril_placed: [false; 2],
         }
     }
 
@@ -386,6 +390,14 @@ impl Tracker {
     /// test).
     pub fn far_brow_placed(&self) -> [bool; 2] {
         self.far_brow_placed
+    }
+
+    /// Whether the last frame's reported nostrils (right, left) were put at the face
+    /// model's place as the far one of a turned head ([`features::far_nostril_to_model`]);
+    /// such a point takes no patch-parallax correction, so the patch depths are learned
+    /// without those frames (the `learn` test).
+    pub fn far_nostril_placed(&self) -> [bool; 2] {
+        self.far_nostril_placed
     }
 
     /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
@@ -740,6 +752,7 @@ impl Tracker {
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         self.brow_inner_placed = [false; 2];
         self.far_brow_placed = [false; 2];
+        self.far_nostril_placed = [false; 2];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -1394,13 +1407,22 @@ impl Tracker {
             [false; 2]
         };
         self.far_brow_placed = far_brow;
+        // The far nostril on a turned head, whose slit's outer end the nose's side hides
+        // and whose jet lands on the knee where that outline meets the slit: the face
+        // model's place, in both camera modes (`features::far_nostril_to_model`).
+        let far_nostril = if self.calibrated.is_some() {
+            features::far_nostril_to_model(&mut points, &final_fit.project(calib), final_fit.pose.yaw_deg)
+        } else {
+            [false; 2]
+        };
+        self.far_nostril_placed = far_nostril;
         if self.cfg.patch_parallax {
             // The points where they are, not where their patches' jets show them on a
             // nodding head (as the pose was fitted to them).
             // A brow's inner end placed by its band is where it is, not where a patch's
             // jets show it: no patch parallax (chin up, the learned depths moved the
             // placed ends 3–5 px low, `head_motion`); nor a far outer end at the model's
-            // place, which the fit to the corrected points put there.
+            // place, which the fit to the corrected points put there, nor a far nostril.
             let mut depth = crate::parallax::PATCH_DEPTH;
             for (side, &(outer, inner)) in features::BROW_ENDS.iter().enumerate() {
                 if placed[side] {
@@ -1408,6 +1430,9 @@ impl Tracker {
                 }
                 if far_brow[side] {
                     depth[outer] = 0.0;
+                }
+                if far_nostril[side] {
+                    depth[features::NOSTRILS[side]] = 0.0;
                 }
             }
             crate::parallax::correct(&mut points, &final_fit, calib, &depth);
