@@ -656,7 +656,7 @@ fn head_motion() {
     // With the camera known (14 Dec 06:10, `slit`, `hmbrow` and `far9b` merged, the patch
     // depths relearned): fixed 1.12, contour 1.32, p95 2.97. The p95 meets the issue since
     // the far brow's outer end of a head turned beyond 10° is reported at the face model's
-    // place (`features::far_brow_end_to_model`: its jet read the shade at the outline
+    // place (`features::FAR_BROW_END_YAW_DEG`: its jet read the shade at the outline
     // 4.6–4.9 px above the end; 3.05 before), asserted. The contour mean meets it (1.34
     // before the patch depths were relearned without a training subject's face lost
     // through a yaw hold, `verify::shifted_mouth_corner`; 1.68 before a

@@ -133,18 +133,8 @@ pub fn brow_fade_end(
         .then(|| outer + BROW_FADE_WEIGHT * along * dir)
 }
 
-/// Beyond this fitted yaw (degrees) the far brow's outer end is reported where the face
-/// model puts it ([`far_brow_end_to_model`]). From 7° on `default` lost 0.02 px of p95
-/// (its far end still lit enough at 7–10°); from 12° or 15° `head_motion` gained less
-/// (docs/tracker.md, "The brows' outer ends on a turned head").
-pub const FAR_BROW_END_YAW_DEG: f32 = 10.0;
-
-/// The far brow's outer end of a head turned by `yaw_deg` beyond
-/// [`FAR_BROW_END_YAW_DEG`] put at the face model's place `model` for it (the calibrated
-/// layout under the frame's fit): the left brow's (point 5) at positive yaw, the right
-/// brow's (point 0) at negative. Returns, right and left brow, whether the end was so
-/// placed: such a point is the model's, not a patch's jets', and takes no patch-parallax
-/// correction ([`crate::parallax`]).
+/// Beyond this fitted yaw (degrees) the far brow's outer end (point 5 at positive yaw,
+/// 0 at negative) is reported where the face model puts it ([`far_point_to_model`]).
 ///
 /// Why: once calibrated, a brow's outer end is placed along the brow by the face model
 /// already ([`FeatureTracks::measure`]) and only across it by its jet. On a turned head
@@ -152,42 +142,45 @@ pub const FAR_BROW_END_YAW_DEG: f32 = 10.0;
 /// the face's outline: at 15–30° of yaw its band is 0–10 % as dark against the skin
 /// beside it as the near brow's (`head_motion`), and the jet, with nothing to read across,
 /// lands on the shade's faint structure 4.6–4.9 px above the end, where the model's place
-/// is 2–2.5 px off. Only the reported point moves (as the brows' inner ends' band): the
-/// tracks, the verification, the pose fit and the next frame's match keep the jet's place.
-/// With the camera known only: by weak perspective the fit's far side is itself off (its
-/// yaw 20–30 % high), and the model's place there cost `default`'s p95 3.78 → 3.82 px.
-pub fn far_brow_end_to_model(
+/// is 2–2.5 px off. With the camera known only: by weak perspective the fit's far side is
+/// itself off (its yaw 20–30 % high), and the model's place there cost `default`'s p95
+/// 3.78 → 3.82 px. From 7° on `default` lost 0.02 px of p95 (its far end still lit
+/// enough at 7–10°); from 12° or 15° `head_motion` gained less (docs/tracker.md, "The
+/// brows' outer ends on a turned head").
+pub const FAR_BROW_END_YAW_DEG: f32 = 10.0;
+
+/// The brows' outer ends, right and left.
+pub const BROW_OUTER: [usize; 2] = [BROW_ENDS[0].0, BROW_ENDS[1].0];
+
+/// The far one of a pair of points (`pair`: the right's, the left's) on a head turned by
+/// `yaw_deg` beyond `beyond_deg`, put at the face model's place `model` for it (the
+/// calibrated layout under the frame's fit): the left one at positive yaw (the left side
+/// turns away), the right one at negative. Returns, right and left, whether the point
+/// was so placed: such a point is the model's, not a patch's jets', and takes no
+/// patch-parallax correction ([`crate::parallax`]). Only the reported point moves (as
+/// the brows' inner ends' band): the tracks, the verification, the pose fit and the
+/// next frame's match keep the jet's place. For a far side the jets cannot read (see
+/// [`FAR_BROW_END_YAW_DEG`], [`FAR_NOSTRIL_YAW_DEG`]).
+pub fn far_point_to_model(
     points: &mut [Vec2; NUM_POINTS],
     model: &[Vec2; NUM_POINTS],
     yaw_deg: f32,
+    beyond_deg: f32,
+    pair: [usize; 2],
 ) -> [bool; 2] {
     let mut placed = [false; 2];
-    if !(yaw_deg.abs() > FAR_BROW_END_YAW_DEG) {
+    if !(yaw_deg.abs() > beyond_deg) {
         return placed;
     }
     let side = usize::from(yaw_deg > 0.0);
-    let o = BROW_ENDS[side].0;
-    points[o] = model[o];
+    points[pair[side]] = model[pair[side]];
     placed[side] = true;
     placed
 }
 
-/// Beyond this fitted yaw (degrees) the far nostril is reported where the face model
-/// puts it ([`far_nostril_to_model`]). The survey barely moves between 4° and 10° (6° and
-/// below gained `default` 0.01 px more of the fixed mean than 8–10°, 4° two other scripts
-/// 0.01 px more, within noise; from 13° on `default` and `glasses` gained less;
-/// docs/tracker.md, "The far nostril behind the nose's side").
-pub const FAR_NOSTRIL_YAW_DEG: f32 = 6.0;
-
-/// The nostrils, right and left.
-pub const NOSTRILS: [usize; 2] = [12, 13];
-
-/// The far nostril of a head turned by `yaw_deg` beyond [`FAR_NOSTRIL_YAW_DEG`] put at
-/// the face model's place `model` for it (the calibrated layout under the frame's fit):
-/// the left nostril (point 13) at positive yaw, the right one (point 12) at negative.
-/// Returns, right and left, whether the nostril was so placed: such a point is the
-/// model's, not a patch's jets', and takes no patch-parallax correction
-/// ([`crate::parallax`]).
+/// Beyond this fitted yaw (degrees) the far nostril (point 13 at positive yaw, 12 at
+/// negative) is reported where the face model puts it ([`far_point_to_model`]), in both
+/// camera modes.
 ///
 /// Why: a nostril's jet is learned on the frontal face, where its dark slit ends in
 /// bright cheek beside the nose's wing. On a turned head the far wing's side outline
@@ -196,25 +189,16 @@ pub const NOSTRILS: [usize; 2] = [12, 13];
 /// knee for the slit's end, 3–4 px before the true point along the slit (`default`, yaw
 /// −10…−22°: the right nostril 3.9 px off on average, 4–5 px at −17…−22°, reported
 /// valid; the near nostril 0.6 px). The model's place is 0.7–2.9 px off there, the
-/// calibration's and the fit's own error (beyond 6°: 3.11 → 1.40 px on average). Only the reported point moves (as for the far
-/// brow's end): the tracks, the verification, the pose fit and the next frame's match
-/// keep the jet's place; taking the far nostril out of the fit instead (its weight 0 or
-/// 0.3) cost `default` 0.13–0.17° of yaw rms and 0.1 px of p95.
-pub fn far_nostril_to_model(
-    points: &mut [Vec2; NUM_POINTS],
-    model: &[Vec2; NUM_POINTS],
-    yaw_deg: f32,
-) -> [bool; 2] {
-    let mut placed = [false; 2];
-    if !(yaw_deg.abs() > FAR_NOSTRIL_YAW_DEG) {
-        return placed;
-    }
-    let side = usize::from(yaw_deg > 0.0);
-    let o = NOSTRILS[side];
-    points[o] = model[o];
-    placed[side] = true;
-    placed
-}
+/// calibration's and the fit's own error (beyond 6°: 3.11 → 1.40 px on average). Taking
+/// the far nostril out of the fit instead (its weight 0 or 0.3) cost `default` 0.13–0.17°
+/// of yaw rms and 0.1 px of p95. The survey barely moves between 4° and 10° (6° and
+/// below gained `default` 0.01 px more of the fixed mean than 8–10°, 4° two other
+/// scripts 0.01 px more, within noise; from 13° on `default` and `glasses` gained less;
+/// docs/tracker.md, "The far nostril behind the nose's side").
+pub const FAR_NOSTRIL_YAW_DEG: f32 = 6.0;
+
+/// The nostrils, right and left.
+pub const NOSTRILS: [usize; 2] = [12, 13];
 
 /// How far across the brow (inter-pupil distances, either side) its band's middle is
 /// looked for: a band 5–11 mm thick with its ramps, from a start up to 4 px off
@@ -1887,46 +1871,33 @@ mod tests {
     use crate::pattern::{Pattern, render};
 
     #[test]
-    fn the_far_brows_outer_end_goes_to_the_model_beyond_the_yaw_and_the_near_one_stays() {
+    fn the_far_point_goes_to_the_model_beyond_the_yaw_and_the_near_one_stays() {
         let jets: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32, 50.0));
         let model: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32 + 3.0, 45.0));
-        // Positive yaw turns the left side (point 5) away: only it moves.
-        let mut p = jets;
-        assert_eq!(far_brow_end_to_model(&mut p, &model, 20.0), [false, true]);
-        assert_eq!(p[5], model[5]);
-        assert!((0..NUM_POINTS).filter(|&i| i != 5).all(|i| p[i] == jets[i]));
-        // Negative yaw: the right brow's (point 0).
-        let mut p = jets;
-        assert_eq!(far_brow_end_to_model(&mut p, &model, -20.0), [true, false]);
-        assert_eq!(p[0], model[0]);
-        assert_eq!(p[5], jets[5]);
-        // Within the threshold, and for a yaw that is not a number, nothing moves.
-        for yaw in [0.9 * FAR_BROW_END_YAW_DEG, -0.9 * FAR_BROW_END_YAW_DEG, f32::NAN] {
-            let mut p = jets;
-            assert_eq!(far_brow_end_to_model(&mut p, &model, yaw), [false; 2]);
-            assert_eq!(p, jets);
-        }
-    }
-
-    #[test]
-    fn the_far_nostril_goes_to_the_model_beyond_the_yaw_and_the_near_one_stays() {
-        let jets: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32, 50.0));
-        let model: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32 + 3.0, 45.0));
-        // Positive yaw turns the left side (point 13) away: only it moves.
-        let mut p = jets;
-        assert_eq!(far_nostril_to_model(&mut p, &model, 15.0), [false, true]);
-        assert_eq!(p[13], model[13]);
-        assert!((0..NUM_POINTS).filter(|&i| i != 13).all(|i| p[i] == jets[i]));
-        // Negative yaw: the right nostril (point 12).
-        let mut p = jets;
-        assert_eq!(far_nostril_to_model(&mut p, &model, -15.0), [true, false]);
-        assert_eq!(p[12], model[12]);
-        assert!((0..NUM_POINTS).filter(|&i| i != 12).all(|i| p[i] == jets[i]));
-        // Within the threshold, and for a yaw that is not a number, nothing moves.
-        for yaw in [0.9 * FAR_NOSTRIL_YAW_DEG, -0.9 * FAR_NOSTRIL_YAW_DEG, f32::NAN] {
-            let mut p = jets;
-            assert_eq!(far_nostril_to_model(&mut p, &model, yaw), [false; 2]);
-            assert_eq!(p, jets);
+        for (beyond, pair) in [
+            (FAR_BROW_END_YAW_DEG, BROW_OUTER),
+            (FAR_NOSTRIL_YAW_DEG, NOSTRILS),
+        ] {
+            // Positive yaw turns the left side away: only its point moves; negative yaw,
+            // the right side's.
+            for (yaw, side) in [(1.5 * beyond, 1), (-1.5 * beyond, 0)] {
+                let mut p = jets;
+                let mut expect = [false; 2];
+                expect[side] = true;
+                assert_eq!(far_point_to_model(&mut p, &model, yaw, beyond, pair), expect);
+                assert_eq!(p[pair[side]], model[pair[side]]);
+                assert!(
+                    (0..NUM_POINTS)
+                        .filter(|&i| i != pair[side])
+                        .all(|i| p[i] == jets[i])
+                );
+            }
+            // Within the threshold, and for a yaw that is not a number, nothing moves.
+            for yaw in [0.9 * beyond, -0.9 * beyond, f32::NAN] {
+                let mut p = jets;
+                assert_eq!(far_point_to_model(&mut p, &model, yaw, beyond, pair), [false; 2]);
+                assert_eq!(p, jets);
+            }
         }
     }
 

@@ -44,8 +44,8 @@ use crate::pose::PoseFit;
 /// subject's face, lost through a −25° yaw hold its fit read at 22° of pitch, had
 /// entered the regression as parallax. The brows' outer ends' leave out the frames where
 /// the far one was reported at the face model's place
-/// ([`crate::features::far_brow_end_to_model`]), and the nostrils' the frames where the far
-/// one was ([`crate::features::far_nostril_to_model`]; the nostrils 0.032 / 0.043 →
+/// ([`crate::features::FAR_BROW_END_YAW_DEG`]), and the nostrils' the frames where the far
+/// one was ([`crate::features::FAR_NOSTRIL_YAW_DEG`]; the nostrils 0.032 / 0.043 →
 /// 0.021 / 0.035).
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.088, // right brow outer

@@ -338,10 +338,10 @@ pub struct Tracker {
     /// ([`features::brow_inner_ends_on_band`]), right and left.
     brow_inner_placed: [bool; 2],
     /// Whether the last frame's reported far brow's outer end (right, left) was the face
-    /// model's place ([`features::far_brow_end_to_model`]).
+    /// model's place ([`features::FAR_BROW_END_YAW_DEG`]).
     far_brow_placed: [bool; 2],
     /// Whether the last frame's reported far nostril (right, left) was the face model's
-    /// place ([`features::far_nostril_to_model`]).
+    /// place ([`features::FAR_NOSTRIL_YAW_DEG`]).
     far_nostril_placed: [bool; 2],
 }
 
@@ -385,7 +385,7 @@ impl Tracker {
 
     /// Whether the last frame's reported brows' outer ends (right, left) were put at the
     /// face model's place as the far side's of a turned head
-    /// ([`features::far_brow_end_to_model`]); such a point takes no patch-parallax
+    /// ([`features::FAR_BROW_END_YAW_DEG`]); such a point takes no patch-parallax
     /// correction, so the patch depths are learned without those frames (the `learn`
     /// test).
     pub fn far_brow_placed(&self) -> [bool; 2] {
@@ -393,7 +393,7 @@ impl Tracker {
     }
 
     /// Whether the last frame's reported nostrils (right, left) were put at the face
-    /// model's place as the far one of a turned head ([`features::far_nostril_to_model`]);
+    /// model's place as the far one of a turned head ([`features::FAR_NOSTRIL_YAW_DEG`]);
     /// such a point takes no patch-parallax correction, so the patch depths are learned
     /// without those frames (the `learn` test).
     pub fn far_nostril_placed(&self) -> [bool; 2] {
@@ -1400,18 +1400,32 @@ impl Tracker {
         self.brow_inner_placed = placed;
         // The far brow's outer end on a turned head, in the shade at the face's outline
         // where its jet has nothing to read across: the face model's place, with the
-        // camera known (`features::far_brow_end_to_model`).
+        // camera known (`features::FAR_BROW_END_YAW_DEG`).
+        let model = final_fit.project(calib);
+        let yaw = final_fit.pose.yaw_deg;
         let far_brow = if self.calibrated.is_some() && self.cfg.camera.is_some() {
-            features::far_brow_end_to_model(&mut points, &final_fit.project(calib), final_fit.pose.yaw_deg)
+            features::far_point_to_model(
+                &mut points,
+                &model,
+                yaw,
+                features::FAR_BROW_END_YAW_DEG,
+                features::BROW_OUTER,
+            )
         } else {
             [false; 2]
         };
         self.far_brow_placed = far_brow;
         // The far nostril on a turned head, whose slit's outer end the nose's side hides
         // and whose jet lands on the knee where that outline meets the slit: the face
-        // model's place, in both camera modes (`features::far_nostril_to_model`).
+        // model's place, in both camera modes (`features::FAR_NOSTRIL_YAW_DEG`).
         let far_nostril = if self.calibrated.is_some() {
-            features::far_nostril_to_model(&mut points, &final_fit.project(calib), final_fit.pose.yaw_deg)
+            features::far_point_to_model(
+                &mut points,
+                &model,
+                yaw,
+                features::FAR_NOSTRIL_YAW_DEG,
+                features::NOSTRILS,
+            )
         } else {
             [false; 2]
         };
