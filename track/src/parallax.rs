@@ -44,7 +44,9 @@ use crate::pose::PoseFit;
 /// subject's face, lost through a −25° yaw hold its fit read at 22° of pitch, had
 /// entered the regression as parallax. The brows' outer ends' leave out the frames where
 /// the far one was reported at the face model's place
-/// ([`crate::features::far_brow_end_to_model`]).
+/// ([`crate::features::FAR_BROW_END_YAW_DEG`]), and the nostrils' the frames where the far
+/// one was ([`crate::features::FAR_NOSTRIL_YAW_DEG`]; the nostrils 0.032 / 0.043 →
+/// 0.021 / 0.035).
 pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.088, // right brow outer
     0.010, // right brow middle
@@ -58,8 +60,8 @@ pub const PATCH_DEPTH: [f32; NUM_POINTS] = [
     0.045, // left eye outer
     0.000, // right pupil
     0.000, // left pupil
-    0.032, // right nostril
-    0.043, // left nostril
+    0.021, // right nostril
+    0.035, // left nostril
     0.062, // mouth right corner
     0.049, // upper lip right
     0.064, // upper lip centre

@@ -338,8 +338,11 @@ pub struct Tracker {
     /// ([`features::brow_inner_ends_on_band`]), right and left.
     brow_inner_placed: [bool; 2],
     /// Whether the last frame's reported far brow's outer end (right, left) was the face
-    /// model's place ([`features::far_brow_end_to_model`]).
+    /// model's place ([`features::FAR_BROW_END_YAW_DEG`]).
     far_brow_placed: [bool; 2],
+    /// Whether the last frame's reported far nostril (right, left) was the face model's
+    /// place ([`features::FAR_NOSTRIL_YAW_DEG`]).
+    far_nostril_placed: [bool; 2],
     /// Whether the last frame's reported near eye's inner corner (right, left eye) was the
     /// face model's place ([`features::near_eye_inner_corner_to_model`]).
     near_inner_placed: [bool; 2],
@@ -366,6 +369,7 @@ impl Tracker {
             ever_pupils: false,
             brow_inner_placed: [false; 2],
             far_brow_placed: [false; 2],
+            far_nostril_placed: [false; 2],
             near_inner_placed: [false; 2],
         }
     }
@@ -385,11 +389,19 @@ impl Tracker {
 
     /// Whether the last frame's reported brows' outer ends (right, left) were put at the
     /// face model's place as the far side's of a turned head
-    /// ([`features::far_brow_end_to_model`]); such a point takes no patch-parallax
+    /// ([`features::FAR_BROW_END_YAW_DEG`]); such a point takes no patch-parallax
     /// correction, so the patch depths are learned without those frames (the `learn`
     /// test).
     pub fn far_brow_placed(&self) -> [bool; 2] {
         self.far_brow_placed
+    }
+
+    /// Whether the last frame's reported nostrils (right, left) were put at the face
+    /// model's place as the far one of a turned head ([`features::FAR_NOSTRIL_YAW_DEG`]);
+    /// such a point takes no patch-parallax correction, so the patch depths are learned
+    /// without those frames (the `learn` test).
+    pub fn far_nostril_placed(&self) -> [bool; 2] {
+        self.far_nostril_placed
     }
 
     /// Whether the last frame's reported eyes' inner corners (right eye 7, left eye 8) were
@@ -752,6 +764,7 @@ impl Tracker {
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
         self.brow_inner_placed = [false; 2];
         self.far_brow_placed = [false; 2];
+        self.far_nostril_placed = [false; 2];
         self.near_inner_placed = [false; 2];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
@@ -1400,22 +1413,41 @@ impl Tracker {
         self.brow_inner_placed = placed;
         // The far brow's outer end on a turned head, in the shade at the face's outline
         // where its jet has nothing to read across: the face model's place, with the
-        // camera known (`features::far_brow_end_to_model`).
+        // camera known (`features::FAR_BROW_END_YAW_DEG`).
+        let model = final_fit.project(calib);
+        let yaw = final_fit.pose.yaw_deg;
         let far_brow = if self.calibrated.is_some() && self.cfg.camera.is_some() {
-            features::far_brow_end_to_model(&mut points, &final_fit.project(calib), final_fit.pose.yaw_deg)
+            features::far_point_to_model(
+                &mut points,
+                &model,
+                yaw,
+                features::FAR_BROW_END_YAW_DEG,
+                features::BROW_OUTER,
+            )
         } else {
             [false; 2]
         };
         self.far_brow_placed = far_brow;
+        // The far nostril on a turned head, whose slit's outer end the nose's side hides
+        // and whose jet lands on the knee where that outline meets the slit: the face
+        // model's place, in both camera modes (`features::FAR_NOSTRIL_YAW_DEG`).
+        let far_nostril = if self.calibrated.is_some() {
+            features::far_point_to_model(
+                &mut points,
+                &model,
+                yaw,
+                features::FAR_NOSTRIL_YAW_DEG,
+                features::NOSTRILS,
+            )
+        } else {
+            [false; 2]
+        };
+        self.far_nostril_placed = far_nostril;
         // The near eye's inner corner on a turned head, where the eye turned back to the
         // camera puts the iris into it and its jet reads the lid above: the face model's
         // place, with the camera known (`features::near_eye_inner_corner_to_model`).
         let near_inner = if self.calibrated.is_some() && self.cfg.camera.is_some() {
-            features::near_eye_inner_corner_to_model(
-                &mut points,
-                &final_fit.project(calib),
-                final_fit.pose.yaw_deg,
-            )
+            features::near_eye_inner_corner_to_model(&mut points, &model, yaw)
         } else {
             [false; 2]
         };
@@ -1426,7 +1458,8 @@ impl Tracker {
             // A brow's inner end placed by its band is where it is, not where a patch's
             // jets show it: no patch parallax (chin up, the learned depths moved the
             // placed ends 3–5 px low, `head_motion`); nor a far outer end at the model's
-            // place, which the fit to the corrected points put there.
+            // place, which the fit to the corrected points put there, nor a far nostril, nor a
+            // near eye's inner corner.
             let mut depth = crate::parallax::PATCH_DEPTH;
             for (side, &(outer, inner)) in features::BROW_ENDS.iter().enumerate() {
                 if placed[side] {
@@ -1434,6 +1467,9 @@ impl Tracker {
                 }
                 if far_brow[side] {
                     depth[outer] = 0.0;
+                }
+                if far_nostril[side] {
+                    depth[features::NOSTRILS[side]] = 0.0;
                 }
                 if near_inner[side] {
                     depth[[7, 8][side]] = 0.0;
