@@ -1473,6 +1473,11 @@ const SLIT_CORNER_STEP: f32 = 0.1;
 /// stays behind, inward; so the end may move a corner outward, and inward only by
 /// about the jets' own noise.
 const SLIT_CORNER_INWARD: f32 = 0.03;
+/// How far beyond its calibrated thickness below the opening's edge (inter-pupil
+/// distances) an open lower lip's outline is looked for as the shading's valley, and how
+/// much darker than the lip and the chin either side (grey levels) the valley must be.
+const SLIT_VALLEY_REACH: f32 = 0.05;
+const SLIT_VALLEY_DEPTH: f32 = 4.0;
 /// Farthest a mouth point's jet measurement may be from its neutral place before it is
 /// taken for lost (see [`FeatureTracks::measure`]), inter-pupil distances.
 const MOUTH_REACH: f32 = 0.3;
@@ -1829,7 +1834,25 @@ impl FeatureTracks {
                 if let Some(s) = slit.filter(|s| is_open(s, ipd)) {
                     let upper = k < 5;
                     let edge = if upper { s.top } else { s.bottom };
-                    let p = on + (edge + thick * ipd) * n;
+                    let mut off = edge + thick * ipd;
+                    // An open lower lip's outline is the shading's valley below it
+                    // ([`crate::mouth::valley`]), looked for from the lip's middle (half
+                    // its calibrated thickness below the edge) to a little beyond the
+                    // calibrated thickness; where none shows, the thickness stands.
+                    if !upper
+                        && let Some(v) = crate::mouth::valley(
+                            &pyr.levels[0],
+                            on,
+                            n,
+                            n.perp(),
+                            (edge + 0.5 * thick * ipd, off + SLIT_VALLEY_REACH * ipd),
+                            2.0,
+                            SLIT_VALLEY_DEPTH,
+                        )
+                    {
+                        off = v;
+                    }
+                    let p = on + off * n;
                     // Further from the neutral face than any expression moves it, the
                     // slit's edge is another dark structure (a fold, a nostril).
                     if p.distance(fallback) <= SLIT_REACH_NEUTRAL * ipd {

@@ -153,6 +153,52 @@ pub fn measure(
     })
 }
 
+/// The darkest point of the shading across a lip between offsets `lo` and `hi` along the
+/// unit normal `n` from `on` (frame pixels), the profile averaged over ±`width` pixels
+/// along the unit `along`: a lower lip's outline under the active-IR light, where the lip
+/// turns under into the fold above the chin and the light falls off (the lit lip above,
+/// the chin below). The minimum to a fraction of a pixel (a parabola through it and its
+/// neighbours); `None` when it lies at either end of the window or is not at least
+/// `min_depth` grey levels darker than the brightest sample on each side of it.
+pub fn valley(
+    level: &Level,
+    on: Vec2,
+    n: Vec2,
+    along: Vec2,
+    (lo, hi): (f32, f32),
+    width: f32,
+    min_depth: f32,
+) -> Option<f32> {
+    const STEP: f32 = 0.5;
+    if !(lo.is_finite() && hi.is_finite()) || hi - lo < 4.0 * STEP {
+        return None;
+    }
+    let count = ((hi - lo) / STEP).floor() as usize + 1;
+    let prof: Vec<f32> = (0..count)
+        .map(|k| {
+            let p = on + (lo + k as f32 * STEP) * n;
+            (sample(level, p - width * along) + sample(level, p) + sample(level, p + width * along)) / 3.0
+        })
+        .collect();
+    let (k, &v) = prof.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+    if k == 0 || k + 1 == count {
+        return None;
+    }
+    let above = prof[..k].iter().copied().fold(f32::MIN, f32::max);
+    let below = prof[k + 1..].iter().copied().fold(f32::MIN, f32::max);
+    if above - v < min_depth || below - v < min_depth {
+        return None;
+    }
+    let (a, c) = (prof[k - 1], prof[k + 1]);
+    let den = a - 2.0 * v + c;
+    let frac = if den > 1e-3 {
+        (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    Some(lo + (k as f32 + frac) * STEP)
+}
+
 /// Where the slit ends along `dir` (a unit vector along the corners' line) from `centre`
 /// (a point on the slit): a mouth corner.
 ///
