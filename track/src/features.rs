@@ -1478,6 +1478,13 @@ const SLIT_CORNER_INWARD: f32 = 0.03;
 /// much darker than the lip and the chin either side (grey levels) the valley must be.
 const SLIT_VALLEY_REACH: f32 = 0.05;
 const SLIT_VALLEY_DEPTH: f32 = 4.0;
+/// How far (inter-pupil distances) the valley may lie from the calibrated thickness's
+/// place before it is taken: the dark field's rows are 2 px apart and the valley's
+/// minimum falls on one, so nearer than about 1.7 px at a 110 px IPD the two agree
+/// within the valley's own error (taken always, `expressions`' lower lip at its jaw
+/// openings went 0.2–0.5 px further off: contour 0.99 → 1.00; at 0.01 the same, at
+/// 0.015 and 0.02 back to 0.99 with `default`'s gain within 0.01).
+const SLIT_VALLEY_GATE: f32 = 0.015;
 /// Farthest a mouth point's jet measurement may be from its neutral place before it is
 /// taken for lost (see [`FeatureTracks::measure`]), inter-pupil distances.
 const MOUTH_REACH: f32 = 0.3;
@@ -1838,7 +1845,12 @@ impl FeatureTracks {
                     // An open lower lip's outline is the shading's valley below it
                     // ([`crate::mouth::valley`]), looked for from the lip's middle (half
                     // its calibrated thickness below the edge) to a little beyond the
-                    // calibrated thickness; where none shows, the thickness stands.
+                    // calibrated thickness: an opening jaw turns the lip about joints
+                    // behind it, which drops its inner edge (in front) more than its
+                    // outline, so the lip below an opening is thinner than calibrated
+                    // (`default` frame 255: 13 px against 15). Where none shows, or it
+                    // agrees with the thickness within [`SLIT_VALLEY_GATE`], the
+                    // thickness stands.
                     if !upper
                         && let Some(v) = crate::mouth::valley(
                             &pyr.levels[0],
@@ -1849,6 +1861,7 @@ impl FeatureTracks {
                             2.0,
                             SLIT_VALLEY_DEPTH,
                         )
+                        && (v - off).abs() > SLIT_VALLEY_GATE * ipd
                     {
                         off = v;
                     }
