@@ -178,3 +178,60 @@ fn lip_profile_of_a_script() {
         y += 1.0;
     }
 }
+
+/// The dark field down through the true lower lip's centre (point 20), from the upper
+/// lip's centre to 16 px below, at frames of a shipped script (`LIP_SCRIPT`, default
+/// `default`; `LIP_FRAMES`, comma-separated): offsets from the true point, grey levels.
+/// The figures behind `facecast_track::mouth::valley` (docs/tracker.md, "The open lower
+/// lip at the shading's valley"). A diagnostic: it asserts nothing.
+#[test]
+#[ignore = "diagnostic: LIP_SCRIPT=default LIP_FRAMES=10,255 cargo test --release -p facecast-sender --test lip_proportion lower_lip_profile -- --ignored --nocapture"]
+fn lower_lip_profile() {
+    use facecast_sim::script::Script;
+    let name = std::env::var("LIP_SCRIPT").unwrap_or_else(|_| "default".into());
+    let frames: Vec<u64> = std::env::var("LIP_FRAMES")
+        .unwrap_or_else(|_| "10,225,240,255".into())
+        .split(',')
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let path = format!("{}/../sim/scripts/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let script = Script::parse(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut sim = Simulator::new(script).unwrap();
+    for n in frames {
+        let (pyr, truth, ipd) = training_common::frame(&mut sim, n);
+        let l = &pyr.levels[0];
+        let sample = |p: Vec2| {
+            let x = ((p.x - l.origin_x) / l.step).clamp(0.0, l.width as f32 - 1.001);
+            let y = ((p.y - l.origin_y) / l.step).clamp(0.0, l.height as f32 - 1.001);
+            let (i, j) = (x.floor() as usize, y.floor() as usize);
+            let (fx, fy) = (x - i as f32, y - j as f32);
+            let d = |a: usize, b: usize| l.data[b * l.width + a];
+            (d(i, j) * (1.0 - fx) + d(i + 1, j) * fx) * (1.0 - fy)
+                + (d(i, j + 1) * (1.0 - fx) + d(i + 1, j + 1) * fx) * fy
+        };
+        let cm = (truth[14] + truth[18]) / 2.0;
+        println!(
+            "frame {n}: ipd {ipd:.1}; corners' mean y {:.1}; 16 y {:.1}; 20 ({:.1}, {:.1}); 20 below corners {:.1} px",
+            cm.y,
+            truth[16].y,
+            truth[20].x,
+            truth[20].y,
+            truth[20].y - cm.y
+        );
+        let mut y = truth[16].y.round();
+        let mut line = String::new();
+        while y <= truth[20].y + 16.0 {
+            let v = (-2..=2)
+                .map(|a| sample(Vec2::new(truth[20].x + a as f32 * 2.0, y)))
+                .sum::<f32>()
+                / 5.0;
+            line += &format!(
+                "{:.0}:{v:.0}{} ",
+                y - truth[20].y,
+                if (y - truth[20].y).abs() < 0.5 { "*" } else { "" }
+            );
+            y += 1.0;
+        }
+        println!("{line}");
+    }
+}

@@ -353,6 +353,29 @@ mod tests {
     }
 
     #[test]
+    fn a_lower_lip_is_at_the_shadings_valley_below_it() {
+        // The opening (20) above y 20, the lit lip falling from 120 at y 22 to 90 at y 32,
+        // then the chin rising steeply to 160: the valley at 32.
+        let l = level(|_, y| {
+            if y < 20.0 {
+                20.0
+            } else if y <= 32.0 {
+                120.0 - 3.0 * (y - 22.0).max(0.0)
+            } else {
+                (90.0 + 7.0 * (y - 32.0)).min(160.0)
+            }
+        });
+        let on = Vec2::new(40.0, 10.0);
+        let v = valley(&l, on, Vec2::Y, Vec2::X, (16.0, 30.0), 2.0, 4.0).expect("the valley");
+        assert!((v - 22.0).abs() < 0.75, "{v}");
+        // A window that ends before the valley finds none (the minimum at its end), and
+        // neither does one over a flat lip.
+        assert!(valley(&l, on, Vec2::Y, Vec2::X, (14.0, 20.0), 2.0, 4.0).is_none());
+        let flat = level(|_, _| 120.0);
+        assert!(valley(&flat, on, Vec2::Y, Vec2::X, (10.0, 30.0), 2.0, 4.0).is_none());
+    }
+
+    #[test]
     fn the_slit_ends_at_the_corners() {
         // A dark line at y 30 from x 20 to 61, rising by 3 px over its last 10 (a smile).
         let l = level(|x, y| {
