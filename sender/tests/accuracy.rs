@@ -531,7 +531,11 @@ fn default_performance() {
     // glints corrected the fitted eyeball's place under a turned head, `crate::glint`,
     // docs/tracker.md "Gaze from the corneal glint"; 2.77 / 2.50 before a recovery that
     // moves a point away from its neutral place was refused).
-    // CURRENT (14 Dec 06:15, branch `nostril`): fixed 1.14, contour 1.63, p95 3.60 (1.04,
+    // CURRENT (14 Dec 06:40, branch `lowlip`): fixed 1.12, contour 1.52, p95 3.43 (1.04,
+    // 1.41, 3.00 through the pinhole, whose contour meets the issue) since an open lower
+    // lip is put at the shading's valley below it (docs/tracker.md "The open lower lip at
+    // the shading's valley"); bounds unchanged (this test is weak perspective). Before
+    // (14 Dec 06:15, branch `nostril`): fixed 1.14, contour 1.63, p95 3.60 (1.04,
     // 1.50, 3.10 through the pinhole) since the far nostril of a head turned beyond 6° is
     // reported at the face model's place (docs/tracker.md "The far nostril behind the
     // nose's side"); bounds unchanged. Before (14 Dec 05:50, branch `slit`): fixed 1.17, contour 1.63, p95 3.65 (1.08, 1.50,
