@@ -534,7 +534,9 @@ fn default_performance() {
     // CURRENT (14 Dec 06:40, branch `lowlip`): fixed 1.12, contour 1.52, p95 3.43 (1.04,
     // 1.41, 3.00 through the pinhole, whose contour meets the issue) since an open lower
     // lip is put at the shading's valley below it (docs/tracker.md "The open lower lip at
-    // the shading's valley"); bounds unchanged (this test is weak perspective). Before
+    // the shading's valley"). Bounds (14 Dec 07:00, main with this session's branches
+    // merged): the contour mean through the pinhole at the issue's 1.5 (1.414); by weak
+    // perspective about 15 % above (they were 30 % above figures 10-35 % worse). Before
     // (14 Dec 06:15, branch `nostril`): fixed 1.14, contour 1.63, p95 3.60 (1.04,
     // 1.50, 3.10 through the pinhole) since the far nostril of a head turned beyond 6° is
     // reported at the face model's place (docs/tracker.md "The far nostril behind the
@@ -583,10 +585,11 @@ fn default_performance() {
     check(
         "default.toml",
         Bounds {
-            fixed: 1.6,
-            contour: 2.2,
-            p95: 5.0,
-            pose: 3.6,
+            fixed: 1.3,
+            contour: 1.75,
+            p95: 4.0,
+            pose: 3.2,
+            contour_pinhole: Some(ISSUE.contour),
             ..ISSUE
         },
     );
@@ -718,9 +721,10 @@ fn head_motion() {
     check(
         "head_motion.toml",
         Bounds {
-            fixed: 1.65,
-            p95: 4.9,
-            pose: 3.5,
+            // About 15 % above weak perspective's 1.20 / 3.57 / 2.72° (14 Dec 07:00).
+            fixed: 1.4,
+            p95: 4.1,
+            pose: 3.1,
             contour_pinhole: Some(ISSUE.contour),
             p95_pinhole: Some(ISSUE.p95),
             ..ISSUE
