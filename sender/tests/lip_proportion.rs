@@ -158,16 +158,7 @@ fn lip_profile_of_a_script() {
         (truth[16].y - (truth[12].y + truth[13].y) / 2.0) / ipd
     );
     // Level 1 of the pyramid (the dark field, 2 px a pixel), bilinear, over ±4 px along.
-    let l = &pyr.levels[0];
-    let sample = |p: Vec2| {
-        let x = ((p.x - l.origin_x) / l.step).clamp(0.0, l.width as f32 - 1.001);
-        let y = ((p.y - l.origin_y) / l.step).clamp(0.0, l.height as f32 - 1.001);
-        let (i, j) = (x.floor() as usize, y.floor() as usize);
-        let (fx, fy) = (x - i as f32, y - j as f32);
-        let d = |a: usize, b: usize| l.data[b * l.width + a];
-        (d(i, j) * (1.0 - fx) + d(i + 1, j) * fx) * (1.0 - fy)
-            + (d(i, j + 1) * (1.0 - fx) + d(i + 1, j + 1) * fx) * fy
-    };
+    let sample = |p: Vec2| dark_field_at(&pyr.levels[0], p);
     let mut y = truth[12].y.round();
     while y <= truth[20].y + 4.0 {
         let v = (-4..=4)
@@ -199,16 +190,7 @@ fn lower_lip_profile() {
     let mut sim = Simulator::new(script).unwrap();
     for n in frames {
         let (pyr, truth, ipd) = training_common::frame(&mut sim, n);
-        let l = &pyr.levels[0];
-        let sample = |p: Vec2| {
-            let x = ((p.x - l.origin_x) / l.step).clamp(0.0, l.width as f32 - 1.001);
-            let y = ((p.y - l.origin_y) / l.step).clamp(0.0, l.height as f32 - 1.001);
-            let (i, j) = (x.floor() as usize, y.floor() as usize);
-            let (fx, fy) = (x - i as f32, y - j as f32);
-            let d = |a: usize, b: usize| l.data[b * l.width + a];
-            (d(i, j) * (1.0 - fx) + d(i + 1, j) * fx) * (1.0 - fy)
-                + (d(i, j + 1) * (1.0 - fx) + d(i + 1, j + 1) * fx) * fy
-        };
+        let sample = |p: Vec2| dark_field_at(&pyr.levels[0], p);
         let cm = (truth[14] + truth[18]) / 2.0;
         println!(
             "frame {n}: ipd {ipd:.1}; corners' mean y {:.1}; 16 y {:.1}; 20 ({:.1}, {:.1}); 20 below corners {:.1} px",
@@ -234,4 +216,15 @@ fn lower_lip_profile() {
         }
         println!("{line}");
     }
+}
+
+/// The dark field's level `l` at image point `p`, bilinear (clamped to the level).
+fn dark_field_at(l: &facecast_track::fields::Level, p: Vec2) -> f32 {
+    let x = ((p.x - l.origin_x) / l.step).clamp(0.0, l.width as f32 - 1.001);
+    let y = ((p.y - l.origin_y) / l.step).clamp(0.0, l.height as f32 - 1.001);
+    let (i, j) = (x.floor() as usize, y.floor() as usize);
+    let (fx, fy) = (x - i as f32, y - j as f32);
+    let d = |a: usize, b: usize| l.data[b * l.width + a];
+    (d(i, j) * (1.0 - fx) + d(i + 1, j) * fx) * (1.0 - fy)
+        + (d(i, j + 1) * (1.0 - fx) + d(i + 1, j + 1) * fx) * fy
 }
