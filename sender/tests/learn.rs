@@ -272,24 +272,11 @@ fn patch_depth() {
             let d = fit.scale * (facecast_protocol::pose::rotation(fit.pose) * toward - toward).truncate();
             let across = up.perp();
             let d_axis = [d_up, d.dot(across)];
-            // A brow's inner end its band placed is measured where it is, and takes no
-            // parallax correction: its depth is its jets' alone; so is a far brow's outer
-            // end, far nostril or near eye's inner corner the face model placed.
-            let placed = tracker.brow_inner_placed();
-            let far = tracker.far_brow_placed();
-            let far_nostril = tracker.far_nostril_placed();
-            let near = tracker.near_inner_placed();
-            let by_band = |i: usize| {
-                (i == 2 && placed[0])
-                    || (i == 3 && placed[1])
-                    || (i == 0 && far[0])
-                    || (i == 5 && far[1])
-                    || (i == 12 && far_nostril[0])
-                    || (i == 13 && far_nostril[1])
-                    || (i == 7 && near[0])
-                    || (i == 8 && near[1])
-            };
-            for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i) && !by_band(i))
+            // A point put by something other than its jets (a brow's inner end by its band,
+            // a turned head's far brow end, far nostril or near eye's inner corner at the
+            // face model's place) takes no parallax correction: its depth is its jets' alone.
+            let placed = tracker.placed();
+            for i in (0..NUM_POINTS).filter(|&i| tv[i] && p.valid[i] && !(10..12).contains(&i) && !placed[i])
             {
                 let r = Vec2::from(p.points[i]) - Vec2::from(tp[i]);
                 if neutral {

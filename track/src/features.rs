@@ -159,8 +159,8 @@ pub const BROW_OUTER: [usize; 2] = [BROW_ENDS[0].0, BROW_ENDS[1].0];
 /// was so placed: such a point is the model's, not a patch's jets', and takes no
 /// patch-parallax correction ([`crate::parallax`]). Only the reported point moves (as
 /// the brows' inner ends' band): the tracks, the verification, the pose fit and the
-/// next frame's match keep the jet's place. For a far side the jets cannot read (see
-/// [`FAR_BROW_END_YAW_DEG`], [`FAR_NOSTRIL_YAW_DEG`]).
+/// next frame's match keep the jet's place. For a side the jets cannot read (see
+/// [`FAR_BROW_END_YAW_DEG`], [`FAR_NOSTRIL_YAW_DEG`], [`NEAR_EYE_INNER_YAW_DEG`]).
 pub fn far_point_to_model(
     points: &mut [Vec2; NUM_POINTS],
     model: &[Vec2; NUM_POINTS],
@@ -200,38 +200,24 @@ pub const FAR_NOSTRIL_YAW_DEG: f32 = 6.0;
 /// The nostrils, right and left.
 pub const NOSTRILS: [usize; 2] = [12, 13];
 
-/// Beyond this fitted yaw (degrees) the near eye's inner corner is reported where the face
-/// model puts it ([`near_eye_inner_corner_to_model`]). From 10° `fast_motion` lost 0.01 px
-/// of fixed mean; from 20° `head_motion` gained 0.01 px less (docs/tracker.md, "The near
-/// eye's inner corner under the iris").
-pub const NEAR_EYE_INNER_YAW_DEG: f32 = 15.0;
-
-/// The near eye's inner corner of a head turned by `yaw_deg` beyond
-/// [`NEAR_EYE_INNER_YAW_DEG`] put at the face model's place `model` for it (the calibrated
-/// layout under the frame's fit): the right eye's (point 7) at positive yaw, the left
-/// eye's (point 8) at negative. Returns, right and left eye, whether the corner was so
-/// placed: such a point is the model's, and takes no patch-parallax correction
-/// ([`crate::parallax`]).
+/// Beyond this fitted yaw (degrees) the near eye's inner corner (point 7 at positive yaw,
+/// 8 at negative) is reported where the face model puts it ([`far_point_to_model`] with
+/// [`EYE_INNER_MIRRORED`]), with the camera known only, as the far brow's outer end (by
+/// weak perspective the fit's yaw is 20–30 % high).
 ///
 /// Why: a face turned from the camera while its eyes keep looking at it turns its eyes
 /// against the head, and on the near eye the iris moves into the inner corner: at 20–30°
 /// of yaw the dark iris and the upper lid's dark band meet there and the sclera's bright
 /// tip the calibrated jet was taken on is gone (`head_motion`, frames 64–84 and 360–389,
 /// the `crops` test). The jet then lands on the lid's dark 2–3 px above the corner (2.4 px
-/// mean beyond 15° of yaw), where the model's place is 0.5–2 px off. Only the reported
-/// point moves, as [`far_point_to_model`]'s: the tracks, the verification, the pose fit
-/// and the next frame's match keep the jet's place. With the camera known only, as the
-/// far brow's outer end (by weak perspective the fit's yaw is 20–30 % high).
-pub fn near_eye_inner_corner_to_model(
-    points: &mut [Vec2; NUM_POINTS],
-    model: &[Vec2; NUM_POINTS],
-    yaw_deg: f32,
-) -> [bool; 2] {
-    // The near one of the inner corners is the far one of the pair taken mirrored: the
-    // left eye's (8) on the right and the right eye's (7) on the left.
-    let [left, right] = far_point_to_model(points, model, yaw_deg, NEAR_EYE_INNER_YAW_DEG, [8, 7]);
-    [right, left]
-}
+/// mean beyond 15° of yaw), where the model's place is 0.5–2 px off. From 10°
+/// `fast_motion` lost 0.01 px of fixed mean; from 20° `head_motion` gained 0.01 px less
+/// (docs/tracker.md, "The near eye's inner corner under the iris").
+pub const NEAR_EYE_INNER_YAW_DEG: f32 = 15.0;
+
+/// The eyes' inner corners taken mirrored, the left eye's then the right's: the near
+/// one of the inner corners is the far one of this pair ([`far_point_to_model`]).
+pub const EYE_INNER_MIRRORED: [usize; 2] = [8, 7];
 
 /// How far across the brow (inter-pupil distances, either side) its band's middle is
 /// looked for: a band 5–11 mm thick with its ramps, from a start up to 4 px off
@@ -1940,46 +1926,17 @@ mod tests {
     use crate::pattern::{Pattern, render};
 
     #[test]
-    fn the_near_eyes_inner_corner_goes_to_the_model_beyond_the_yaw_and_the_far_one_stays() {
-        let jets: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32, 50.0));
-        let model: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32 + 3.0, 45.0));
-        // Positive yaw: the right eye is the near one, its inner corner 7 moves.
-        let mut p = jets;
-        assert_eq!(
-            near_eye_inner_corner_to_model(&mut p, &model, 20.0),
-            [true, false]
-        );
-        assert_eq!(p[7], model[7]);
-        assert!((0..NUM_POINTS).filter(|&i| i != 7).all(|i| p[i] == jets[i]));
-        // Negative yaw: the left eye's inner corner 8.
-        let mut p = jets;
-        assert_eq!(
-            near_eye_inner_corner_to_model(&mut p, &model, -20.0),
-            [false, true]
-        );
-        assert_eq!(p[8], model[8]);
-        assert!((0..NUM_POINTS).filter(|&i| i != 8).all(|i| p[i] == jets[i]));
-        for yaw in [
-            0.9 * NEAR_EYE_INNER_YAW_DEG,
-            -0.9 * NEAR_EYE_INNER_YAW_DEG,
-            f32::NAN,
-        ] {
-            let mut p = jets;
-            assert_eq!(near_eye_inner_corner_to_model(&mut p, &model, yaw), [false; 2]);
-            assert_eq!(p, jets);
-        }
-    }
-
-    #[test]
     fn the_far_point_goes_to_the_model_beyond_the_yaw_and_the_near_one_stays() {
         let jets: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32, 50.0));
         let model: [Vec2; NUM_POINTS] = std::array::from_fn(|i| Vec2::new(10.0 * i as f32 + 3.0, 45.0));
         for (beyond, pair) in [
             (FAR_BROW_END_YAW_DEG, BROW_OUTER),
             (FAR_NOSTRIL_YAW_DEG, NOSTRILS),
+            (NEAR_EYE_INNER_YAW_DEG, EYE_INNER_MIRRORED),
         ] {
-            // Positive yaw turns the left side away: only its point moves; negative yaw,
-            // the right side's.
+            // Positive yaw turns the left side away: only the pair's second point moves
+            // (the left brow's end, the left nostril; the right eye's inner corner, then
+            // the near one); negative yaw, its first.
             for (yaw, side) in [(1.5 * beyond, 1), (-1.5 * beyond, 0)] {
                 let mut p = jets;
                 let mut expect = [false; 2];

@@ -334,18 +334,9 @@ pub struct Tracker {
     state: State,
     frames_without_pupils: u32,
     ever_pupils: bool,
-    /// Whether the last frame's brows' inner ends were placed by their band
-    /// ([`features::brow_inner_ends_on_band`]), right and left.
-    brow_inner_placed: [bool; 2],
-    /// Whether the last frame's reported far brow's outer end (right, left) was the face
-    /// model's place ([`features::FAR_BROW_END_YAW_DEG`]).
-    far_brow_placed: [bool; 2],
-    /// Whether the last frame's reported far nostril (right, left) was the face model's
-    /// place ([`features::FAR_NOSTRIL_YAW_DEG`]).
-    far_nostril_placed: [bool; 2],
-    /// Whether the last frame's reported near eye's inner corner (right, left eye) was the
-    /// face model's place ([`features::near_eye_inner_corner_to_model`]).
-    near_inner_placed: [bool; 2],
+    /// The last frame's reported points put by something other than their jets (see
+    /// [`Tracker::placed`]).
+    placed: [bool; NUM_POINTS],
 }
 
 impl Tracker {
@@ -367,10 +358,7 @@ impl Tracker {
             state: State::Searching,
             frames_without_pupils: 0,
             ever_pupils: false,
-            brow_inner_placed: [false; 2],
-            far_brow_placed: [false; 2],
-            far_nostril_placed: [false; 2],
-            near_inner_placed: [false; 2],
+            placed: [false; NUM_POINTS],
         }
     }
 
@@ -379,37 +367,14 @@ impl Tracker {
         self.calibrated.as_ref().map(|c| &c.calibration)
     }
 
-    /// Whether the last frame's reported brows' inner ends (right, left) were placed
-    /// across the brow by their band ([`features::brow_inner_ends_on_band`]) rather than
-    /// by their jets; such a point takes no patch-parallax correction, so the patch
-    /// depths are learned without those frames (the `learn` test).
-    pub fn brow_inner_placed(&self) -> [bool; 2] {
-        self.brow_inner_placed
-    }
-
-    /// Whether the last frame's reported brows' outer ends (right, left) were put at the
-    /// face model's place as the far side's of a turned head
-    /// ([`features::FAR_BROW_END_YAW_DEG`]); such a point takes no patch-parallax
-    /// correction, so the patch depths are learned without those frames (the `learn`
-    /// test).
-    pub fn far_brow_placed(&self) -> [bool; 2] {
-        self.far_brow_placed
-    }
-
-    /// Whether the last frame's reported nostrils (right, left) were put at the face
-    /// model's place as the far one of a turned head ([`features::FAR_NOSTRIL_YAW_DEG`]);
-    /// such a point takes no patch-parallax correction, so the patch depths are learned
-    /// without those frames (the `learn` test).
-    pub fn far_nostril_placed(&self) -> [bool; 2] {
-        self.far_nostril_placed
-    }
-
-    /// Whether the last frame's reported eyes' inner corners (right eye 7, left eye 8) were
-    /// put at the face model's place as the near eye's of a turned head
-    /// ([`features::near_eye_inner_corner_to_model`]); such a point takes no patch-parallax
-    /// correction, so the patch depths are learned without those frames (the `learn` test).
-    pub fn near_inner_placed(&self) -> [bool; 2] {
-        self.near_inner_placed
+    /// Which of the last frame's reported points were put by something other than their
+    /// jets: a nodded head's brow inner end across the brow by its band
+    /// ([`features::brow_inner_ends_on_band`]), and on a turned head the far brow's outer
+    /// end, the far nostril and the near eye's inner corner at the face model's place
+    /// ([`features::far_point_to_model`]). Such a point takes no patch-parallax
+    /// correction, so the patch depths are learned without it (the `learn` test).
+    pub fn placed(&self) -> [bool; NUM_POINTS] {
+        self.placed
     }
 
     /// The last frame's unfiltered pose fit (the one gaze is solved under) while a face
@@ -762,10 +727,7 @@ impl Tracker {
     }
 
     fn step(&mut self, mut face: Face, seq: u64, t: u64, dt: f32, light: f32) -> TrackOutput {
-        self.brow_inner_placed = [false; 2];
-        self.far_brow_placed = [false; 2];
-        self.far_nostril_placed = [false; 2];
-        self.near_inner_placed = [false; 2];
+        self.placed = [false; NUM_POINTS];
         let layout = self.layout();
         let ipd_img = layout.ipd * face.fit.scale;
         // Pupils: Kalman prediction, mean shift on the difference image from there.
@@ -1403,77 +1365,52 @@ impl Tracker {
         // This and the parallax below change the reported points only; the tracks, the
         // verification and the next frame's match keep the jets' places.
         let calib = issued.as_ref().unwrap_or(&layout);
-        let placed = features::brow_inner_ends_on_band(
+        let on_band = features::brow_inner_ends_on_band(
             &self.pyr,
             &mut points,
             face.features.brow_band,
             final_fit.pose.pitch_deg,
             calib.ipd * final_fit.scale,
         );
-        self.brow_inner_placed = placed;
-        // The far brow's outer end on a turned head, in the shade at the face's outline
-        // where its jet has nothing to read across: the face model's place, with the
-        // camera known (`features::FAR_BROW_END_YAW_DEG`).
-        let model = final_fit.project(calib);
-        let yaw = final_fit.pose.yaw_deg;
-        let far_brow = if self.calibrated.is_some() && self.cfg.camera.is_some() {
-            features::far_point_to_model(
-                &mut points,
-                &model,
-                yaw,
-                features::FAR_BROW_END_YAW_DEG,
-                features::BROW_OUTER,
-            )
-        } else {
-            [false; 2]
-        };
-        self.far_brow_placed = far_brow;
-        // The far nostril on a turned head, whose slit's outer end the nose's side hides
-        // and whose jet lands on the knee where that outline meets the slit: the face
-        // model's place, in both camera modes (`features::FAR_NOSTRIL_YAW_DEG`).
-        let far_nostril = if self.calibrated.is_some() {
-            features::far_point_to_model(
-                &mut points,
-                &model,
-                yaw,
-                features::FAR_NOSTRIL_YAW_DEG,
-                features::NOSTRILS,
-            )
-        } else {
-            [false; 2]
-        };
-        self.far_nostril_placed = far_nostril;
-        // The near eye's inner corner on a turned head, where the eye turned back to the
-        // camera puts the iris into it and its jet reads the lid above: the face model's
-        // place, with the camera known (`features::near_eye_inner_corner_to_model`).
-        let near_inner = if self.calibrated.is_some() && self.cfg.camera.is_some() {
-            features::near_eye_inner_corner_to_model(&mut points, &model, yaw)
-        } else {
-            [false; 2]
-        };
-        self.near_inner_placed = near_inner;
+        let mut placed = [false; NUM_POINTS];
+        for (side, &(_, inner)) in features::BROW_ENDS.iter().enumerate() {
+            placed[inner] = on_band[side];
+        }
+        // On a turned head, the points the jets cannot read there at the face model's
+        // place (`features::far_point_to_model`), once calibrated: the far brow's outer
+        // end, in the shade at the face's outline, and the near eye's inner corner, where
+        // the eye turned back to the camera puts the iris, with the camera known; the
+        // far nostril, whose slit's outer end the nose's side hides, in both modes.
+        if self.calibrated.is_some() {
+            let model = final_fit.project(calib);
+            let known = self.cfg.camera.is_some();
+            let rules = [
+                (known, features::FAR_BROW_END_YAW_DEG, features::BROW_OUTER),
+                (true, features::FAR_NOSTRIL_YAW_DEG, features::NOSTRILS),
+                (
+                    known,
+                    features::NEAR_EYE_INNER_YAW_DEG,
+                    features::EYE_INNER_MIRRORED,
+                ),
+            ];
+            for (_, beyond, pair) in rules.into_iter().filter(|r| r.0) {
+                let moved =
+                    features::far_point_to_model(&mut points, &model, final_fit.pose.yaw_deg, beyond, pair);
+                for (&i, m) in pair.iter().zip(moved) {
+                    placed[i] |= m;
+                }
+            }
+        }
+        self.placed = placed;
         if self.cfg.patch_parallax {
             // The points where they are, not where their patches' jets show them on a
-            // nodding head (as the pose was fitted to them).
-            // A brow's inner end placed by its band is where it is, not where a patch's
-            // jets show it: no patch parallax (chin up, the learned depths moved the
-            // placed ends 3–5 px low, `head_motion`); nor a far outer end at the model's
-            // place, which the fit to the corrected points put there, nor a far nostril, nor a
-            // near eye's inner corner.
+            // nodding head (as the pose was fitted to them). A point placed otherwise is
+            // where it is: no patch parallax (chin up, the learned depths moved the
+            // band-placed brows' inner ends 3–5 px low, `head_motion`; a model place is
+            // the fit's to the corrected points already).
             let mut depth = crate::parallax::PATCH_DEPTH;
-            for (side, &(outer, inner)) in features::BROW_ENDS.iter().enumerate() {
-                if placed[side] {
-                    depth[inner] = 0.0;
-                }
-                if far_brow[side] {
-                    depth[outer] = 0.0;
-                }
-                if far_nostril[side] {
-                    depth[features::NOSTRILS[side]] = 0.0;
-                }
-                if near_inner[side] {
-                    depth[[7, 8][side]] = 0.0;
-                }
+            for (d, _) in depth.iter_mut().zip(placed).filter(|(_, p)| *p) {
+                *d = 0.0;
             }
             crate::parallax::correct(&mut points, &final_fit, calib, &depth);
         }
@@ -1505,8 +1442,9 @@ impl Tracker {
 /// by the joint's height over its depth behind the lips: 0.55 in the face model's jaw
 /// (`face::rig`, at a 63 mm inter-pupil distance 80 mm behind the mouth and 45 mm above
 /// it); in people the joints lie 75–90 mm behind the lips and 25–45 mm above them
-/// (0.3–0.6). On `default` (survey, camera known, contour mean) 0 → 1.54 px, 0.3 → 1.52,
-/// 0.55 → 1.50, 0.8 → 1.50 (with `expressions` 0.99 → 1.02), 1.2 → 1.53.
+/// (0.3–0.6). On `default` (survey, camera known, contour mean, swept before the open
+/// lower lip was taken at its valley) 0 → 1.54 px, 0.3 → 1.52, 0.55 → 1.50, 0.8 → 1.50
+/// (with `expressions` 0.99 → 1.02), 1.2 → 1.53.
 pub const JAW_BACK_PER_DROP: f32 = 0.55;
 
 /// The lower lip's places (points 19–21) under `fit` with the jaw opened as far as
